@@ -1,0 +1,1 @@
+"""Case modules; importing this package registers every case."""
