@@ -1,0 +1,1 @@
+"""Learning agents and baseline gaits for the fufgym environment."""

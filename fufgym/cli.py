@@ -1,0 +1,252 @@
+"""The `fufgym` command-line interface.
+
+Each subcommand is a pair of functions, `configure_<name>(parser)` adding its arguments and
+`run_<name>(args) -> int` doing the work, listed once in `SUBCOMMANDS`. To add a subcommand, write
+that pair and append a `Subcommand` entry; `build_parser` and `main` need no change.
+
+Only the standard library is imported at module level so that `fufgym --help` stays fast; the
+physics, numpy, tqdm, ... are imported inside the `run_*` functions.
+
+Exit codes: 0 success, 1 a failure (e.g. a validation case that fails or raises), 2 a usage error
+(bad arguments, unknown names), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+
+@dataclass(frozen=True)
+class Subcommand:
+    """One `fufgym <name>` subcommand."""
+
+    name: str
+    help: str
+    description: str
+    configure: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+# --------------------------------------------------------------------------------------------
+# fufgym validate
+# --------------------------------------------------------------------------------------------
+
+# Column order of the table and keys (in order) of the JSON contract.
+VALIDATE_COLUMNS = ("case", "metric", "value", "reference", "error", "tolerance", "passed", "seconds")
+_NUMBER_COLUMNS = ("value", "reference", "error", "tolerance", "seconds")
+
+
+def configure_validate(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "cases",
+        nargs="*",
+        metavar="CASE",
+        help="validation cases to run (default: all registered cases, in registration order)",
+    )
+    parser.add_argument(
+        "--json",
+        action="store_true",
+        help="print only a JSON list of result rows (keys: %s) to stdout" % ", ".join(VALIDATE_COLUMNS),
+    )
+    parser.add_argument(
+        "--list",
+        action="store_true",
+        help="list the registered cases with their descriptions and sources instead of running them",
+    )
+
+
+def run_validate(args: argparse.Namespace) -> int:
+    from physics.validation import registry
+
+    known = registry.case_names()
+    names = list(dict.fromkeys(args.cases)) if args.cases else known  # dedupe, keep order
+
+    # Check every name before running anything.
+    unknown = [name for name in names if name not in known]
+    if unknown:
+        if not known:
+            message = f"unknown validation case(s) {', '.join(map(repr, unknown))}; no cases are registered"
+        elif len(unknown) == 1:
+            message = str(registry.UnknownCaseError(unknown[0], known))
+        else:
+            message = f"unknown validation cases {', '.join(map(repr, unknown))}; known cases: {', '.join(known)}"
+        print(f"fufgym validate: error: {message}", file=sys.stderr)
+        return EXIT_USAGE
+
+    if args.list:
+        return _list_cases(registry, names, as_json=args.json)
+
+    if not names:
+        print("fufgym validate: no validation cases are registered", file=sys.stderr)
+
+    import time
+
+    from tqdm import tqdm
+
+    rows: list[dict] = []
+    n_passed = 0
+    start = time.perf_counter()
+    # tqdm writes to stderr; disable=None turns it off when stderr is not a terminal.
+    progress = tqdm(names, desc="validate", unit="case", file=sys.stderr, disable=None if len(names) > 1 else True)
+    for name in progress:
+        progress.set_postfix_str(name)
+        case_rows, passed = _run_one_case(registry, name, report=lambda msg: tqdm.write(msg, file=sys.stderr))
+        rows.extend(case_rows)
+        n_passed += passed
+    progress.close()
+    total_seconds = time.perf_counter() - start
+
+    summary = f"{n_passed} of {len(names)} cases passed in {total_seconds:.2f} s"
+    if args.json:
+        import json
+
+        print(json.dumps([_json_row(row) for row in rows], indent=2, allow_nan=False))
+        print(summary, file=sys.stderr)
+    else:
+        print(format_table(rows))
+        print(summary)
+    return EXIT_OK if n_passed == len(names) else EXIT_FAILED
+
+
+def _run_one_case(registry, name: str, report: Callable[[str], None]) -> tuple[list[dict], bool]:
+    """Run one case; an exception (or no metrics at all) becomes one failed row."""
+    import time
+
+    nan = float("nan")
+    start = time.perf_counter()
+    try:
+        result = registry.run_case(name)
+    except Exception as exc:  # noqa: BLE001 - a failing case must not stop the others
+        seconds = time.perf_counter() - start
+        report(f"case {name!r} raised {type(exc).__name__}: {exc}")
+        row = dict(case=name, metric="exception", value=nan, reference=nan, error=nan, tolerance=nan)
+        return [dict(row, passed=False, seconds=seconds)], False
+    rows = result.rows()
+    if not rows:
+        report(f"case {name!r} returned no metrics")
+        row = dict(case=name, metric="no metrics", value=nan, reference=nan, error=nan, tolerance=nan)
+        return [dict(row, passed=False, seconds=result.seconds)], False
+    return rows, result.passed
+
+
+def _list_cases(registry, names: list[str], as_json: bool) -> int:
+    cases = [registry.get_case(name) for name in names]
+    if as_json:
+        import json
+
+        listing = [{"name": c.name, "description": c.description, "source": c.source} for c in cases]
+        print(json.dumps(listing, indent=2))
+        return EXIT_OK
+    if not cases:
+        print("no validation cases are registered")
+    for case in cases:
+        print(case.name)
+        print(f"    {case.description}")
+        print(f"    source: {case.source}")
+    return EXIT_OK
+
+
+def _json_row(row: dict) -> dict:
+    """A row with exactly the contract's keys; non-finite numbers become null."""
+    import math
+
+    out = {}
+    for key in VALIDATE_COLUMNS:
+        value = row[key]
+        if key in _NUMBER_COLUMNS:
+            value = float(value)
+            value = value if math.isfinite(value) else None
+        elif key == "passed":
+            value = bool(value)
+        else:
+            value = str(value)
+        out[key] = value
+    return out
+
+
+def _format_cell(key: str, value) -> str:
+    if key == "seconds":
+        return f"{float(value):.3f}"
+    if key in _NUMBER_COLUMNS:
+        return f"{float(value):.4g}"
+    if key == "passed":
+        return "pass" if value else "FAIL"
+    return str(value)
+
+
+def format_table(rows: list[dict]) -> str:
+    """Fixed-width table of result rows: text columns left-aligned, numbers right-aligned."""
+    cells = [[_format_cell(key, row[key]) for key in VALIDATE_COLUMNS] for row in rows]
+    widths = [max([len(key)] + [len(line[i]) for line in cells]) for i, key in enumerate(VALIDATE_COLUMNS)]
+
+    def line(values: Sequence[str]) -> str:
+        parts = [
+            v.rjust(w) if key in _NUMBER_COLUMNS else v.ljust(w)
+            for key, v, w in zip(VALIDATE_COLUMNS, values, widths)
+        ]
+        return "  ".join(parts).rstrip()
+
+    header = line(VALIDATE_COLUMNS)
+    rule = "  ".join("-" * w for w in widths)
+    return "\n".join([header, rule] + [line(c) for c in cells])
+
+
+# --------------------------------------------------------------------------------------------
+# The one place where subcommands are registered.
+# --------------------------------------------------------------------------------------------
+
+SUBCOMMANDS: tuple[Subcommand, ...] = (
+    Subcommand(
+        name="validate",
+        help="run the physics validation cases against their references",
+        description=(
+            "Run validation cases (scenes with analytic or published references and tolerances) and "
+            "print one row per measured quantity. Exit 0 if all pass, 1 if any fails or raises, "
+            "2 for an unknown case name."
+        ),
+        configure=configure_validate,
+        run=run_validate,
+    ),
+)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from fufgym import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="fufgym",
+        description="fufgym: flexible undulatory fin robot physics, validation and learning.",
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for sub in SUBCOMMANDS:
+        sub_parser = subparsers.add_parser(sub.name, help=sub.help, description=sub.description)
+        sub.configure(sub_parser)
+        sub_parser.set_defaults(_run=sub.run)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `fufgym` console script; returns the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, --version and usage errors
+        return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_USAGE)
+    try:
+        return int(args._run(args))
+    except KeyboardInterrupt:
+        print("fufgym: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

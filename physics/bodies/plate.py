@@ -1,0 +1,170 @@
+"""The flexible plate body: a triangle mesh of ANCF thin-plate elements with one material.
+
+Coordinates of a plate: per node [r, r_x, r_y] (9 numbers, metres and dimensionless slopes), node
+after node: local index 9 k + 3 s + d (node k, slot s: 0 position, 1 x-slope, 2 y-slope; component d).
+The reference (stress-free) configuration is the flat mesh in the XY plane: r = (x, y, 0),
+r_x = e_X, r_y = e_Y.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from physics.elements import kernels
+from physics.elements.ancf_triangle import (
+    COORDS_PER_NODE,
+    element_load_vectors,
+    element_mass_matrices,
+    quadrature_data,
+)
+from physics.elements.quadrature import RULE_NAMES
+from physics.errors import NonFiniteStateError, PhysicsError
+from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff, bending_matrix, membrane_matrix
+from physics.mesh import Mesh
+
+SLOT_POSITION, SLOT_SLOPE_X, SLOT_SLOPE_Y = 0, 1, 2
+
+
+class ElementFailureError(PhysicsError):
+    """An element reached a state where its forces are undefined (folded normal, crushed membrane)."""
+
+
+class Plate:
+    """A thin plate: mesh, material, thickness, density and the force quadrature rule.
+
+    Args:
+        mesh: the flat reference mesh (material coordinates [m]).
+        material: SaintVenantKirchhoff, NeoHookean or MooneyRivlin.
+        thickness: h [m] > 0.
+        density: rho [kg/m^3] > 0.
+        quadrature: force quadrature rule name (physics.elements.quadrature.RULE_NAMES);
+            an accuracy/time knob. The mass matrix is always integrated exactly.
+        name: label used in messages and measurements.
+    """
+
+    def __init__(self, mesh: Mesh, material, thickness: float, density: float, quadrature: str = "radon7", name: str = "plate"):
+        if not isinstance(mesh, Mesh):
+            raise TypeError(f"mesh must be a physics.mesh.Mesh, got {type(mesh).__name__}")
+        if not isinstance(material, (SaintVenantKirchhoff, NeoHookean, MooneyRivlin)):
+            raise TypeError(f"material must be SaintVenantKirchhoff, NeoHookean or MooneyRivlin, got {type(material).__name__}")
+        for pname, value in (("thickness", thickness), ("density", density)):
+            if not isinstance(value, (int, float, np.floating)) or not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"{pname} must be a finite positive number, got {value!r}")
+        if quadrature not in RULE_NAMES:
+            raise ValueError(f"unknown quadrature rule {quadrature!r}; choose one of {', '.join(RULE_NAMES)}")
+        self.mesh = mesh
+        self.material = material
+        self.thickness = float(thickness)
+        self.density = float(density)
+        self.quadrature = quadrature
+        self.name = name
+
+        vertices = mesh.nodes[mesh.triangles]  # (E, 3, 2)
+        qd = quadrature_data(vertices, quadrature)
+        sh = qd.shape
+        # (E, P, 5, 9): the five derivative families the kernels contract with.
+        self._phi = np.ascontiguousarray(np.stack([sh.Nx, sh.Ny, sh.Nxx, sh.Nyy, sh.Nxy], axis=2))
+        self._weights = qd.weights
+        self._kind, self._params = material.kernel_parameters()
+        self._Dm = membrane_matrix(material, self.thickness)
+        self._Db = bending_matrix(material, self.thickness)
+        self.element_mass = element_mass_matrices(vertices, self.density * self.thickness)  # (E, 9, 9)
+        self._element_unit_load = element_load_vectors(vertices, 1.0)  # (E, 9)
+        # Local coordinate index of each element coordinate: node i, slot s, component d -> 3 (3 i + s) + d.
+        nodes = mesh.triangles
+        local = (9 * nodes[:, :, None, None] + 3 * np.arange(3)[None, None, :, None] + np.arange(3)[None, None, None, :])
+        self.element_coordinates = local.reshape(len(nodes), 27).astype(np.int64)
+
+    # ---- sizes and layout -------------------------------------------------------------------
+    @property
+    def n_coordinates(self) -> int:
+        return COORDS_PER_NODE * self.mesh.n_nodes
+
+    @property
+    def n_elements(self) -> int:
+        return self.mesh.n_triangles
+
+    @property
+    def mass(self) -> float:
+        """Total mass rho h A [kg]."""
+        return self.density * self.thickness * self.mesh.total_area
+
+    def node_coordinates(self, nodes, slots=(0, 1, 2), components=(0, 1, 2)) -> np.ndarray:
+        """Local coordinate indices (len(nodes), len(slots) * len(components)) of the given nodes.
+
+        Raises IndexError naming the first node index that does not exist.
+        """
+        nodes = self.check_nodes(nodes)
+        slots = np.asarray(slots, dtype=np.int64)
+        comps = np.asarray(components, dtype=np.int64)
+        idx = 9 * nodes[:, None, None] + 3 * slots[None, :, None] + comps[None, None, :]
+        return idx.reshape(len(nodes), -1)
+
+    def check_nodes(self, nodes) -> np.ndarray:
+        nodes = np.atleast_1d(np.asarray(nodes))
+        if nodes.size and not np.issubdtype(nodes.dtype, np.integer):
+            raise TypeError(f"node indices of {self.name!r} must be integers, got dtype {nodes.dtype}")
+        nodes = nodes.astype(np.int64).ravel()
+        bad = np.flatnonzero((nodes < 0) | (nodes >= self.mesh.n_nodes))
+        if bad.size:
+            raise IndexError(f"node {int(nodes[bad[0]])} does not exist in {self.name!r} ({self.mesh.n_nodes} nodes)")
+        return nodes
+
+    def reference_coordinates(self) -> np.ndarray:
+        """(n_coordinates,) coordinates of the flat stress-free reference."""
+        q = np.zeros((self.mesh.n_nodes, 3, 3))
+        q[:, 0, :2] = self.mesh.nodes
+        q[:, 1, 0] = 1.0
+        q[:, 2, 1] = 1.0
+        return q.ravel()
+
+    def positions(self, q_plate: np.ndarray, nodes=None) -> np.ndarray:
+        """(n, 3) nodal positions [m] from the plate's own coordinates (n_coordinates,)."""
+        r = np.asarray(q_plate).reshape(-1, 3, 3)[:, 0, :]
+        return r if nodes is None else r[self.check_nodes(nodes)]
+
+    # ---- constant matrices and loads ----------------------------------------------------------
+    def uniform_load_weights(self) -> np.ndarray:
+        """(n_nodes * 3,) consistent weights Int N_a dA per scalar slot [m^2, m^3]: times a force per area gives Q."""
+        w = np.zeros(self.mesh.n_nodes * 3)
+        slots = (3 * self.mesh.triangles[:, :, None] + np.arange(3)[None, None, :]).reshape(-1, 9)
+        np.add.at(w, slots, self._element_unit_load)
+        return w
+
+    def gravity_force(self, acceleration: np.ndarray) -> np.ndarray:
+        """(n_coordinates,) generalised gravity force rho h Int S^T g dA [N, N m]."""
+        w = self.uniform_load_weights() * (self.density * self.thickness)
+        return (w[:, None] * np.asarray(acceleration, dtype=float)[None, :]).ravel()
+
+    # ---- elastic forces -----------------------------------------------------------------------
+    def elastic_forces(self, q: np.ndarray, dofs: np.ndarray, want_tangent: bool):
+        """Element elastic forces (and tangents) at global coordinates q.
+
+        Args:
+            q: (n_global,) global coordinates.
+            dofs: (E, 27) global indices of the element coordinates (element_coordinates + offset).
+        Returns:
+            fe (E, 27) [N, N m], Ke (E, 27, 27) or None, energy (E,) [J].
+        Raises:
+            ElementFailureError naming the first failed element, NonFiniteStateError on NaN/Inf.
+        """
+        E = self.n_elements
+        fe = np.empty((E, 27))
+        energy = np.empty(E)
+        status = np.zeros(E, dtype=np.int64)
+        if want_tangent:
+            Ke = np.empty((E, 27, 27))
+            kernels.plate_forces_tangents(q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, fe, Ke, energy, status)
+        else:
+            Ke = None
+            kernels.plate_forces(q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, fe, energy, status)
+        bad = np.flatnonzero(status)
+        if bad.size:
+            e = int(bad[0])
+            what = "its surface normal vanished (folded)" if status[e] == kernels.STATUS_DEGENERATE_NORMAL else "its membrane was crushed (det C <= 0)"
+            raise ElementFailureError(f"element {e} of {self.name!r}: {what}; {bad.size} elements failed")
+        if not np.isfinite(energy).all():
+            raise NonFiniteStateError(f"non-finite elastic force in {self.name!r}")
+        return fe, Ke, energy

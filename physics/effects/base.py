@@ -1,0 +1,52 @@
+"""The effect interface and the evaluation context shared by scenes and solvers.
+
+An effect adds its generalised force (and, if it couples coordinates, its tangent) to a scene's
+equations. A scene evaluates exactly the effects it lists and nothing else.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class EvaluationContext:
+    """What an effect may read during one evaluation.
+
+    Attributes:
+        scene: the scene being evaluated (for body coordinate slices).
+        q: (n_global,) coordinates.
+        v: (n_global,) velocities, or None in statics.
+        t: time [s].
+        load_factor: static load factor in [0, 1]; 1.0 in dynamics.
+    """
+
+    scene: object
+    q: np.ndarray
+    v: np.ndarray | None = None
+    t: float = 0.0
+    load_factor: float = 1.0
+
+
+class Effect:
+    """Base of effects. Subclasses implement `add_force` and, if they couple coordinates,
+    `coupling` and `tangent_blocks`.
+
+    Sign convention: `add_force` adds the generalised *applied* force f (the right-hand side of
+    M a = f); `tangent_blocks` returns blocks of -df/dq (what the force adds to the stiffness).
+    """
+
+    name = "effect"
+
+    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
+        raise NotImplementedError
+
+    def coupling(self, scene) -> np.ndarray | None:
+        """(m, k) global coordinate blocks this effect's tangent couples, or None (no tangent)."""
+        return None
+
+    def tangent_blocks(self, ctx: EvaluationContext) -> np.ndarray:
+        """(m, k, k) blocks of -df/dq matching `coupling`."""
+        raise NotImplementedError

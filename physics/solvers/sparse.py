@@ -1,0 +1,145 @@
+"""Sparse assembly with a pattern computed once, and the linear solver of Newton steps.
+
+The pattern is built at scene construction from every block of coupled coordinates (each plate
+element's 27 coordinates, each effect's coupling); afterwards Newton iterations only refill the
+CSR value array in place through a precomputed scatter map.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from numba import njit
+
+from physics.errors import NonFiniteStateError, SingularSystemError
+
+# Systems up to this many unknowns are solved dense: below it LAPACK beats SuperLU's overhead
+# (measured in benchmarks/bench_plate.py, docs/performance.md).
+DENSE_LIMIT = 300
+
+# A Jacobi-scaled pivot below this (relative to the unit diagonal) means the matrix is singular
+# to working precision: a free rigid-body mode, a coordinate nothing acts on, or conflicting ties.
+SINGULAR_PIVOT = 1e-13
+
+
+@njit(cache=True)
+def scatter_blocks(blocks, positions, data):
+    """data[positions[e, i, j]] += blocks[e, i, j] for positions >= 0 (serial: scatter-adds race)."""
+    m, k, _ = blocks.shape
+    for e in range(m):
+        for i in range(k):
+            for j in range(k):
+                p = positions[e, i, j]
+                if p >= 0:
+                    data[p] += blocks[e, i, j]
+
+
+@njit(cache=True)
+def scatter_vectors(vectors, indices, out):
+    """out[indices[e, i]] += vectors[e, i] (indices >= 0)."""
+    m, k = vectors.shape
+    for e in range(m):
+        for i in range(k):
+            p = indices[e, i]
+            if p >= 0:
+                out[p] += vectors[e, i]
+
+
+class SparsePattern:
+    """CSR pattern over the unknowns (reduced coordinates) of a scene.
+
+    Args:
+        reduced_index: (n_global,) index of each global coordinate among the unknowns, -1 if it is
+            prescribed (eliminated).
+        blocks: arrays (m, k) of global coordinate indices; every pair in a row is coupled.
+    Attributes:
+        indptr, indices: the CSR structure (n_unknowns x n_unknowns).
+        positions: list of (m, k, k) int64 arrays, one per block array: the CSR value position of
+            each block entry, -1 where a row or column is prescribed.
+    """
+
+    def __init__(self, reduced_index: np.ndarray, blocks: list[np.ndarray]):
+        self.n = int(reduced_index.max(initial=-1) + 1)
+        n = self.n
+        keys_all = []
+        reduced_blocks = []
+        for blk in blocks:
+            rb = reduced_index[blk]  # (m, k)
+            reduced_blocks.append(rb)
+            rows = np.broadcast_to(rb[:, :, None], rb.shape + (rb.shape[1],))
+            cols = np.broadcast_to(rb[:, None, :], rows.shape)
+            ok = (rows >= 0) & (cols >= 0)
+            keys_all.append((rows[ok].astype(np.int64) * n + cols[ok]))
+        # The diagonal is always stored, so a coordinate nothing acts on shows up as a zero pivot.
+        keys_all.append(np.arange(n, dtype=np.int64) * (n + 1))
+        keys = np.unique(np.concatenate(keys_all))
+        rows = keys // max(n, 1)
+        self.indices = (keys % max(n, 1)).astype(np.int32)
+        self.indptr = np.zeros(n + 1, dtype=np.int32)
+        np.add.at(self.indptr, rows + 1, 1)
+        np.cumsum(self.indptr, out=self.indptr)
+        self.nnz = len(keys)
+        self.positions = []
+        for rb in reduced_blocks:
+            rows = np.broadcast_to(rb[:, :, None], rb.shape + (rb.shape[1],))
+            cols = np.broadcast_to(rb[:, None, :], rows.shape)
+            ok = (rows >= 0) & (cols >= 0)
+            pos = np.full(rows.shape, -1, dtype=np.int64)
+            pos[ok] = np.searchsorted(keys, rows[ok].astype(np.int64) * n + cols[ok])
+            self.positions.append(pos)
+        self.diagonal_positions = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
+
+    def new_data(self) -> np.ndarray:
+        return np.zeros(self.nnz)
+
+    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+
+
+class Factorization:
+    """A factorised Newton matrix, Jacobi-scaled, dense or sparse by size.
+
+    Raises SingularSystemError if the matrix is singular to working precision, with `what`
+    describing the likely cause in the message.
+    """
+
+    def __init__(self, matrix: sp.csr_matrix, what: str = "the Newton matrix"):
+        n = matrix.shape[0]
+        diag = matrix.diagonal()
+        if not np.all(np.isfinite(matrix.data)):
+            raise NonFiniteStateError(f"{what} contains NaN or Inf")
+        absd = np.abs(diag)
+        zero = np.flatnonzero(absd <= 1e-300)
+        if zero.size:
+            raise SingularSystemError(
+                f"{what} is singular: unknown {int(zero[0])} has a zero diagonal (nothing acts on it; "
+                f"{zero.size} such unknowns); fix or load it"
+            )
+        self.scale = 1.0 / np.sqrt(absd)
+        scaled = sp.diags(self.scale) @ matrix @ sp.diags(self.scale)
+        self.dense = n <= DENSE_LIMIT
+        if self.dense:
+            self._lu = scipy.linalg.lu_factor(scaled.toarray(), check_finite=False)
+            pivots = np.abs(np.diag(self._lu[0]))
+        else:
+            try:
+                self._lu = spla.splu(scaled.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1)
+            except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
+                raise SingularSystemError(f"{what} is singular ({exc}): free rigid-body modes or conflicting constraints") from None
+            pivots = np.abs(self._lu.U.diagonal())
+        worst = float(pivots.min()) if pivots.size else 1.0
+        if not worst > SINGULAR_PIVOT:
+            raise SingularSystemError(
+                f"{what} is singular to working precision (smallest scaled pivot {worst:.2e}): "
+                "rigid-body modes left free (add supports), or conflicting constraints"
+            )
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        b = rhs * self.scale
+        y = scipy.linalg.lu_solve(self._lu, b, check_finite=False) if self.dense else self._lu.solve(b)
+        x = y * self.scale
+        if not np.all(np.isfinite(x)):
+            raise NonFiniteStateError("the linear solve of a Newton step produced NaN or Inf")
+        return x
