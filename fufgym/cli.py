@@ -200,6 +200,39 @@ def format_table(rows: list[dict]) -> str:
 
 
 # --------------------------------------------------------------------------------------------
+# fufgym bench
+# --------------------------------------------------------------------------------------------
+
+BENCHMARKS = ("plate",)
+
+
+def configure_bench(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (plate: benchmarks/bench_plate.py)")
+    parser.add_argument("--quick", action="store_true", help="fewer meshes, repeats and fresh processes (about a minute)")
+    parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    import importlib
+    from pathlib import Path
+
+    # The benchmarks live next to the packages in the source tree, not in the installed package.
+    repo_root = str(Path(__file__).resolve().parents[1])
+    if repo_root not in sys.path:
+        sys.path.insert(0, repo_root)
+    try:
+        module = importlib.import_module(f"benchmarks.bench_{args.benchmark}")
+    except ModuleNotFoundError as exc:
+        print(f"fufgym bench: error: cannot import the benchmark ({exc}); run it from a source checkout", file=sys.stderr)
+        return EXIT_FAILED
+    try:
+        return module.run(quick=args.quick, markdown=args.markdown)
+    except RuntimeError as exc:  # a worker process failed; its stderr is in the message
+        print(f"fufgym bench: error: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+
+
+# --------------------------------------------------------------------------------------------
 # The one place where subcommands are registered.
 # --------------------------------------------------------------------------------------------
 
@@ -214,6 +247,18 @@ SUBCOMMANDS: tuple[Subcommand, ...] = (
         ),
         configure=configure_validate,
         run=run_validate,
+    ),
+    Subcommand(
+        name="bench",
+        help="run a performance benchmark and print its table",
+        description=(
+            "Measure the physics' cost and print tables with the targets: `fufgym bench plate` times the plate's "
+            "force and tangent assembly, factorisation, Newton iterations, thread counts, quadrature rules, dense "
+            "versus sparse LU and fresh-process start-up (docs/performance.md). No timed assertions: it always exits 0 "
+            "unless the benchmark itself fails."
+        ),
+        configure=configure_bench,
+        run=run_bench,
     ),
 )
 

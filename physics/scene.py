@@ -13,7 +13,7 @@ import numpy as np
 
 from physics.boundary import Support
 from physics.effects.base import Effect, EvaluationContext
-from physics.errors import PhysicsError
+from physics.errors import NonFiniteStateError, PhysicsError
 from physics.solvers.sparse import SparsePattern, scatter_blocks, scatter_vectors
 
 
@@ -129,6 +129,8 @@ class Scene:
     # ---- evaluation -----------------------------------------------------------------------
     def evaluate(self, ctx: EvaluationContext, want_tangent: bool) -> ForceEvaluation:
         """Elastic forces of the bodies plus the listed effects at ctx.q (see ForceEvaluation)."""
+        if not np.all(np.isfinite(ctx.q)):
+            raise NonFiniteStateError(f"coordinates contain NaN or Inf (first at index {int(np.flatnonzero(~np.isfinite(ctx.q))[0])})")
         residual = np.zeros(self.n_coordinates)
         data = self.pattern.new_data() if want_tangent else None
         energy = 0.0

@@ -138,6 +138,24 @@ class Plate:
         w = self.uniform_load_weights() * (self.density * self.thickness)
         return (w[:, None] * np.asarray(acceleration, dtype=float)[None, :]).ravel()
 
+    def strains(self, q_plate: np.ndarray):
+        """Membrane strain and curvature at the force quadrature points.
+
+        Args:
+            q_plate: (n_coordinates,) the plate's own coordinates.
+        Returns:
+            eps: (E, P, 3) Green-Lagrange membrane strain [E11, E22, 2 E12] [-];
+            kappa: (E, P, 3) curvature [k_xx, k_yy, 2 k_xy] [1/m] (unit-normal definition).
+        """
+        ex = np.asarray(q_plate)[self.element_coordinates].reshape(self.n_elements, 9, 3)
+        g = np.einsum("epka,ead->epkd", self._phi, ex)  # r_x, r_y, r_xx, r_yy, r_xy
+        rx, ry = g[:, :, 0], g[:, :, 1]
+        eps = np.stack([0.5 * (np.sum(rx * rx, -1) - 1.0), 0.5 * (np.sum(ry * ry, -1) - 1.0), np.sum(rx * ry, -1)], -1)
+        n = np.cross(rx, ry)
+        nh = n / np.linalg.norm(n, axis=-1, keepdims=True)
+        kappa = np.stack([np.sum(nh * g[:, :, 2], -1), np.sum(nh * g[:, :, 3], -1), 2.0 * np.sum(nh * g[:, :, 4], -1)], -1)
+        return eps, kappa
+
     # ---- elastic forces -----------------------------------------------------------------------
     def elastic_forces(self, q: np.ndarray, dofs: np.ndarray, want_tangent: bool):
         """Element elastic forces (and tangents) at global coordinates q.

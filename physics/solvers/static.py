@@ -77,6 +77,7 @@ class NewtonSettings:
     line_search: str = "safeguard"
     max_cuts: int = 12
     growth: float = 1.5
+    max_substeps: int = 2000
 
     def __post_init__(self) -> None:
         if self.line_search not in ("safeguard", "energy", "none"):
@@ -165,7 +166,7 @@ def _newton(scene: Scene, q: np.ndarray, lam: float, s: NewtonSettings):
     u = scene.unknowns
     history: list[float] = []
     ev = scene.evaluate(_ctx(scene, q, lam), want_tangent=True)
-    for it in range(1, s.max_iterations + 1):
+    for it in range(s.max_iterations + 1):
         r = ev.residual[u]
         rnorm = float(np.linalg.norm(r))
         history.append(rnorm)
@@ -173,7 +174,9 @@ def _newton(scene: Scene, q: np.ndarray, lam: float, s: NewtonSettings):
             raise NonFiniteStateError("non-finite residual")
         tol = s.rtol * _force_scale(scene, q, lam, ev.residual) + s.atol
         if rnorm <= tol:
-            return q, it - 1, history, ev
+            return q, it, history, ev
+        if it == s.max_iterations:
+            break
         fact = Factorization(scene.pattern.matrix(ev.tangent), "the static tangent stiffness")
         dq = fact.solve(r)
         if s.line_search == "energy":
@@ -184,11 +187,10 @@ def _newton(scene: Scene, q: np.ndarray, lam: float, s: NewtonSettings):
             step = 1.0
         q = q.copy()
         q[u] -= step * dq
-        if np.max(np.abs(step * dq)) <= 1e-13 * (1.0 + np.max(np.abs(q[u]))):
-            ev = scene.evaluate(_ctx(scene, q, lam), want_tangent=True)
-            history.append(float(np.linalg.norm(ev.residual[u])))
-            return q, it, history, ev
         ev = scene.evaluate(_ctx(scene, q, lam), want_tangent=True)
+        if np.max(np.abs(step * dq)) <= 1e-13 * (1.0 + np.max(np.abs(q[u]))):
+            history.append(float(np.linalg.norm(ev.residual[u])))
+            return q, it + 1, history, ev
     raise ConvergenceError(
         f"Newton did not converge in {s.max_iterations} iterations",
         load_factor=lam,
@@ -255,7 +257,16 @@ def solve_static(scene: Scene, load_steps: int = 10, settings: NewtonSettings | 
             solution.newton_iterations += its
             dlam_used = trial_lam - lam
             lam, q = trial_lam, q_new
-            dlam = dlam_used * (s.growth if its <= 6 else 1.0)
+            # Grow after easy convergence, shrink a little after a hard one (keeps the count bounded).
+            dlam = dlam_used * (s.growth if its <= 8 else (1.0 if its <= 15 else 0.7))
+            if solution.substeps >= s.max_substeps:
+                raise ConvergenceError(
+                    f"load stepping stalled: {solution.substeps} sub-steps used to reach load factor {lam:.6g}",
+                    load_factor=lam,
+                    step_size=dlam_used,
+                    iterations=its,
+                    residual_history=history,
+                )
         solution.states.append(
             StaticState(
                 load_factor=lam,

@@ -24,7 +24,7 @@ class Metric:
         error: the error that is compared with the tolerance (relative or absolute, see `kind`).
         tolerance: the largest admissible error.
         passed: error <= tolerance (and everything finite).
-        kind: "relative", "absolute" or "bound" (value <= reference).
+        kind: "relative", "absolute", "bound" (value <= reference) or "at-least" (value >= reference).
     """
 
     metric: str
@@ -50,6 +50,11 @@ class Metric:
     def bound(metric: str, value: float, limit: float) -> "Metric":
         """value <= limit (an error measure that must stay below a bound); error = value."""
         return Metric._make(metric, value, limit, value, limit, "bound")
+
+    @staticmethod
+    def at_least(metric: str, value: float, minimum: float) -> "Metric":
+        """value >= minimum; error = max(0, minimum - value), tolerance 0."""
+        return Metric._make(metric, value, minimum, max(0.0, minimum - float(value)), 0.0, "at-least")
 
     @staticmethod
     def _make(metric, value, reference, error, tolerance, kind) -> "Metric":

@@ -1,0 +1,64 @@
+"""fufgym's physics: nonlinear flexible multibody dynamics of ANCF thin plates (numpy, scipy, numba).
+
+Knows nothing about reinforcement learning. The public API:
+
+    mesh          rectangle_mesh, annular_sector_mesh, slit_annulus_mesh, mesh_from_arrays, Mesh
+    materials     SaintVenantKirchhoff, NeoHookean, MooneyRivlin
+    bodies        Plate
+    supports      Clamp, Pin, Fix, Prescribe (POSITION, SLOPE_X, SLOPE_Y coordinate groups)
+    effects       NodalForce, LineLoad, SurfaceLoad, Gravity
+    scene         Scene
+    statics       solve_static, NewtonSettings, StaticSolution
+    errors        PhysicsError, ConvergenceError, SingularSystemError, NonFiniteStateError
+
+Nothing is compiled at import: numba kernels compile (or load from the cache) on first use.
+"""
+
+from physics.bodies.plate import ElementFailureError, Plate
+from physics.boundary import POSITION, SLOPE_X, SLOPE_Y, Clamp, Fix, Pin, Prescribe, Support
+from physics.effects.base import Effect, EvaluationContext
+from physics.effects.loads import Gravity, LineLoad, NodalForce, SurfaceLoad
+from physics.elements.quadrature import RULE_NAMES as QUADRATURE_RULES
+from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError, SingularSystemError
+from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff
+from physics.mesh import Mesh, annular_sector_mesh, mesh_from_arrays, rectangle_mesh, slit_annulus_mesh
+from physics.scene import ConstraintConflictError, Scene
+from physics.solvers.static import NewtonSettings, StaticSolution, StaticState, solve_static
+
+__all__ = [
+    "QUADRATURE_RULES",
+    "POSITION",
+    "SLOPE_X",
+    "SLOPE_Y",
+    "Clamp",
+    "ConstraintConflictError",
+    "ConvergenceError",
+    "Effect",
+    "ElementFailureError",
+    "EvaluationContext",
+    "Fix",
+    "Gravity",
+    "LineLoad",
+    "Mesh",
+    "MooneyRivlin",
+    "NeoHookean",
+    "NewtonSettings",
+    "NodalForce",
+    "NonFiniteStateError",
+    "PhysicsError",
+    "Pin",
+    "Plate",
+    "Prescribe",
+    "SaintVenantKirchhoff",
+    "Scene",
+    "SingularSystemError",
+    "StaticSolution",
+    "StaticState",
+    "Support",
+    "SurfaceLoad",
+    "annular_sector_mesh",
+    "mesh_from_arrays",
+    "rectangle_mesh",
+    "slit_annulus_mesh",
+    "solve_static",
+]

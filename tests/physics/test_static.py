@@ -1,0 +1,258 @@
+"""Unit tests of the static Newton solver (physics.solvers.static) and its failure modes.
+
+Meshes are kept at <= ~100 unknowns where the dense path suffices; the dense-vs-sparse
+comparison is the one problem above DENSE_LIMIT. References: analytic where stated (uniaxial
+St. Venant-Kirchhoff strip with nu = 0), otherwise the solver's own convergence tolerance
+(NewtonSettings: |r| <= 1e-9 (|lambda f| + |reactions|) + 1e-12).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import physics.solvers.sparse as sparse_module
+import physics.solvers.static as static_module
+from physics import (
+    Clamp,
+    ConstraintConflictError,
+    ConvergenceError,
+    Fix,
+    NewtonSettings,
+    NodalForce,
+    PhysicsError,
+    Pin,
+    Plate,
+    Prescribe,
+    SaintVenantKirchhoff,
+    Scene,
+    SingularSystemError,
+    rectangle_mesh,
+    solve_static,
+)
+
+# Moderately nonlinear cantilever: L = 1 m, b = 0.2 m, t = 0.01 m, E = 1e6 Pa, nu = 0 on a 4x1
+# mesh (72 unknowns). Tip load P = 2 EI / L^2: tip rotation ~1 rad, deflection ~0.44 L.
+CANTILEVER = dict(L=1.0, b=0.2, t=0.01, E=1.0e6)
+EI = CANTILEVER["E"] * CANTILEVER["b"] * CANTILEVER["t"] ** 3 / 12.0
+
+
+def cantilever(P=2.0 * EI, nx=4, ny=1, L=CANTILEVER["L"], b=CANTILEVER["b"]):
+    mesh = rectangle_mesh(L, b, nx, ny)
+    plate = Plate(mesh, SaintVenantKirchhoff(CANTILEVER["E"], 0.0), CANTILEVER["t"], 1000.0)
+    tip = mesh.node_set("right")
+    load = NodalForce(plate, tip, (0.0, 0.0, P / len(tip)))
+    scene = Scene([plate], [load], [Clamp(plate, mesh.node_set("left"))])
+    return scene, plate, tip
+
+
+def tip_deflection(solution, plate, tip, state=None) -> float:
+    return float(solution.positions(plate, tip, state)[:, 2].mean())
+
+
+def assert_finite_states(solution):
+    for state in solution.states:
+        assert np.all(np.isfinite(state.q))
+        assert np.all(np.isfinite(state.reactions))
+        assert np.isfinite(state.residual_norm) and np.isfinite(state.strain_energy)
+
+
+# ---------------------------------------------------------------------------------------------
+# Failure modes
+# ---------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("nx, ny, expect_dense", [(2, 1, True), (12, 2, False)], ids=["dense", "sparse"])
+def test_unsupported_plate_under_load_is_singular(nx, ny, expect_dense):
+    mesh = rectangle_mesh(1.0, 0.25, nx, ny)
+    plate = Plate(mesh, SaintVenantKirchhoff(1.0e6, 0.3), 0.01, 1000.0)
+    scene = Scene([plate], [NodalForce(plate, mesh.node_set("right"), (0.0, 0.0, 1.0e-3))])
+    assert (scene.n_unknowns <= sparse_module.DENSE_LIMIT) == expect_dense
+    with pytest.raises(SingularSystemError, match="(?i)singular") as info:
+        solve_static(scene, load_steps=1)
+    assert isinstance(info.value, PhysicsError)
+
+
+def test_conflicting_prescriptions_raise_constraint_conflict():
+    mesh = rectangle_mesh(1.0, 0.25, 2, 1)
+    plate = Plate(mesh, SaintVenantKirchhoff(1.0e6, 0.3), 0.01, 1000.0)
+    a = Prescribe(plate, [2], ["x"], 1.0)
+    b = Prescribe(plate, [2], [0], 1.2)
+    with pytest.raises(ConstraintConflictError) as info:
+        Scene([plate], [], [a, b])
+    assert isinstance(info.value, PhysicsError)
+    assert "conflict" in str(info.value)
+
+
+def test_agreeing_supports_on_the_same_coordinates_do_not_conflict():
+    mesh = rectangle_mesh(1.0, 0.25, 2, 1)
+    plate = Plate(mesh, SaintVenantKirchhoff(1.0e6, 0.3), 0.01, 1000.0)
+    left = mesh.node_set("left")
+    scene = Scene([plate], [], [Clamp(plate, left), Pin(plate, left), Prescribe(plate, left, ["z"], 0.0)])
+    # Each held coordinate appears once: 9 per clamped node.
+    assert scene.prescribed.size == 9 * left.size
+    assert np.unique(scene.prescribed).size == scene.prescribed.size
+
+
+def test_convergence_error_carries_load_factor_iterations_and_history():
+    scene, _, _ = cantilever()
+    with pytest.raises(ConvergenceError) as info:
+        solve_static(scene, load_steps=1, settings=NewtonSettings(max_iterations=1, max_cuts=0))
+    err = info.value
+    assert isinstance(err, PhysicsError)
+    assert err.load_factor == pytest.approx(1.0, abs=1e-15)
+    assert err.iterations == 1
+    # The initial residual plus one after each correction.
+    assert len(err.residual_history) == err.iterations + 1
+    assert all(np.isfinite(r) and r > 0.0 for r in err.residual_history)
+    assert "load factor" in str(err)
+    # With step cutting allowed the same problem converges: the failure is the settings'.
+    solution = solve_static(scene, load_steps=1)
+    assert_finite_states(solution)
+
+
+def test_convergence_error_history_has_one_residual_per_iteration():
+    scene, _, _ = cantilever()
+    with pytest.raises(ConvergenceError) as info:
+        solve_static(scene, load_steps=2, settings=NewtonSettings(max_iterations=3, max_cuts=0))
+    err = info.value
+    assert err.iterations == 3
+    # The initial residual plus one after each of the 3 corrections.
+    assert len(err.residual_history) == 4
+    assert 0.0 < err.load_factor <= 0.5 + 1e-15
+
+
+def test_solve_that_needs_exactly_max_iterations_converges():
+    scene, _, _ = cantilever(P=0.3 * EI)
+    reference = solve_static(scene, load_steps=1)
+    assert reference.substeps == 1
+    k = reference.final.iterations  # Newton corrections the converged sub-step needed
+    assert k >= 2
+    again = solve_static(scene, load_steps=1, settings=NewtonSettings(max_iterations=k, max_cuts=0))
+    np.testing.assert_array_equal(again.final.q, reference.final.q)
+
+
+def test_invalid_load_stepping_arguments():
+    scene, _, _ = cantilever()
+    for steps in (0, -1, 2.5):
+        with pytest.raises(ValueError, match="load_steps"):
+            solve_static(scene, load_steps=steps)
+    for levels in ([0.5, 0.2, 1.0], [0.0, 1.0], [0.5, 1.5], []):
+        with pytest.raises(ValueError, match="load_factors"):
+            solve_static(scene, load_factors=levels)
+
+
+# ---------------------------------------------------------------------------------------------
+# Load stepping and path independence
+# ---------------------------------------------------------------------------------------------
+
+
+def test_load_stepping_returns_one_state_per_level():
+    scene, plate, tip = cantilever()
+    solution = solve_static(scene, load_steps=3)
+    assert [s.load_factor for s in solution.states] == pytest.approx([1 / 3, 2 / 3, 1.0], abs=1e-14)
+    assert_finite_states(solution)
+    w = [tip_deflection(solution, plate, tip, s) for s in solution.states]
+    assert 0.0 < w[0] < w[1] < w[2]  # the tip rises monotonically with the load
+    levels = [0.1, 0.25, 0.7, 1.0]
+    solution = solve_static(scene, load_factors=levels)
+    assert [s.load_factor for s in solution.states] == pytest.approx(levels, abs=1e-14)
+    assert_finite_states(solution)
+    # Energy grows with the load; converged residuals are tiny against the load (|P| ~ 0.033 N).
+    energies = [s.strain_energy for s in solution.states]
+    assert all(e1 < e2 for e1, e2 in zip(energies, energies[1:]))
+    assert all(s.residual_norm <= 1e-8 for s in solution.states)
+
+
+def test_solution_does_not_depend_on_the_number_of_load_steps():
+    scene, plate, tip = cantilever()
+    one = solve_static(scene, load_steps=1)
+    eight = solve_static(scene, load_steps=8)
+    assert len(one.states) == 1 and len(eight.states) == 8
+    assert_finite_states(one)
+    assert_finite_states(eight)
+    # The problem is genuinely nonlinear: the tip deflection is far (> 10 %) from the linear P L^3/(3 EI).
+    linear = 2.0 * EI * CANTILEVER["L"] ** 3 / (3.0 * EI)
+    assert abs(tip_deflection(one, plate, tip) - linear) > 0.1 * linear
+    # Path-independent elastic problem with a unique equilibrium on this branch: both solves end at
+    # the same state. Both residuals satisfy |r| <= ~1e-11 N; with the smallest stiffness of the
+    # problem (~EI/L^3 ~ 1e-2 N/m) that bounds the coordinate difference at ~1e-9 (observed 5e-14).
+    np.testing.assert_allclose(one.final.q, eight.final.q, rtol=0, atol=1e-9)
+    assert one.final.strain_energy == pytest.approx(eight.final.strain_energy, rel=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# Prescribed motion and reactions
+# ---------------------------------------------------------------------------------------------
+
+
+def test_stretched_strip_reactions_equal_and_opposite_and_analytic():
+    # SVK strip, nu = 0, ends driven apart to stretch lambda by Prescribe on x (and x_y = 0 so that
+    # the ends stay straight); lateral y free except on the left end, z held at both ends.
+    # Exact solution (in the element space): r = (lambda x, y, 0), S_xx = E h (lambda^2 - 1)/2,
+    # end force = lambda S_xx b (first Piola-Kirchhoff resultant).
+    L, b, h, E, lam = 2.0, 0.5, 0.01, 1.0e6, 1.1
+    mesh = rectangle_mesh(L, b, 4, 1)
+    plate = Plate(mesh, SaintVenantKirchhoff(E, 0.0), h, 1000.0)
+    left, right = mesh.node_set("left"), mesh.node_set("right")
+    supports = [
+        Prescribe(plate, left, ["x", "x_y"], 0.0),
+        Prescribe(plate, right, ["x", "x_y"], [lam * L, 0.0]),
+        Fix(plate, left, ["y", "z"]),
+        Fix(plate, right, ["z"]),
+    ]
+    scene = Scene([plate], [], supports)
+    solution = solve_static(scene, load_steps=2)
+    assert_finite_states(solution)
+    node, comp = scene.prescribed // 9, scene.prescribed % 9
+
+    def end_force(state, nodes):
+        return float(state.reactions[np.isin(node, nodes) & (comp == 0)].sum())
+
+    expected = lam * E * h * (lam**2 - 1) / 2 * b  # 577.5 N
+    for state, factor in zip(solution.states, (0.5, 1.0)):
+        # Prescribed values move linearly with the load factor (to 1e-12 m: they are set, not solved).
+        np.testing.assert_allclose(solution.positions(plate, right, state)[:, 0], L * (1 + factor * (lam - 1)), rtol=0, atol=1e-12)
+    final = solution.final
+    f_left, f_right = end_force(final, left), end_force(final, right)
+    # Equal and opposite (internal forces are translation invariant and no load acts): their sum
+    # is bounded by the residual tolerance, 1e-9 (|f| + |reactions|) ~ 1e-6 N, i.e. 2e-9 relative.
+    assert abs(f_left + f_right) <= 1e-8 * abs(f_right)
+    # Analytic magnitude; 1e-8 relative: the exact field is in the element space, the residual
+    # tolerance and round-off limit the agreement (observed 2e-10).
+    assert f_right == pytest.approx(expected, rel=1e-8)
+    # The computed field is the homogeneous one (1e-9 m: residual tolerance over a ~1e4 N/m stiffness).
+    np.testing.assert_allclose(solution.positions(plate)[:, 0], lam * mesh.nodes[:, 0], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(solution.positions(plate)[:, 1], mesh.nodes[:, 1], rtol=0, atol=1e-9)
+
+
+# ---------------------------------------------------------------------------------------------
+# Dense and sparse linear-solver paths
+# ---------------------------------------------------------------------------------------------
+
+
+def test_dense_and_sparse_paths_agree(monkeypatch):
+    # 12x2 cantilever: 39 nodes, 324 unknowns > DENSE_LIMIT (300): the solver goes sparse by
+    # default; raising DENSE_LIMIT forces the dense path on the same problem.
+    scene, plate, tip = cantilever(P=0.5 * EI, nx=12, ny=2)
+    assert scene.n_unknowns > sparse_module.DENSE_LIMIT
+    used = []
+
+    class Recording(sparse_module.Factorization):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            used.append(self.dense)
+
+    monkeypatch.setattr(static_module, "Factorization", Recording)
+    sparse_solution = solve_static(scene, load_steps=1)
+    assert used and not any(used)
+    used.clear()
+    monkeypatch.setattr(sparse_module, "DENSE_LIMIT", 10**6)
+    dense_solution = solve_static(scene, load_steps=1)
+    assert used and all(used)
+    assert_finite_states(sparse_solution)
+    assert_finite_states(dense_solution)
+    # Both converge to the residual tolerance (~1e-12 N here) on a well-conditioned (Jacobi-scaled)
+    # system: the states agree to 1e-9 (m and dimensionless slopes; observed ~1e-13).
+    np.testing.assert_allclose(sparse_solution.final.q, dense_solution.final.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(sparse_solution.final.reactions, dense_solution.final.reactions, rtol=1e-7, atol=1e-9)
