@@ -1,8 +1,12 @@
-"""A scene: bodies, the effects acting on them, and the supports that hold some coordinates.
+"""A scene: bodies, the effects acting on them, supports, ties, and the constraints they imply.
 
 The scene owns the global coordinate layout (bodies in order, each a contiguous slice), the split
-into unknowns and prescribed coordinates, and the sparse pattern of the Newton matrix, all built
-once here. It evaluates the elastic forces of its bodies plus exactly the effects it lists.
+into unknowns and prescribed coordinates (supports, driven reference nodes and the plate
+coordinates tied to them), the holonomic constraints carried with multipliers (rigidity of free
+reference nodes, ties to free nodes), the constant mass matrix and the sparse pattern of the
+Newton matrix over [unknowns, multipliers], all built once here. It evaluates the elastic forces
+of its bodies plus exactly the effects it lists: nothing else is evaluated, allocated or
+parameterised.
 """
 
 from __future__ import annotations
@@ -10,42 +14,52 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.sparse as sp
 
 from physics.boundary import Support
+from physics.constraints import LinearConstraint
 from physics.effects.base import Effect, EvaluationContext
 from physics.errors import NonFiniteStateError, PhysicsError
 from physics.solvers.sparse import SparsePattern, scatter_blocks, scatter_vectors
+from physics.ties import Tie
 
 
 class ConstraintConflictError(PhysicsError, ValueError):
-    """Two supports prescribe different values for the same coordinate."""
+    """Two supports or drivers prescribe the same coordinate differently."""
 
 
 @dataclass
 class ForceEvaluation:
-    """Residual forces of a scene at one state.
+    """Forces of a scene at one state.
 
     Attributes:
         residual: (n_global,) internal minus applied generalised forces, Q_int - f [N, N m].
-        tangent: CSR value array (pattern.nnz,) of d(Q_int - f)/dq over the unknowns, or None.
+        stiffness: CSR value array (pattern.nnz,) of d(Q_int - f)/dq over the unknowns, or None.
+        damping: CSR value array of -df/dv over the unknowns, or None (no velocity-dependent effect).
         strain_energy: elastic energy of all bodies [J].
     """
 
     residual: np.ndarray
-    tangent: np.ndarray | None
+    stiffness: np.ndarray | None
+    damping: np.ndarray | None
     strain_energy: float
+
+    @property
+    def tangent(self) -> np.ndarray | None:
+        return self.stiffness
 
 
 class Scene:
-    """Bodies + effects + supports.
+    """Bodies + effects + supports + ties.
 
     Args:
-        bodies: plates (later: reference nodes), each appearing once.
+        bodies: Plate, ReferenceNode and PointMass instances, each appearing once.
         effects: Effect instances; only these are ever evaluated.
-        supports: Support instances (Clamp, Pin, Fix, Prescribe) on the bodies.
+        supports: Support instances (Clamp, Pin, Fix, Prescribe) on plates.
+        ties: Tie instances (plate node sets to reference nodes).
     """
 
-    def __init__(self, bodies, effects=(), supports=()):
+    def __init__(self, bodies, effects=(), supports=(), ties=()):
         self.bodies = list(bodies)
         if not self.bodies:
             raise ValueError("a scene needs at least one body")
@@ -56,6 +70,7 @@ class Scene:
             if not isinstance(eff, Effect):
                 raise TypeError(f"effects must be Effect instances, got {type(eff).__name__}")
         self.supports = list(supports)
+        self.ties = list(ties)
         self._offsets: dict[int, int] = {}
         offset = 0
         for body in self.bodies:
@@ -66,24 +81,56 @@ class Scene:
             for body in getattr(eff, "bodies", [getattr(eff, "body", None)]):
                 if body is not None and id(body) not in self._offsets:
                     raise ValueError(f"effect {eff.name!r} acts on a body that is not in the scene")
-
         self.reference = np.concatenate([b.reference_coordinates() for b in self.bodies])
-        self.prescribed, self.prescribed_target = self._collect_supports()
+
+        self._build_prescriptions()
         free = np.ones(self.n_coordinates, dtype=bool)
         free[self.prescribed] = False
         self.unknowns = np.flatnonzero(free)
-        self.reduced_index = np.full(self.n_coordinates, -1, dtype=np.int64)
-        self.reduced_index[self.unknowns] = np.arange(self.unknowns.size)
+        self.constraints = self._build_constraints()
+        self.n_multipliers = int(sum(c.n_equations for c in self.constraints))
+        n_u = self.unknowns.size
+        # Extended index: global coordinates, then one slot per constraint equation (multipliers).
+        self.reduced_index = np.full(self.n_coordinates + self.n_multipliers, -1, dtype=np.int64)
+        self.reduced_index[self.unknowns] = np.arange(n_u)
+        self.reduced_index[self.n_coordinates :] = n_u + np.arange(self.n_multipliers)
 
-        self._element_dofs = [b.element_coordinates + self.offset(b) for b in self.bodies]
+        self._internal = [(b, b.element_coordinates + self.offset(b)) for b in self.bodies if getattr(b, "has_internal_forces", True)]
         self._effect_couplings = [(eff, eff.coupling(self)) for eff in self.effects]
-        blocks = list(self._element_dofs) + [c for _, c in self._effect_couplings if c is not None]
+        mass_blocks = []
+        for b in self.bodies:
+            idx, vals = self._mass_blocks(b)
+            mass_blocks.append((idx + self.offset(b), vals))
+        row = self.n_coordinates
+        constraint_blocks = []
+        for c in self.constraints:
+            constraint_blocks.append(np.concatenate([c.dofs, row + np.arange(c.n_equations)])[None, :])
+            row += c.n_equations
+        blocks = (
+            [d for _, d in self._internal]
+            + [i for i, _ in mass_blocks]
+            + [c for _, c in self._effect_couplings if c is not None]
+            + constraint_blocks
+        )
         self.pattern = SparsePattern(self.reduced_index, blocks)
-        self._element_positions = self.pattern.positions[: len(self.bodies)]
-        self._effect_positions = iter(self.pattern.positions[len(self.bodies) :])
-        self._effect_positions = [
-            (eff, next(self._effect_positions)) for eff, c in self._effect_couplings if c is not None
-        ]
+        pos = iter(self.pattern.positions)
+        self._internal_positions = [next(pos) for _ in self._internal]
+        mass_positions = [next(pos) for _ in mass_blocks]
+        self._effect_positions = [(eff, next(pos)) for eff, c in self._effect_couplings if c is not None]
+        self._constraint_positions = [next(pos) for _ in self.constraints]
+
+        # Constant mass: global CSR (inertial forces on every coordinate, reactions included) and
+        # its values on the unknowns' pattern (the Newton matrix).
+        self.mass_data = self.pattern.new_data()
+        rows, cols, vals = [], [], []
+        for (idx, v), p in zip(mass_blocks, mass_positions):
+            scatter_blocks(v, p, self.mass_data)
+            rows.append(np.broadcast_to(idx[:, :, None], v.shape).ravel())
+            cols.append(np.broadcast_to(idx[:, None, :], v.shape).ravel())
+            vals.append(v.ravel())
+        self.mass_matrix = sp.csr_matrix(
+            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(self.n_coordinates,) * 2
+        )
 
     # ---- layout ---------------------------------------------------------------------------
     def offset(self, body) -> int:
@@ -100,45 +147,116 @@ class Scene:
     def n_unknowns(self) -> int:
         return int(self.unknowns.size)
 
-    def _collect_supports(self):
-        idx_parts, val_parts = [], []
+    @staticmethod
+    def _mass_blocks(body):
+        if hasattr(body, "element_mass"):
+            m = body.element_mass  # (E, 9, 9) scalar -> (E, 27, 27) with the element coordinate order 3a + d
+            full = np.einsum("eab,cd->eacbd", m, np.eye(3)).reshape(m.shape[0], 27, 27)
+            return body.element_coordinates, full
+        return body.mass_blocks()
+
+    # ---- prescribed coordinates -------------------------------------------------------------
+    def _build_prescriptions(self) -> None:
+        """Collect supports (constant), driven nodes (pose) and ties to driven nodes (T e_R)."""
+        const_idx, const_val = [], []
         for sup in self.supports:
             if not isinstance(sup, Support):
                 raise TypeError(f"supports must be Support instances, got {type(sup).__name__}")
             off = self.offset(sup.body)
-            ref_local = self.reference[off : off + sup.body.n_coordinates]
-            idx_parts.append(off + sup.local_coordinates)
-            val_parts.append(sup.target(ref_local))
-        if not idx_parts:
-            return np.zeros(0, dtype=np.int64), np.zeros(0)
-        idx = np.concatenate(idx_parts)
-        val = np.concatenate(val_parts)
-        order = np.argsort(idx, kind="stable")
-        idx, val = idx[order], val[order]
-        same = np.flatnonzero(idx[1:] == idx[:-1])
-        clash = same[np.abs(val[same + 1] - val[same]) > 1e-12 * (1.0 + np.abs(val[same]))]
-        if clash.size:
-            g = int(idx[clash[0]])
-            raise ConstraintConflictError(
-                f"conflicting supports: global coordinate {g} is prescribed both {val[clash[0]]:.6g} and {val[clash[0] + 1]:.6g}"
-            )
-        keep = np.ones(idx.size, dtype=bool)
-        keep[same + 1] = False
-        return idx[keep], val[keep]
+            const_idx.append(off + sup.local_coordinates)
+            const_val.append(sup.target(self.reference[off : off + sup.body.n_coordinates]))
+        self._driven_nodes = [b for b in self.bodies if getattr(b, "driven", False)]
+        self._driven_ties = []
+        self._free_ties = []
+        for tie in self.ties:
+            if not isinstance(tie, Tie):
+                raise TypeError(f"ties must be Tie instances, got {type(tie).__name__}")
+            (self._driven_ties if tie.node.driven else self._free_ties).append(tie)
+        if const_idx:
+            idx = np.concatenate(const_idx)
+            val = np.concatenate(const_val)
+            order = np.argsort(idx, kind="stable")
+            idx, val = idx[order], val[order]
+            same = np.flatnonzero(idx[1:] == idx[:-1])
+            clash = same[np.abs(val[same + 1] - val[same]) > 1e-12 * (1.0 + np.abs(val[same]))]
+            if clash.size:
+                g = int(idx[clash[0]])
+                raise ConstraintConflictError(
+                    f"conflicting supports: global coordinate {g} is prescribed both {val[clash[0]]:.6g} and {val[clash[0] + 1]:.6g}"
+                )
+            keep = np.ones(idx.size, dtype=bool)
+            keep[same + 1] = False
+            idx, val = idx[keep], val[keep]
+        else:
+            idx, val = np.zeros(0, dtype=np.int64), np.zeros(0)
+        self._support_indices, self._support_values = idx, val
+        driven_parts = [self.offset(b) + np.arange(b.n_coordinates) for b in self._driven_nodes]
+        driven_parts += [self.offset(t.plate) + t.local_plate_coordinates.ravel() for t in self._driven_ties]
+        driven = np.concatenate(driven_parts) if driven_parts else np.zeros(0, dtype=np.int64)
+        if np.unique(driven).size != driven.size or np.intersect1d(driven, idx).size:
+            dup = np.intersect1d(driven, idx)
+            first = int(dup[0]) if dup.size else int(driven[np.flatnonzero(np.diff(np.sort(driven)) == 0)[0]])
+            raise ConstraintConflictError(f"global coordinate {first} is prescribed twice (a support or two ties on a driven coordinate)")
+        self._driven_indices = driven
+        all_idx = np.concatenate([idx, driven])
+        self._prescribed_order = np.argsort(all_idx, kind="stable")
+        self.prescribed = all_idx[self._prescribed_order]
+        # Static targets are the supports' values and the driven motion at t = 0 (see prescribed_motion).
+        self.prescribed_target = self.prescribed_motion(0.0, {})[0] if driven.size == 0 else None
+
+    def prescribed_motion(self, t: float, extras: dict | None):
+        """(q, v, a) of the prescribed coordinates (ordered as `self.prescribed`) at time t."""
+        extras = extras or {}
+        qs, vs, as_ = [self._support_values], [np.zeros_like(self._support_values)], [np.zeros_like(self._support_values)]
+        poses = {}
+        for node in self._driven_nodes:
+            e, ed, edd = (np.asarray(x, dtype=float) for x in node.pose(t, extras))
+            poses[id(node)] = (e, ed, edd)
+            qs.append(e)
+            vs.append(ed)
+            as_.append(edd)
+        for tie in self._driven_ties:
+            e, ed, edd = poses[id(tie.node)]
+            qs.append(np.einsum("nij,j->ni", tie.T, e).ravel())
+            vs.append(np.einsum("nij,j->ni", tie.T, ed).ravel())
+            as_.append(np.einsum("nij,j->ni", tie.T, edd).ravel())
+        o = self._prescribed_order
+        return np.concatenate(qs)[o], np.concatenate(vs)[o], np.concatenate(as_)[o]
+
+    def static_targets(self, t: float = 0.0, extras: dict | None = None) -> np.ndarray:
+        return self.prescribed_motion(t, extras)[0]
+
+    def _build_constraints(self) -> list:
+        cons = []
+        for b in self.bodies:
+            if hasattr(b, "constraints"):
+                cons.extend(b.constraints(self.offset(b)))
+        for tie in self._free_ties:
+            p_off, n_off = self.offset(tie.plate), self.offset(tie.node)
+            for i in range(tie.nodes.size):
+                plate_dofs = p_off + tie.local_plate_coordinates[i]
+                dofs = np.concatenate([plate_dofs, n_off + np.arange(tie.node.n_coordinates)])
+                A = np.hstack([np.eye(plate_dofs.size), -tie.T[i]])
+                cons.append(LinearConstraint(dofs, A))
+        for c in cons:
+            if np.intersect1d(c.dofs, self.prescribed).size and not isinstance(c, LinearConstraint):
+                raise ConstraintConflictError("a rigidity constraint acts on prescribed coordinates")
+        return cons
 
     # ---- evaluation -----------------------------------------------------------------------
     def evaluate(self, ctx: EvaluationContext, want_tangent: bool) -> ForceEvaluation:
-        """Elastic forces of the bodies plus the listed effects at ctx.q (see ForceEvaluation)."""
+        """Elastic forces of the bodies plus the listed effects at ctx (see ForceEvaluation)."""
         if not np.all(np.isfinite(ctx.q)):
             raise NonFiniteStateError(f"coordinates contain NaN or Inf (first at index {int(np.flatnonzero(~np.isfinite(ctx.q))[0])})")
         residual = np.zeros(self.n_coordinates)
-        data = self.pattern.new_data() if want_tangent else None
+        stiffness = self.pattern.new_data() if want_tangent else None
+        damping = None
         energy = 0.0
-        for body, dofs, pos in zip(self.bodies, self._element_dofs, self._element_positions):
+        for (body, dofs), pos in zip(self._internal, self._internal_positions):
             fe, Ke, en = body.elastic_forces(ctx.q, dofs, want_tangent)
             scatter_vectors(fe, dofs, residual)
             if want_tangent:
-                scatter_blocks(Ke, pos, data)
+                scatter_blocks(Ke, pos, stiffness)
             energy += float(en.sum())
         applied = np.zeros(self.n_coordinates)
         for eff in self.effects:
@@ -146,5 +264,58 @@ class Scene:
         residual -= applied
         if want_tangent:
             for eff, pos in self._effect_positions:
-                scatter_blocks(eff.tangent_blocks(ctx), pos, data)
-        return ForceEvaluation(residual, data, energy)
+                K, D = eff.tangent_blocks(ctx)
+                if K is not None:
+                    scatter_blocks(K, pos, stiffness)
+                if D is not None:
+                    if damping is None:
+                        damping = self.pattern.new_data()
+                    scatter_blocks(D, pos, damping)
+        return ForceEvaluation(residual, stiffness, damping, energy)
+
+    def constraint_terms(self, q: np.ndarray, lam: np.ndarray, t: float, data: np.ndarray | None, hessian_multipliers: np.ndarray | None = None):
+        """Constraint values and forces; adds C_q, C_q^T and the multiplier Hessian to `data`.
+
+        Args:
+            q: (n_global,) coordinates; lam: (n_multipliers,) multipliers (for C_q^T lam).
+            data: Newton-matrix values to add into (pattern.nnz,), or None.
+            hessian_multipliers: the multipliers that weigh d(C_q^T lam)/dq in `data` (default lam;
+                the integrator passes its scaled multipliers).
+        Returns:
+            g: (n_multipliers,) C(q); force: (n_global,) C_q^T lam.
+        """
+        g = np.zeros(self.n_multipliers)
+        force = np.zeros(self.n_coordinates)
+        hm = lam if hessian_multipliers is None else hessian_multipliers
+        row = 0
+        for c, pos in zip(self.constraints, self._constraint_positions):
+            n = c.n_equations
+            sl = slice(row, row + n)
+            g[sl] = c.evaluate(q, t)
+            J = c.jacobian(q)
+            np.add.at(force, c.dofs, J.T @ lam[sl])
+            if data is not None:
+                k = c.dofs.size
+                blk = np.zeros((1, k + n, k + n))
+                blk[0, :k, :k] = c.multiplier_hessian(q, hm[sl])
+                blk[0, :k, k:] = J.T
+                blk[0, k:, :k] = J
+                scatter_blocks(blk, pos, data)
+            row += n
+        return g, force
+
+    def constraint_gamma(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """(n_multipliers,) (C_q v)_q v, for consistent initial accelerations."""
+        return np.concatenate([c.gamma(q, v) for c in self.constraints]) if self.constraints else np.zeros(0)
+
+    def kinetic_energy(self, v: np.ndarray) -> float:
+        """1/2 v^T M v over every coordinate [J]."""
+        return 0.5 * float(v @ (self.mass_matrix @ v))
+
+    def measurements(self, ctx: EvaluationContext) -> dict:
+        """Every listed effect's named measurements, keyed '<effect name>/<quantity>'."""
+        out = {}
+        for eff in self.effects:
+            for key, value in eff.measurements(ctx).items():
+                out[f"{eff.name}/{key}"] = value
+        return out

@@ -21,6 +21,7 @@ class EvaluationContext:
         v: (n_global,) velocities, or None in statics.
         t: time [s].
         load_factor: static load factor in [0, 1]; 1.0 in dynamics.
+        extras: the state's named extras (driver command filters, contact history), read-only.
     """
 
     scene: object
@@ -28,6 +29,7 @@ class EvaluationContext:
     v: np.ndarray | None = None
     t: float = 0.0
     load_factor: float = 1.0
+    extras: dict | None = None
 
 
 class Effect:
@@ -47,6 +49,10 @@ class Effect:
         """(m, k) global coordinate blocks this effect's tangent couples, or None (no tangent)."""
         return None
 
-    def tangent_blocks(self, ctx: EvaluationContext) -> np.ndarray:
-        """(m, k, k) blocks of -df/dq matching `coupling`."""
+    def tangent_blocks(self, ctx: EvaluationContext):
+        """(K, D): (m, k, k) blocks of -df/dq and of -df/dv matching `coupling` (either may be None)."""
         raise NotImplementedError
+
+    def measurements(self, ctx: EvaluationContext) -> dict:
+        """Named quantities this effect publishes at a state (floats or arrays)."""
+        return {}

@@ -105,19 +105,28 @@ class Factorization:
     describing the likely cause in the message.
     """
 
-    def __init__(self, matrix: sp.csr_matrix, what: str = "the Newton matrix"):
+    def __init__(self, matrix: sp.csr_matrix, what: str = "the Newton matrix", n_multipliers: int = 0):
         n = matrix.shape[0]
-        diag = matrix.diagonal()
         if not np.all(np.isfinite(matrix.data)):
             raise NonFiniteStateError(f"{what} contains NaN or Inf")
-        absd = np.abs(diag)
+        n_q = n - n_multipliers
+        absd = np.abs(matrix.diagonal()[:n_q])
         zero = np.flatnonzero(absd <= 1e-300)
         if zero.size:
             raise SingularSystemError(
                 f"{what} is singular: unknown {int(zero[0])} has a zero diagonal (nothing acts on it; "
                 f"{zero.size} such unknowns); fix or load it"
             )
-        self.scale = 1.0 / np.sqrt(absd)
+        self.scale = np.ones(n)
+        self.scale[:n_q] = 1.0 / np.sqrt(absd)
+        if n_multipliers:
+            # Multiplier rows (zero diagonal): scale so each scaled constraint row has unit norm.
+            rows = (matrix[n_q:, :n_q] @ sp.diags(self.scale[:n_q])).tocsr()
+            norms = np.sqrt(np.asarray(rows.multiply(rows).sum(axis=1)).ravel())
+            empty = np.flatnonzero(norms <= 1e-300)
+            if empty.size:
+                raise SingularSystemError(f"{what} is singular: constraint equation {int(empty[0])} involves no unknown (conflicting constraints)")
+            self.scale[n_q:] = 1.0 / norms
         scaled = sp.diags(self.scale) @ matrix @ sp.diags(self.scale)
         self.dense = n <= DENSE_LIMIT
         if self.dense:

@@ -90,44 +90,43 @@ class NewtonSettings:
             raise ValueError(f"max_iterations must be >= 1, got {self.max_iterations!r}")
 
 
-def _ctx(scene, q, lam):
-    return EvaluationContext(scene=scene, q=q, v=None, t=0.0, load_factor=lam)
+def _ctx(scene, q, lam, t=0.0, extras=None):
+    return EvaluationContext(scene=scene, q=q, v=None, t=t, load_factor=lam, extras=extras)
 
 
-def _set_prescribed(scene: Scene, q: np.ndarray, lam: float) -> None:
-    ref = scene.reference[scene.prescribed]
-    q[scene.prescribed] = ref + lam * (scene.prescribed_target - ref)
+def _set_prescribed(scene: Scene, q: np.ndarray, lam: float, start: np.ndarray, target: np.ndarray) -> None:
+    q[scene.prescribed] = start + lam * (target - start)
 
 
-def _force_scale(scene: Scene, q: np.ndarray, lam: float, residual: np.ndarray) -> float:
+def _force_scale(scene: Scene, q: np.ndarray, lam: float, residual: np.ndarray, te=(0.0, None)) -> float:
     applied = np.zeros(scene.n_coordinates)
-    ctx = _ctx(scene, q, lam)
+    ctx = _ctx(scene, q, lam, *te)
     for eff in scene.effects:
         eff.add_force(ctx, applied)
     return float(np.linalg.norm(applied[scene.unknowns]) + np.linalg.norm(residual[scene.prescribed]))
 
 
-def _directional_residual(scene, q, lam, dq, step):
+def _directional_residual(scene, q, lam, dq, step, te=(0.0, None)):
     """G(step) = dq . r(q - step dq) over the unknowns; +inf where the trial state fails."""
     trial = q.copy()
     trial[scene.unknowns] -= step * dq
     try:
-        r = scene.evaluate(_ctx(scene, trial, lam), want_tangent=False).residual[scene.unknowns]
+        r = scene.evaluate(_ctx(scene, trial, lam, *te), want_tangent=False).residual[scene.unknowns]
     except PhysicsError:
         return np.inf
     g = float(dq @ r)
     return g if np.isfinite(g) else np.inf
 
 
-def _safeguard_step(scene, q, lam, dq) -> float:
+def _safeguard_step(scene, q, lam, dq, te=(0.0, None)) -> float:
     """The full step, halved (down to 1/16) while the trial state fails to evaluate."""
     step = 1.0
-    while step > 1.0 / 16.0 and not np.isfinite(_directional_residual(scene, q, lam, dq, step)):
+    while step > 1.0 / 16.0 and not np.isfinite(_directional_residual(scene, q, lam, dq, step, te)):
         step *= 0.5
     return step
 
 
-def _line_search(scene, q, lam, dq, r) -> float:
+def _line_search(scene, q, lam, dq, r, te=(0.0, None)) -> float:
     """Step length along -dq by the classical energy line search (Matthies & Strang 1979).
 
     G(s) = dq . r(q - s dq) is the slope of the energy along the step; the full step is kept when
@@ -137,10 +136,10 @@ def _line_search(scene, q, lam, dq, r) -> float:
     """
     g0 = float(dq @ r)
     step = 1.0
-    g1 = _directional_residual(scene, q, lam, dq, step)
+    g1 = _directional_residual(scene, q, lam, dq, step, te)
     while not np.isfinite(g1) and step > 1.0 / 16.0:
         step *= 0.5
-        g1 = _directional_residual(scene, q, lam, dq, step)
+        g1 = _directional_residual(scene, q, lam, dq, step, te)
     if not np.isfinite(g1) or g0 <= 0.0 or abs(g1) <= 0.8 * abs(g0) or g1 <= 0.0 and step < 1.0:
         return step
     if g1 > 0.0:
@@ -149,7 +148,7 @@ def _line_search(scene, q, lam, dq, r) -> float:
     for _ in range(5):
         s_new = hi - ghi * (hi - lo) / (ghi - glo)
         s_new = min(max(s_new, 1.0 / 16.0), hi)
-        g_new = _directional_residual(scene, q, lam, dq, s_new)
+        g_new = _directional_residual(scene, q, lam, dq, s_new, te)
         if not np.isfinite(g_new):
             break
         if abs(g_new) <= 0.5 * abs(g0):
@@ -161,18 +160,18 @@ def _line_search(scene, q, lam, dq, r) -> float:
     return max(min(s_new, 1.0), 1.0 / 16.0)
 
 
-def _newton(scene: Scene, q: np.ndarray, lam: float, s: NewtonSettings):
+def _newton(scene: Scene, q: np.ndarray, lam: float, s: NewtonSettings, te=(0.0, None)):
     """Newton iterations at a fixed load factor. Returns (q, iterations, history, evaluation) or raises."""
     u = scene.unknowns
     history: list[float] = []
-    ev = scene.evaluate(_ctx(scene, q, lam), want_tangent=True)
+    ev = scene.evaluate(_ctx(scene, q, lam, *te), want_tangent=True)
     for it in range(s.max_iterations + 1):
         r = ev.residual[u]
         rnorm = float(np.linalg.norm(r))
         history.append(rnorm)
         if not np.isfinite(rnorm):
             raise NonFiniteStateError("non-finite residual")
-        tol = s.rtol * _force_scale(scene, q, lam, ev.residual) + s.atol
+        tol = s.rtol * _force_scale(scene, q, lam, ev.residual, te) + s.atol
         if rnorm <= tol:
             return q, it, history, ev
         if it == s.max_iterations:
@@ -180,14 +179,14 @@ def _newton(scene: Scene, q: np.ndarray, lam: float, s: NewtonSettings):
         fact = Factorization(scene.pattern.matrix(ev.tangent), "the static tangent stiffness")
         dq = fact.solve(r)
         if s.line_search == "energy":
-            step = _line_search(scene, q, lam, dq, r)
+            step = _line_search(scene, q, lam, dq, r, te)
         elif s.line_search == "safeguard":
-            step = _safeguard_step(scene, q, lam, dq)
+            step = _safeguard_step(scene, q, lam, dq, te)
         else:
             step = 1.0
         q = q.copy()
         q[u] -= step * dq
-        ev = scene.evaluate(_ctx(scene, q, lam), want_tangent=True)
+        ev = scene.evaluate(_ctx(scene, q, lam, *te), want_tangent=True)
         if np.max(np.abs(step * dq)) <= 1e-13 * (1.0 + np.max(np.abs(q[u]))):
             history.append(float(np.linalg.norm(ev.residual[u])))
             return q, it + 1, history, ev
@@ -199,7 +198,7 @@ def _newton(scene: Scene, q: np.ndarray, lam: float, s: NewtonSettings):
     )
 
 
-def solve_static(scene: Scene, load_steps: int = 10, settings: NewtonSettings | None = None, q_start: np.ndarray | None = None, load_factors=None) -> StaticSolution:
+def solve_static(scene: Scene, load_steps: int = 10, settings: NewtonSettings | None = None, q_start: np.ndarray | None = None, load_factors=None, time: float = 0.0, extras: dict | None = None) -> StaticSolution:
     """Solve the static equilibrium of `scene` from load factor 0 to 1.
 
     Args:
@@ -208,6 +207,9 @@ def solve_static(scene: Scene, load_steps: int = 10, settings: NewtonSettings | 
         settings: NewtonSettings.
         q_start: initial coordinates (default: the reference).
         load_factors: increasing levels in (0, 1] at which states are returned.
+        time, extras: the time [s] and state extras at which driven coordinates and load time
+            functions are evaluated (the fin's formation solves at a ray pose).
+    Prescribed coordinates move linearly from their values in q_start to their targets.
     Returns:
         StaticSolution with one StaticState per requested load level.
     Raises:
@@ -226,6 +228,11 @@ def solve_static(scene: Scene, load_steps: int = 10, settings: NewtonSettings | 
     q = scene.reference.copy() if q_start is None else np.array(q_start, dtype=float)
     if q.shape != (scene.n_coordinates,) or not np.all(np.isfinite(q)):
         raise ValueError(f"q_start must be a finite array of shape ({scene.n_coordinates},)")
+    if scene.n_multipliers:
+        raise PhysicsError("static solves of scenes with free reference nodes (multiplier constraints) are not supported; integrate the dynamics to rest instead")
+    te = (float(time), extras)
+    start_values = q[scene.prescribed].copy()
+    targets = scene.static_targets(*te)
     solution = StaticSolution(scene)
     lam = 0.0
     dlam = float(levels[0])
@@ -235,9 +242,9 @@ def solve_static(scene: Scene, load_steps: int = 10, settings: NewtonSettings | 
             cuts = 0
             while True:
                 q_try = q.copy()
-                _set_prescribed(scene, q_try, trial_lam)
+                _set_prescribed(scene, q_try, trial_lam, start_values, targets)
                 try:
-                    q_new, its, history, ev = _newton(scene, q_try, trial_lam, s)
+                    q_new, its, history, ev = _newton(scene, q_try, trial_lam, s, te)
                     break
                 except SingularSystemError:
                     raise
