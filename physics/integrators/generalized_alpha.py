@@ -1,0 +1,291 @@
+"""Generalised-alpha time integration (Chung & Hulbert 1993) with holonomic constraints in the
+Arnold-Bruls form (Multibody Syst. Dyn. 18 (2007) 185) and prescribed coordinates.
+
+System: M qdd + C_q^T lambda + Q_int(q) - f(q, v, t) = 0,  C(q, t) = 0, over the unknowns; the
+prescribed coordinates take q, v, qdd from the scene's drivers. The step takes a State and returns
+a new State: there is no hidden state, so reset, snapshots and determinism are trivial.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from physics.effects.base import EvaluationContext
+from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError, SingularSystemError
+from physics.solvers.sparse import Factorization
+
+
+@dataclass(frozen=True)
+class State:
+    """A dynamic state: plain arrays.
+
+    Attributes:
+        t: time [s].
+        q, v: (n_global,) coordinates and velocities.
+        a: (n_global,) algorithmic (pseudo-) acceleration of generalised-alpha.
+        qdd: (n_global,) acceleration.
+        lam: (n_multipliers,) Lagrange multipliers.
+        h: the step size the adaptive stepper will try next [s].
+        extras: named extras carried with the state (driver command filters, contact history,
+            accumulators); treated as immutable: a step returns a new dict.
+    """
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    qdd: np.ndarray
+    lam: np.ndarray
+    h: float
+    extras: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class IntegratorSettings:
+    """Accuracy and robustness knobs of generalised-alpha.
+
+    Attributes:
+        rho_inf: spectral radius at infinite frequency in [0, 1] (1: no numerical dissipation).
+        newton: "full" (exact tangent every iteration) or "modified" (reuse a factorisation
+            across iterations and steps of equal size; refactorise when convergence slows).
+        rtol, atol: |r| <= rtol * (sum of the norms of the force terms) + atol [N].
+        constraint_tol: |C| <= constraint_tol (constraint units: m, or 1 for rigidity).
+        max_iterations: Newton iterations per attempt.
+        h_min, h_max: step-size bounds of the adaptive stepper [s].
+        grow_after: successful steps at one size before it doubles (up to h_max).
+    """
+
+    rho_inf: float = 0.8
+    newton: str = "full"
+    rtol: float = 1e-8
+    atol: float = 1e-10
+    constraint_tol: float = 1e-10
+    max_iterations: int = 15
+    h_min: float = 1e-7
+    h_max: float = 1e-2
+    grow_after: int = 4
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.rho_inf <= 1.0):
+            raise ValueError(f"rho_inf must lie in [0, 1], got {self.rho_inf!r}")
+        if self.newton not in ("full", "modified"):
+            raise ValueError(f"newton must be 'full' or 'modified', got {self.newton!r}")
+        if not (0.0 < self.h_min <= self.h_max):
+            raise ValueError(f"need 0 < h_min <= h_max, got h_min={self.h_min!r}, h_max={self.h_max!r}")
+        if self.max_iterations < 1 or self.grow_after < 1:
+            raise ValueError("max_iterations and grow_after must be >= 1")
+
+    @property
+    def coefficients(self) -> tuple[float, float, float, float]:
+        """(alpha_m, alpha_f, gamma, beta) of Chung & Hulbert for rho_inf."""
+        r = self.rho_inf
+        am = (2.0 * r - 1.0) / (r + 1.0)
+        af = r / (r + 1.0)
+        gamma = 0.5 + af - am
+        beta = 0.25 * (gamma + 0.5) ** 2
+        return am, af, gamma, beta
+
+
+@dataclass
+class StepStatistics:
+    """Cumulative counters of an integrator (for benchmarks; no physics depends on them)."""
+
+    steps: int = 0
+    rejected: int = 0
+    iterations: int = 0
+    factorizations: int = 0
+    assembly_seconds: float = 0.0
+    factorization_seconds: float = 0.0
+    solve_seconds: float = 0.0
+
+
+class GeneralizedAlpha:
+    """The integrator of a scene.
+
+    Args:
+        scene: the Scene.
+        settings: IntegratorSettings.
+    """
+
+    def __init__(self, scene, settings: IntegratorSettings | None = None):
+        self.scene = scene
+        self.settings = settings or IntegratorSettings()
+        self.stats = StepStatistics()
+        self._factor = None  # modified Newton: (h, Factorization)
+
+    # ---- initial state ----------------------------------------------------------------------
+    def initial_state(self, q=None, v=None, t: float = 0.0, extras: dict | None = None, h: float | None = None) -> State:
+        """A state at rest (or at q, v) with consistent accelerations and multipliers.
+
+        Solves [M C_q^T; C_q 0] [qdd; lambda] = [f - Q_int; -(C_q v)_q v] over the unknowns, with the
+        prescribed coordinates' motion from the drivers at t.
+        """
+        sc = self.scene
+        extras = dict(extras or {})
+        q = sc.reference.copy() if q is None else np.array(q, dtype=float)
+        v = np.zeros(sc.n_coordinates) if v is None else np.array(v, dtype=float)
+        if q.shape != (sc.n_coordinates,) or v.shape != (sc.n_coordinates,):
+            raise ValueError(f"q and v must have shape ({sc.n_coordinates},)")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise ValueError("initial q and v must be finite")
+        qp, vp, ap = sc.prescribed_motion(t, extras)
+        q[sc.prescribed], v[sc.prescribed] = qp, vp
+        qdd = np.zeros(sc.n_coordinates)
+        qdd[sc.prescribed] = ap
+        ev = sc.evaluate(EvaluationContext(sc, q, v, t, 1.0, extras), want_tangent=False)
+        data = sc.mass_data.copy()
+        lam0 = np.zeros(sc.n_multipliers)
+        sc.constraint_terms(q, lam0, t, data)
+        u = sc.unknowns
+        rhs_q = -(ev.residual + sc.mass_matrix @ qdd)[u]
+        rhs_c = -sc.constraint_gamma(q, v)
+        if sc.n_multipliers:
+            # The prescribed accelerations enter the constraints' acceleration level too.
+            rhs_c = rhs_c - self._constraint_jacobian_times(q, qdd, t)
+        fact = Factorization(sc.pattern.matrix(data), "the mass matrix (consistent initial accelerations)", sc.n_multipliers)
+        sol = fact.solve(np.concatenate([rhs_q, rhs_c]))
+        qdd[u] = sol[: u.size]
+        lam = sol[u.size :]
+        h0 = self.settings.h_max if h is None else float(h)
+        return State(t=float(t), q=q, v=v, a=qdd.copy(), qdd=qdd, lam=lam, h=h0, extras=extras)
+
+    def _constraint_jacobian_times(self, q, x, t) -> np.ndarray:
+        out = []
+        for c in self.scene.constraints:
+            out.append(c.jacobian(q) @ x[c.dofs])
+        return np.concatenate(out) if out else np.zeros(0)
+
+    # ---- one step ---------------------------------------------------------------------------
+    def step(self, state: State, h: float) -> State:
+        """One generalised-alpha step of size h from `state`; raises ConvergenceError on failure."""
+        sc, s = self.scene, self.settings
+        am, af, gamma, beta = s.coefficients
+        h = float(h)
+        t1 = state.t + h
+        u = sc.unknowns
+        extras = state.extras
+        # --- predict: keep the previous acceleration as the guess for qdd_{n+1} ---
+        a_tilde = (af * state.qdd - am * state.a) / (1.0 - am)
+        c_qdd = (1.0 - af) / (1.0 - am)  # a_{n+1} = a_tilde + c_qdd qdd_{n+1}
+        q_base = state.q + h * state.v + h * h * (0.5 - beta) * state.a + h * h * beta * a_tilde
+        v_base = state.v + h * (1.0 - gamma) * state.a + h * gamma * a_tilde
+        qdd = state.qdd.copy()
+        qp, vp, ap = sc.prescribed_motion(t1, extras)
+        qdd[sc.prescribed] = ap
+        q = q_base + h * h * beta * c_qdd * qdd
+        v = v_base + h * gamma * c_qdd * qdd
+        q[sc.prescribed], v[sc.prescribed] = qp, vp
+        lam_s = beta * h * h * state.lam  # scaled multipliers (Arnold-Bruls)
+        beta_p = (1.0 - am) / (h * h * beta * (1.0 - af))
+        gamma_p = gamma / (h * beta)
+        scale_rows = beta * h * h
+        history: list[float] = []
+        # --- Newton on the unknowns and the scaled multipliers ---
+        for it in range(s.max_iterations + 1):
+            reuse = s.newton == "modified" and self._factor is not None and self._factor[0] == h
+            t0 = _time.perf_counter()
+            ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
+            ev = sc.evaluate(ctx, want_tangent=not reuse)
+            inertia = sc.mass_matrix @ qdd
+            lam = lam_s / scale_rows
+            data = None if reuse else self._iteration_matrix(ev, h, gamma, beta, am, af)
+            g, cforce = sc.constraint_terms(q, lam, t1, data, hessian_multipliers=lam_s)
+            self.stats.assembly_seconds += _time.perf_counter() - t0
+            r = (inertia + ev.residual + cforce)[u]
+            rnorm = float(np.linalg.norm(r))
+            gnorm = float(np.max(np.abs(g))) if g.size else 0.0
+            history.append(rnorm)
+            if not (np.isfinite(rnorm) and np.isfinite(gnorm)):
+                raise NonFiniteStateError(f"non-finite residual at t = {t1:.6g} s")
+            scale = float(np.linalg.norm(inertia[u]) + np.linalg.norm(ev.residual[u]) + np.linalg.norm(cforce[u]))
+            if rnorm <= s.rtol * scale + s.atol and gnorm <= s.constraint_tol and it > 0:
+                break
+            if it == s.max_iterations:
+                self._factor = None
+                raise ConvergenceError(
+                    f"generalised-alpha Newton did not converge in {s.max_iterations} iterations",
+                    time=t1,
+                    step_size=h,
+                    iterations=it,
+                    residual_history=history,
+                )
+            if not reuse:
+                t0 = _time.perf_counter()
+                fact = Factorization(sc.pattern.matrix(data), "the generalised-alpha iteration matrix", sc.n_multipliers)
+                self.stats.factorization_seconds += _time.perf_counter() - t0
+                self.stats.factorizations += 1
+                if s.newton == "modified":
+                    self._factor = (h, fact)
+            else:
+                fact = self._factor[1]
+            t0 = _time.perf_counter()
+            dx = fact.solve(np.concatenate([scale_rows * r, g]))
+            self.stats.solve_seconds += _time.perf_counter() - t0
+            dq = dx[: u.size]
+            q[u] -= dq
+            v[u] -= gamma_p * dq
+            qdd[u] -= beta_p * dq
+            lam_s = lam_s - dx[u.size :]
+            if reuse and len(history) >= 2 and rnorm > 0.5 * history[-2]:
+                self._factor = None  # convergence slowed: refactorise at the next iteration
+        self.stats.iterations += it
+        self.stats.steps += 1
+        a1 = a_tilde + c_qdd * qdd
+        return State(t=t1, q=q, v=v, a=a1, qdd=qdd, lam=lam_s / scale_rows, h=state.h, extras=extras)
+
+    def _iteration_matrix(self, ev, h, gamma, beta, am, af) -> np.ndarray:
+        """beta h^2 (beta' M + gamma' D + K) = (1-am)/(1-af) M + gamma h D + beta h^2 K."""
+        sc = self.scene
+        data = (1.0 - am) / (1.0 - af) * sc.mass_data + beta * h * h * ev.stiffness
+        if ev.damping is not None:
+            data += gamma * h * ev.damping
+        return data
+
+    # ---- adaptive stepping ------------------------------------------------------------------
+    def advance(self, state: State, t_end: float, on_step=None) -> State:
+        """Integrate from state.t to t_end with adaptive steps.
+
+        A failed step (no convergence, a folded element, NaN) is halved and retried; after
+        `grow_after` successes the step doubles again, up to h_max. The last step is shortened to
+        land on t_end. Raises ConvergenceError with the time, step size and residual history when
+        a step below h_min fails.
+
+        Args:
+            on_step: optional callback(state) after every accepted step (measurements, recording).
+        """
+        s = self.settings
+        h = min(max(state.h, s.h_min), s.h_max)
+        successes = 0
+        while state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
+            h_try = min(h, t_end - state.t)
+            try:
+                new = self.step(state, h_try)
+            except SingularSystemError:
+                raise
+            except PhysicsError as exc:
+                self.stats.rejected += 1
+                self._factor = None
+                h = 0.5 * h_try
+                successes = 0
+                if h < s.h_min:
+                    hist = exc.residual_history if isinstance(exc, ConvergenceError) else []
+                    raise ConvergenceError(
+                        f"time step fell below h_min = {s.h_min:.3g} s ({exc.__class__.__name__}: {exc})",
+                        time=state.t + h_try,
+                        step_size=h_try,
+                        iterations=getattr(exc, "iterations", 0),
+                        residual_history=hist,
+                    ) from exc
+                continue
+            state = replace(new, h=h)
+            if on_step is not None:
+                on_step(state)
+            if h_try == h:
+                successes += 1
+                if successes >= s.grow_after and h < s.h_max:
+                    h = min(2.0 * h, s.h_max)
+                    successes = 0
+        return state
