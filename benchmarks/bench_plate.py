@@ -38,6 +38,7 @@ import argparse
 import json
 import os
 import platform
+import re
 import statistics
 import subprocess
 import sys
@@ -103,7 +104,7 @@ QUICK = Settings(
     divisions=(2, 10, 23, 33),
     newton_divisions=33,
     quadrature_divisions=23,
-    linear_sizes=(100, 200, 300, 500, 1000),
+    linear_sizes=(100, 200, 300, 400, 500, 1000),
     repeats=3,
     min_sample=0.01,
     cold_runs=1,
@@ -440,19 +441,27 @@ def machine_info() -> dict:
 # ============================================================================================
 
 
+_NUMBER = re.compile(r"^[<>= ]*[-+]?\.?\d")
+
+
 @dataclass
 class Table:
+    """A titled table of string cells; numeric columns (every cell starts with a number) align right."""
+
     title: str
     headers: list[str]
     rows: list[list[str]] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
-    left: int = 1  # the first `left` columns are text (left-aligned); the rest are right-aligned
+
+    def _right(self) -> list[bool]:
+        return [bool(self.rows) and all(_NUMBER.match(r[i]) for r in self.rows) for i in range(len(self.headers))]
 
     def text(self) -> str:
-        widths = [max(len(h), *(len(r[i]) for r in self.rows)) if self.rows else len(h) for i, h in enumerate(self.headers)]
+        widths = [max([len(h)] + [len(r[i]) for r in self.rows]) for i, h in enumerate(self.headers)]
+        right = self._right()
 
         def line(cells):
-            return "  ".join(c.ljust(w) if i < self.left else c.rjust(w) for i, (c, w) in enumerate(zip(cells, widths))).rstrip()
+            return "  ".join(c.rjust(w) if r else c.ljust(w) for c, w, r in zip(cells, widths, right)).rstrip()
 
         out = [self.title, line(self.headers), "  ".join("-" * w for w in widths)]
         out += [line(r) for r in self.rows]
@@ -461,7 +470,7 @@ class Table:
 
     def markdown(self) -> str:
         out = [f"**{self.title}**", "", "| " + " | ".join(self.headers) + " |"]
-        out.append("|" + "|".join(":---" if i < self.left else "---:" for i in range(len(self.headers))) + "|")
+        out.append("|" + "|".join("---:" if r else ":---" for r in self._right()) + "|")
         out += ["| " + " | ".join(r) + " |" for r in self.rows]
         if self.notes:
             out.append("")
