@@ -233,10 +233,47 @@ def run_bench(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# fufgym experiment
+# --------------------------------------------------------------------------------------------
+
+
+def configure_experiment(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("name", nargs="?", help="experiment name (omit with --list)")
+    parser.add_argument("--out", default="results", help="results folder (default: ./results); files go to OUT/NAME/")
+    parser.add_argument("--list", action="store_true", help="list the experiments")
+
+
+def run_experiment(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from fufgym.experiments import EXPERIMENTS, run_experiment as run
+
+    if args.list or not args.name:
+        for name, (description, _) in EXPERIMENTS.items():
+            print(f"{name:24s} {description}")
+        return EXIT_OK if args.list else EXIT_USAGE
+    if args.name not in EXPERIMENTS:
+        print(f"fufgym experiment: unknown experiment {args.name!r}; known: {', '.join(EXPERIMENTS)}", file=sys.stderr)
+        return EXIT_USAGE
+    paths = run(args.name, Path(args.out))
+    print(f"{args.name}: wrote")
+    for p in paths:
+        print(f"  {p}")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
 # The one place where subcommands are registered.
 # --------------------------------------------------------------------------------------------
 
 SUBCOMMANDS: tuple[Subcommand, ...] = (
+    Subcommand(
+        name="experiment",
+        help="reproduce one of the paper's studies (CSV and PNG files)",
+        description="Run a study of the paper (or a validation experiment) and write CSV data and PNG plots to OUT/NAME/.",
+        configure=configure_experiment,
+        run=run_experiment,
+    ),
     Subcommand(
         name="validate",
         help="run the physics validation cases against their references",

@@ -1,0 +1,295 @@
+"""The flexible undulatory fin (PHYSICS.md section 6): an annular-sector rubber plate mounted on
+N rigid fin-rays (driven gradient-deficient reference nodes) on a base line along X.
+
+Defaults are the paper-like scene of DESIGN.md (assumed values: the paper's Table 1 was not
+available). Every value is a FinSpec field.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import quad
+
+from physics.bodies.plate import Plate
+from physics.bodies.reference_node import ReferenceNode
+from physics.effects.base import EvaluationContext
+from physics.effects.loads import Gravity
+from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff
+from physics.mesh import annular_sector_mesh
+from physics.rays import RayCommands, RayKinematics
+from physics.scene import Scene
+from physics.solvers.static import NewtonSettings, solve_static
+from physics.ties import Tie
+
+
+@dataclass(frozen=True)
+class FinSpec:
+    """Geometry, material, mesh, mounting and nominal gait of the fin (SI units, angles in degrees).
+
+    The sector angle follows from the design wave (design_amplitude, waves) unless given:
+    L_out = Int_0^L0 sqrt(1 + (w theta_max 2 pi / lambda cos(2 pi x / lambda))^2) dx,
+    Phi = (L_out - L0) / w, r_in = L0 / Phi.
+    """
+
+    n_rays: int = 5
+    base_length: float = 0.4
+    width: float = 0.1
+    design_amplitude: float = 30.0
+    waves: float = 1.0
+    sector_angle: float | None = None
+    thickness: float = 0.002
+    material: str = "neo-hookean"
+    shear_modulus: float = 5e5
+    youngs_modulus: float = 1.5e6
+    poisson_ratio: float = 0.45
+    mooney_c1: float = 2.0e5
+    mooney_c2: float = 0.5e5
+    density: float = 1200.0
+    chuck_length: float = 0.06
+    base_height: float = 0.045
+    n_radial: int = 5
+    n_per_bay: int = 4
+    quadrature: str = "gauss6"
+    gravity: float = 9.81
+    amplitude: float = 30.0
+    frequency: float = 0.25
+    phase_lag: float = 90.0
+    offset: float = 0.0
+    ramp_periods: float = 1.0
+    marker_positions: tuple = (("M", 1.5),)  # name, position along the base in ray spacings (outer edge)
+
+    def __post_init__(self) -> None:
+        for name in ("base_length", "width", "thickness", "density", "chuck_length", "base_height", "design_amplitude", "waves"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be a finite positive number, got {value!r}")
+        if self.n_rays < 2:
+            raise ValueError(f"n_rays must be >= 2, got {self.n_rays!r}")
+        if not 0 < self.chuck_length < self.width:
+            raise ValueError(f"chuck_length must lie in (0, width = {self.width}), got {self.chuck_length!r}")
+        if self.material not in ("neo-hookean", "mooney-rivlin", "svk"):
+            raise ValueError(f"material must be 'neo-hookean', 'mooney-rivlin' or 'svk', got {self.material!r}")
+        if self.n_radial < 1 or self.n_per_bay < 1:
+            raise ValueError("n_radial and n_per_bay must be >= 1")
+
+    @property
+    def angle(self) -> float:
+        """Sector angle Phi [rad]."""
+        if self.sector_angle is not None:
+            return np.deg2rad(self.sector_angle)
+        lam = self.base_length / self.waves
+        k = self.width * np.deg2rad(self.design_amplitude) * 2 * np.pi / lam
+        L_out, _ = quad(lambda x: np.sqrt(1 + (k * np.cos(2 * np.pi * x / lam)) ** 2), 0.0, self.base_length, limit=200)
+        return (L_out - self.base_length) / self.width
+
+    @property
+    def inner_radius(self) -> float:
+        return self.base_length / self.angle
+
+    def material_law(self):
+        if self.material == "neo-hookean":
+            return NeoHookean(self.shear_modulus)
+        if self.material == "mooney-rivlin":
+            return MooneyRivlin(self.mooney_c1, self.mooney_c2)
+        return SaintVenantKirchhoff(self.youngs_modulus, self.poisson_ratio)
+
+    def nominal_commands(self) -> RayCommands:
+        return RayCommands.traveling_wave(self.n_rays, np.deg2rad(self.amplitude), self.frequency, np.deg2rad(self.phase_lag), np.deg2rad(self.offset))
+
+
+def _ray_pose(x_i: float, height: float, theta: float, dtheta: float, ddtheta: float):
+    """(e, e_dot, e_ddot) of a gradient-deficient ray node [r, r1 = d(theta), r2 = e_X]."""
+    c, s = np.cos(theta), np.sin(theta)
+    e = np.array([x_i, 0.0, height, 0.0, c, s, 1.0, 0.0, 0.0])
+    ed = np.zeros(9)
+    ed[4:6] = dtheta * np.array([-s, c])
+    edd = np.zeros(9)
+    edd[4:6] = ddtheta * np.array([-s, c]) - dtheta**2 * np.array([c, s])
+    return e, ed, edd
+
+
+class Fin:
+    """The fin scene: plate, rays, ties, gravity, ray kinematics, markers and measurements.
+
+    Args:
+        spec: FinSpec.
+        extra_effects: further effects (damping, contact) appended to the scene's list; an item
+            may also be a callable fin -> Effect, for effects that need the fin's plate or rays.
+    The ray nodes read their angles from the state's extras: key "rays" (the RayKinematics filter)
+    or, for static poses, key "ray_angles" ((N,) [rad], rates zero).
+    """
+
+    def __init__(self, spec: FinSpec | None = None, extra_effects=()):
+        self.spec = spec = spec or FinSpec()
+        N = spec.n_rays
+        self.phi = spec.angle
+        r_in = spec.inner_radius
+        self.mesh = annular_sector_mesh(r_in, r_in + spec.width, self.phi, spec.n_radial, (N - 1) * spec.n_per_bay)
+        self.plate = Plate(self.mesh, spec.material_law(), spec.thickness, spec.density, spec.quadrature, name="fin")
+        self.kinematics = RayKinematics(N, spec.nominal_commands(), ramp_time=spec.ramp_periods / max(spec.frequency, 1e-9))
+        self.ray_x = np.linspace(0.0, spec.base_length, N)
+        self.rays = []
+        ties = []
+        radius = np.linalg.norm(self.mesh.nodes, axis=1)
+        for i in range(N):
+            node = ReferenceNode("gradient-deficient", mass=0.0, position=(self.ray_x[i], 0.0, spec.base_height), pose=self._pose_function(i), name=f"ray{i + 1}")
+            self.rays.append(node)
+            line = self.mesh.node_set(f"radial_line_{i * spec.n_per_bay}")
+            chuck = line[radius[line] <= r_in + spec.chuck_length + 1e-9 * spec.width]
+            ang = i * self.phi / (N - 1)
+            u = np.zeros((chuck.size, 3))
+            u[:, 0] = radius[chuck] - r_in
+            sx = np.tile([np.cos(ang), -np.sin(ang), 0.0], (chuck.size, 1))
+            sy = np.tile([np.sin(ang), np.cos(ang), 0.0], (chuck.size, 1))
+            ties.append(Tie(self.plate, chuck, node, "clamped", body_points=u, slope_x=sx, slope_y=sy))
+        self.ties = ties
+        self.gravity = Gravity([self.plate], (0.0, 0.0, -spec.gravity))
+        effects = ([self.gravity] if spec.gravity > 0 else []) + [e(self) if callable(e) else e for e in extra_effects]
+        self.scene = Scene([self.plate] + self.rays, effects, ties=ties)
+        self.markers = {}
+        outer = self.mesh.node_set("outer_arc")
+        outer_angle = np.arctan2(self.mesh.nodes[outer, 1], self.mesh.nodes[outer, 0])
+        for name, pos in spec.marker_positions:
+            target = pos * self.phi / (N - 1)
+            k = int(np.argmin(np.abs(outer_angle - target)))
+            if abs(outer_angle[k] - target) > 1e-9:
+                raise ValueError(f"marker {name!r} at {pos} ray spacings has no outer-edge node (n_per_bay = {spec.n_per_bay})")
+            self.markers[name] = int(outer[k])
+        self._design_forms: dict[float, np.ndarray] = {}  # formed fin at the design pose, per gait phase
+        # Reaction bookkeeping: prescribed positions of each ray's tied coordinates.
+        order = {int(g): k for k, g in enumerate(self.scene.prescribed)}
+        off = self.scene.offset(self.plate)
+        self._tie_rows = [np.array([order[int(off + c)] for c in t.local_plate_coordinates.ravel()]) for t in ties]
+
+    def _pose_function(self, i: int):
+        spec = self.spec
+
+        def pose(t, extras):
+            if "ray_angles" in extras:
+                return _ray_pose(self.ray_x[i], spec.base_height, float(extras["ray_angles"][i]), 0.0, 0.0)
+            th, dth, ddth, _ = self.kinematics.angles(extras["rays"], t)
+            return _ray_pose(self.ray_x[i], spec.base_height, th[i], dth[i], ddth[i])
+
+        return pose
+
+    # ---- formation --------------------------------------------------------------------------
+    def wave_angles(self, amplitude_deg: float, psi: float = 0.0) -> np.ndarray:
+        """(N,) ray angles [rad] of the nominal wave at gait phase psi with amplitude A [deg]."""
+        cmd = self.spec.nominal_commands()
+        return np.deg2rad(amplitude_deg) * np.sin(psi + cmd.phase) + cmd.offset
+
+    def ruled_surface_guess(self, angles: np.ndarray) -> np.ndarray:
+        """Plate coordinates of the ruled surface P(x, s) = (x, s cos theta(x), H + s sin theta(x)).
+
+        The sector's polar point (rho, alpha) maps to x = r_in alpha, s = rho - r_in; theta(x)
+        interpolates the ray angles with the design wave's shape (a sine through the ray angles
+        fitted per bay), so the guess is exact at the rays and buckled between them.
+        """
+        spec = self.spec
+        r_in = spec.inner_radius
+        xs = self.ray_x
+
+        def theta(x):
+            return np.interp(x, xs, angles) + self._bay_bulge(x)
+
+        def P(X, Y):
+            rho = np.hypot(X, Y)
+            x = r_in * np.arctan2(Y, X)
+            s = rho - r_in
+            th = theta(x)
+            return np.stack([x, s * np.cos(th), spec.base_height + s * np.sin(th)], axis=-1)
+
+        nodes = self.mesh.nodes
+        eps = 1e-7
+        r = P(nodes[:, 0], nodes[:, 1])
+        rx = (P(nodes[:, 0] + eps, nodes[:, 1]) - P(nodes[:, 0] - eps, nodes[:, 1])) / (2 * eps)
+        ry = (P(nodes[:, 0], nodes[:, 1] + eps) - P(nodes[:, 0], nodes[:, 1] - eps)) / (2 * eps)
+        return np.stack([r, rx, ry], axis=1).ravel()
+
+    def _bay_bulge(self, x):
+        """Between rays, the design wave's deviation from the chord: an imperfection that buckles
+        the excess outer-edge length out of plane (the flat state is a bifurcation point)."""
+        spec = self.spec
+        lam = spec.base_length / spec.waves
+        design = np.deg2rad(spec.design_amplitude) * np.sin(-2 * np.pi * np.asarray(x) / lam)
+        chord = np.interp(x, self.ray_x, np.deg2rad(spec.design_amplitude) * np.sin(-2 * np.pi * self.ray_x / lam))
+        return design - chord
+
+    def form(self, amplitude_deg: float | None = None, psi: float = 0.0, load_steps: int = 4, settings: NewtonSettings | None = None) -> np.ndarray:
+        """The formed fin: static equilibrium of the sector mounted on the rays at a wave pose.
+
+        Robust for amplitudes 0..45 deg: the design-amplitude pose is solved from the ruled-surface
+        guess, then the ray angles are continued to the requested pose (the static solver cuts the
+        continuation steps as needed). Returns (n_global,) coordinates of the scene.
+        """
+        spec = self.spec
+        A = spec.amplitude if amplitude_deg is None else float(amplitude_deg)
+        # The energy line search: from the ruled-surface guess the full Newton steps overshoot the
+        # buckled wave (measured: diverges without it, 67 iterations with it at 30 deg).
+        settings = settings or NewtonSettings(rtol=1e-8, max_iterations=60, line_search="energy")
+        design_angles = self.wave_angles(spec.design_amplitude, psi)
+        key = float(psi)
+        if key not in self._design_forms:
+            q = self.scene.reference.copy()
+            q[self.scene.body_slice(self.plate)] = self.ruled_surface_guess(design_angles)
+            extras = {"ray_angles": design_angles}
+            q[self.scene.prescribed] = self.scene.static_targets(0.0, extras)
+            sol = solve_static(self.scene, load_steps=1, settings=settings, q_start=q, extras=extras)
+            self._design_forms[key] = sol.final.q
+        q = self._design_forms[key].copy()
+        target = self.wave_angles(A, psi)
+        if not np.allclose(target, design_angles):
+            sol = solve_static(self.scene, load_steps=load_steps, settings=settings, q_start=q, extras={"ray_angles": target})
+            q = sol.final.q
+        return q
+
+    # ---- measurements -----------------------------------------------------------------------
+    def initial_extras(self, t: float = 0.0) -> dict:
+        return {"rays": self.kinematics.initial_extras(t)}
+
+    def ray_reactions(self, q, v, qdd, t, extras) -> np.ndarray:
+        """(N, 9) generalised forces the plate exerts back on each ray's coordinates (T^T R) [N, N m]."""
+        sc = self.scene
+        ev = sc.evaluate(EvaluationContext(sc, q, v, t, 1.0, extras), want_tangent=False)
+        residual = (ev.residual + sc.mass_matrix @ qdd)[sc.prescribed]
+        out = np.zeros((len(self.ties), 9))
+        for k, (tie, rows) in enumerate(zip(self.ties, self._tie_rows)):
+            R = residual[rows].reshape(tie.nodes.size, -1)
+            out[k] = np.einsum("nij,ni->j", tie.T, R)
+        return out, ev
+
+    def measure(self, state) -> dict:
+        """Named measurements at a dynamic state (see PHYSICS.md section 6)."""
+        sc = self.scene
+        reactions, ev = self.ray_reactions(state.q, state.v, state.qdd, state.t, state.extras)
+        if "ray_angles" in state.extras:
+            theta = np.asarray(state.extras["ray_angles"], float)
+            dtheta = np.zeros_like(theta)
+        else:
+            theta, dtheta, _, psi = self.kinematics.angles(state.extras["rays"], state.t)
+        ddir = np.stack([np.zeros_like(theta), -np.sin(theta), np.cos(theta)], axis=1)
+        torque = np.einsum("ij,ij->i", reactions[:, 3:6], ddir)
+        ctx = EvaluationContext(sc, state.q, state.v, state.t, 1.0, state.extras)
+        qp = state.q[sc.body_slice(self.plate)]
+        out = {
+            "ray_angle": theta,
+            "ray_rate": dtheta,
+            "ray_torque": torque,
+            "ray_power": torque * dtheta,
+            "base_force": reactions[:, 0:3].sum(axis=0),
+            "kinetic_energy": sc.kinetic_energy(state.v),
+            "strain_energy": ev.strain_energy,
+            "gravity_energy": self.gravity.potential_energy(ctx) if self.spec.gravity > 0 else 0.0,
+        }
+        for name, node in self.markers.items():
+            out[f"marker/{name}"] = qp[9 * node : 9 * node + 3].copy()
+        out.update(sc.measurements(ctx))
+        return out
+
+    def outer_edge(self, q) -> np.ndarray:
+        """(n, 3) outer-edge node positions ordered along the base [m]."""
+        nodes = self.mesh.node_set("outer_arc")
+        ang = np.arctan2(self.mesh.nodes[nodes, 1], self.mesh.nodes[nodes, 0])
+        return self.plate.positions(q[self.scene.body_slice(self.plate)], nodes[np.argsort(ang)])
