@@ -63,6 +63,7 @@ DENSITY = 1200.0  # [kg/m^3]
 PERTURBATION = 1e-3  # amplitude of the displacement field of the deformed state [m]
 TIP_LOAD = 2e-3  # total -Z force on the free edge in the solve_static timing [N]
 DEFAULT_RULE = "radon7"
+NOISE_CORES = 0.1  # other processes' average CPU use above which a stage is flagged as noisy [cores]
 COMPARED_RULES = ("gauss3", "gauss6", "radon7", "duffy16")
 
 
@@ -426,7 +427,6 @@ def machine_info() -> dict:
         cpu=_cpu_model(),
         cores=os.cpu_count(),
         usable_cores=usable,
-        load=os.getloadavg() if hasattr(os, "getloadavg") else None,
         system=f"{platform.system()} {platform.release()}",
         python=platform.python_version(),
         numpy=ver("numpy"),
@@ -501,20 +501,21 @@ def _median(values) -> float:
 def build_tables(machine: dict, settings: Settings, results: dict) -> tuple[str, list[Table]]:
     one = results["assembly"][1]
     layer = one["threading_layer"]
-    load = machine["load"]
-    load_end = results.get("load_end")
+    foreign = results.get("foreign", [])
+    noisy = [label for label, cores in foreign if cores > NOISE_CORES]
     header = "\n".join(
         [
             f"fufgym plate benchmark ({'quick' if settings is QUICK else 'full'}), {machine['date']}",
-            f"machine: {machine['cpu']}, {machine['cores']} logical cores ({machine['usable_cores']} usable), {machine['system']}"
-            + (f", 1-min load average {load[0]:.2f} at start, {load_end[0]:.2f} at end" if load and load_end else ""),
+            f"machine: {machine['cpu']}, {machine['cores']} logical cores ({machine['usable_cores']} usable), {machine['system']}",
             f"python {machine['python']}, numpy {machine['numpy']}, numba {machine['numba']} (threading layer {layer}), scipy {machine['scipy']}",
             f"plate: {PLATE_WIDTH} m square, rectangle_mesh n x n ('right'), NeoHookean mu={SHEAR_MODULUS / 1e6:g} MPa, h={THICKNESS * 1e3:g} mm, "
             f"rho={DENSITY:g} kg/m^3, quadrature {DEFAULT_RULE} unless stated; left edge clamped; deformed state: "
             f"reference + smooth random field, amplitude {PERTURBATION:g} m",
+            "other processes' CPU use during each stage [cores]: "
+            + ("; ".join(f"{label} {cores:.2f}" for label, cores in foreign) if foreign else "not measured"),
             *(
-                [f"WARNING: the load average exceeded half the cores: other processes shared the CPU and the timings are noisy"]
-                if load and load_end and max(load[0], load_end[0]) > 0.5 * machine["usable_cores"]
+                [f"WARNING: other processes used more than {NOISE_CORES:g} core during: {'; '.join(noisy)}; those timings are noisy"]
+                if noisy
                 else []
             ),
             f"timing: median of {settings.repeats} samples (time.perf_counter) after a warm-up call; short calls batched "
@@ -697,33 +698,64 @@ def build_tables(machine: dict, settings: Settings, results: dict) -> tuple[str,
 # ============================================================================================
 
 
+def _cpu_seconds() -> tuple[float, float] | None:
+    """(CPU seconds the whole machine was busy or stolen, CPU seconds of this process and its waited-for children).
+
+    Their difference over a stage is what other processes took from the machine meanwhile.
+    None where /proc/stat is unavailable.
+    """
+    import resource
+
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(x) for x in f.readline().split()[1:9]]
+    except (OSError, ValueError):
+        return None
+    user, nice, system, _idle, _iowait, irq, softirq, steal = fields + [0] * (8 - len(fields))
+    busy = (user + nice + system + irq + softirq + steal) / os.sysconf("SC_CLK_TCK")
+    ours = 0.0
+    for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN):
+        usage = resource.getrusage(who)
+        ours += usage.ru_utime + usage.ru_stime
+    return busy, ours
+
+
 def measure(settings: Settings, progress=None) -> dict:
-    """Run every measurement (in worker processes) and return the raw results."""
+    """Run every measurement (in worker processes) and return the raw results.
 
-    def say(msg):
+    results["foreign"] lists, per stage, the average number of cores other processes kept busy
+    while it ran (0 on an idle machine): the noise indicator printed in the header.
+    """
+    results = {"assembly": {}, "foreign": []}
+
+    def stage(label, fn):
         if progress:
-            progress(msg)
+            progress(label)
+        before, start = _cpu_seconds(), time.perf_counter()
+        value = fn()
+        after, wall = _cpu_seconds(), time.perf_counter() - start
+        if before and after and wall > 0:
+            foreign = ((after[0] - before[0]) - (after[1] - before[1])) / wall
+            results["foreign"].append((label, max(foreign, 0.0)))
+        return value
 
-    results = {"assembly": {}}
     sizes = [dict(divisions=n, rule=DEFAULT_RULE, linear=True, solve_static=n == settings.newton_divisions) for n in settings.divisions]
     common = dict(repeats=settings.repeats, min_sample=settings.min_sample)
     for threads in settings.thread_counts:
         if threads == 1:
-            say("assembly, factorisation and Newton iterations, 1 thread")
-            results["assembly"][1] = _spawn("assembly", dict(common, cases=sizes), threads=1)
+            results["assembly"][1] = stage(
+                "assembly + Newton 1 thread", lambda: _spawn("assembly", dict(common, cases=sizes), threads=1)
+            )
         else:
-            say(f"assembly kernels, {threads} threads")
             cases = [dict(c, linear=False, solve_static=False) for c in sizes]
-            results["assembly"][threads] = _spawn("assembly", dict(common, cases=cases, plate=False), threads=threads)
-    say(f"quadrature rules at {settings.quadrature_divisions}x{settings.quadrature_divisions}")
+            results["assembly"][threads] = stage(
+                f"assembly {threads} threads", lambda: _spawn("assembly", dict(common, cases=cases, plate=False), threads=threads)
+            )
     rules = [dict(divisions=settings.quadrature_divisions, rule=rule) for rule in COMPARED_RULES]
-    results["quadrature"] = _spawn("assembly", dict(common, cases=rules), threads=1)
-    say("dense LU versus SuperLU")
-    results["linear"] = _spawn("linear", dict(common, sizes=list(settings.linear_sizes)), threads=1)
+    results["quadrature"] = stage("quadrature rules", lambda: _spawn("assembly", dict(common, cases=rules), threads=1))
+    results["linear"] = stage("dense vs SuperLU", lambda: _spawn("linear", dict(common, sizes=list(settings.linear_sizes)), threads=1))
     results["dense_limit"] = _read_dense_limit()
-    say(f"fresh processes: {settings.cold_runs} with an empty numba cache, {settings.warm_runs} with the filled one")
-    results["startup"] = _startup(settings)
-    results["load_end"] = os.getloadavg() if hasattr(os, "getloadavg") else None
+    results["startup"] = stage("fresh processes", lambda: _startup(settings))
     return results
 
 

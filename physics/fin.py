@@ -18,8 +18,9 @@ from physics.effects.base import EvaluationContext
 from physics.effects.loads import Gravity
 from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff
 from physics.mesh import annular_sector_mesh
-from physics.rays import RayCommands, RayKinematics
+from physics.rays import RayCommands, RayKinematics, _smootherstep
 from physics.scene import Scene
+from physics.errors import ConvergenceError
 from physics.solvers.static import NewtonSettings, solve_static
 from physics.ties import Tie
 
@@ -167,6 +168,12 @@ class Fin:
         spec = self.spec
 
         def pose(t, extras):
+            if "ray_path" in extras:
+                t0, duration, start, end = extras["ray_path"]
+                x = (t - t0) / duration
+                R, dR, ddR = _smootherstep(x)
+                d = end[i] - start[i]
+                return _ray_pose(self.ray_x[i], spec.base_height, start[i] + R * d, dR * d / duration, ddR * d / duration**2)
             if "ray_angles" in extras:
                 return _ray_pose(self.ray_x[i], spec.base_height, float(extras["ray_angles"][i]), 0.0, 0.0)
             th, dth, ddth, _ = self.kinematics.angles(extras["rays"], t)
@@ -240,10 +247,29 @@ class Fin:
             self._design_forms[key] = sol.final.q
         q = self._design_forms[key].copy()
         target = self.wave_angles(A, psi)
-        if not np.allclose(target, design_angles):
+        if np.allclose(target, design_angles):
+            return q
+        try:
             sol = solve_static(self.scene, load_steps=load_steps, settings=settings, q_start=q, extras={"ray_angles": target})
-            q = sol.final.q
-        return q
+            return sol.final.q
+        except ConvergenceError:
+            # A limit point on the static path (the buckled pattern snaps): pass it dynamically.
+            q = self._relax(q, design_angles, target)
+            sol = solve_static(self.scene, load_steps=1, settings=settings, q_start=q, extras={"ray_angles": target})
+            return sol.final.q
+
+    def _relax(self, q, start_angles, target_angles, move_time: float = 0.5, settle_time: float = 1.0, alpha: float = 30.0):
+        """Heavily damped pseudo-dynamics: move the rays smoothly from start to target angles,
+        then let the plate settle (mass damping alpha [1/s]); returns the relaxed coordinates."""
+        from physics.effects.springs import MassDamping
+        from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+
+        relax_scene = Scene(self.scene.bodies, self.scene.effects + [MassDamping([self.plate], alpha)], ties=self.ties)
+        extras = {"ray_path": (0.0, move_time, np.asarray(start_angles, float), np.asarray(target_angles, float))}
+        integ = GeneralizedAlpha(relax_scene, IntegratorSettings(rho_inf=0.5, h_max=5e-3, h_min=1e-6, rtol=1e-6, atol=1e-9))
+        state = integ.initial_state(q=q, extras=extras, h=2e-3)
+        state = integ.advance(state, move_time + settle_time)
+        return state.q
 
     # ---- measurements -----------------------------------------------------------------------
     def initial_extras(self, t: float = 0.0) -> dict:

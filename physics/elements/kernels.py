@@ -26,26 +26,35 @@ STATUS_OK = 0
 STATUS_DEGENERATE_NORMAL = 1  # r_x x r_y vanished: the surface folded onto a line
 STATUS_INVERTED_MEMBRANE = 2  # det C <= 0: the membrane was crushed (incompressible laws)
 
+# Performance notes (benchmarks/bench_kernels.py measures them against an older copy):
+#  - no allocation below the element loop: every buffer is allocated once per chunk of elements
+#    and the point-level algebra is scalar code or fixed-size loops over those buffers;
+#  - the tangent uses K_ab = sum_kl phi_k(a) phi_l(b) W_kl with the structure of W (see
+#    _element_tangent): per point O(9) 3x3 blocks are prepared and the a <= b pair loop costs
+#    5 multiply-adds per entry;
+#  - small calls run serially (no parallel region: its launch costs more than the elements);
+#    larger ones run over a few chunks of elements, each chunk with its own buffers.
+# error_model="numpy" drops the division-by-zero checks (the divisors m and det C are tested
+# before use); fastmath "contract" only lets LLVM fuse multiply-adds (no reassociation).
+_OPTIONS = dict(cache=True, error_model="numpy", fastmath={"contract"})
 
-@njit(cache=True)
-def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-@njit(cache=True)
-def _skew(a):
-    """[a]x with [a]x v = a x v."""
-    s = np.zeros((3, 3))
-    s[0, 1] = -a[2]
-    s[0, 2] = a[1]
-    s[1, 0] = a[2]
-    s[1, 2] = -a[0]
-    s[2, 0] = -a[1]
-    s[2, 1] = a[0]
-    return s
+SERIAL_ELEMENTS = 64  # calls with fewer elements run serially (no parallel region)
+PARALLEL_CHUNKS = 16  # larger calls split the elements into at most this many chunks (prange iterations)
 
 
 @njit(cache=True)
+def _n_chunks(E):
+    """Number of element chunks of a call: 1 (serial) below SERIAL_ELEMENTS, else <= PARALLEL_CHUNKS.
+
+    (numba.get_num_threads would make the kernels uncacheable; prange spreads the chunks over
+    the threads, and a chunk's buffers cost far less than its elements.)
+    """
+    if E < SERIAL_ELEMENTS:
+        return 1
+    return min(PARALLEL_CHUNKS, E // (SERIAL_ELEMENTS // 4))
+
+
+@njit(**_OPTIONS)
 def _membrane_law(kind, params, h, Dm, cxx, cyy, cxy, S, D, want_tangent):
     """Membrane resultant S (3,) [N/m] and tangent D = dS/deps (3, 3) [N/m]; returns energy per area [J/m^2].
 
@@ -57,91 +66,427 @@ def _membrane_law(kind, params, h, Dm, cxx, cyy, cxy, S, D, want_tangent):
         e2 = cxy
         for i in range(3):
             S[i] = Dm[i, 0] * e0 + Dm[i, 1] * e1 + Dm[i, 2] * e2
-            if want_tangent:
+        if want_tangent:
+            for i in range(3):
                 for j in range(3):
                     D[i, j] = Dm[i, j]
         return 0.5 * (S[0] * e0 + S[1] * e1 + S[2] * e2)
     # Incompressible Mooney-Rivlin: psi(a, b, c) = c1 (a + b + 1/J - 3) + c2 (J + (a + b)/J - 3)
     # with a = C11, b = C22, c = C12, J = det C; S = [2 psi_a, 2 psi_b, psi_c] (engineering shear).
+    # Written out with Jg = dJ/d(a, b, c) = (b, a, -2c), t = (1, 1, 0), ug = d(1/J) = -Jg/J^2,
+    # Jh = d2J = [[0, 1, 0], [1, 0, 0], [0, 0, -2]], uh = d2(1/J) = 2 Jg Jg^T/J^3 - Jh/J^2:
+    #   psi_i = c1 (t_i + ug_i) + c2 (Jg_i + t_i/J + s ug_i)          (s = a + b)
+    #   psi_ij = c1 uh_ij + c2 (Jh_ij + t_i ug_j + t_j ug_i + s uh_ij)
     c1 = params[0]
     c2 = params[1]
     J = cxx * cyy - cxy * cxy
     if J <= 0.0:
         return -1.0
     u = 1.0 / J
-    Jg = np.array([cyy, cxx, -2.0 * cxy])
-    t = np.array([1.0, 1.0, 0.0])
-    ug = -Jg * u * u
+    uu = u * u
+    g0 = cyy
+    g1 = cxx
+    g2 = -2.0 * cxy
+    ug0 = -g0 * uu
+    ug1 = -g1 * uu
+    ug2 = -g2 * uu
     s = cxx + cyy
-    scale = np.array([2.0, 2.0, 1.0])
-    for i in range(3):
-        S[i] = h * scale[i] * (c1 * (t[i] + ug[i]) + c2 * (Jg[i] + t[i] * u + s * ug[i]))
+    S[0] = 2.0 * h * (c1 * (1.0 + ug0) + c2 * (g0 + u + s * ug0))
+    S[1] = 2.0 * h * (c1 * (1.0 + ug1) + c2 * (g1 + u + s * ug1))
+    S[2] = h * (c1 * ug2 + c2 * (g2 + s * ug2))
     if want_tangent:
-        Jh = np.zeros((3, 3))
-        Jh[0, 1] = 1.0
-        Jh[1, 0] = 1.0
-        Jh[2, 2] = -2.0
-        for i in range(3):
-            for j in range(3):
-                uh = 2.0 * Jg[i] * Jg[j] * u * u * u - Jh[i, j] * u * u
-                psi_ij = c1 * uh + c2 * (Jh[i, j] + t[i] * ug[j] + t[j] * ug[i] + s * uh)
-                D[i, j] = h * scale[i] * scale[j] * psi_ij
+        uuu = uu * u
+        uh = 2.0 * g0 * g0 * uuu
+        D[0, 0] = 4.0 * h * (c1 * uh + c2 * (2.0 * ug0 + s * uh))
+        uh = 2.0 * g1 * g1 * uuu
+        D[1, 1] = 4.0 * h * (c1 * uh + c2 * (2.0 * ug1 + s * uh))
+        uh = 2.0 * g2 * g2 * uuu + 2.0 * uu
+        D[2, 2] = h * (c1 * uh + c2 * (-2.0 + s * uh))
+        uh = 2.0 * g0 * g1 * uuu - uu
+        D[0, 1] = 4.0 * h * (c1 * uh + c2 * (1.0 + ug1 + ug0 + s * uh))
+        D[1, 0] = D[0, 1]
+        uh = 2.0 * g0 * g2 * uuu
+        D[0, 2] = 2.0 * h * (c1 * uh + c2 * (ug2 + s * uh))
+        D[2, 0] = D[0, 2]
+        uh = 2.0 * g1 * g2 * uuu
+        D[1, 2] = 2.0 * h * (c1 * uh + c2 * (ug2 + s * uh))
+        D[2, 1] = D[1, 2]
     return h * (c1 * (s + u - 3.0) + c2 * (J + s * u - 3.0))
 
 
-@njit(cache=True)
-def _gather(q, dofs_e, ex):
-    for a in range(9):
-        for d in range(3):
-            ex[a, d] = q[dofs_e[3 * a + d]]
+@njit(**_OPTIONS)
+def _point_state(kind, params, h, Dm, Db, ex, ph, g, S, D, want_tangent):
+    """Kinematics and stress resultants at one point (ph: (5, 9) derivatives there).
 
-
-@njit(cache=True)
-def _point_kinematics(ex, phi_ep):
-    """r_x, r_y, r_xx, r_yy, r_xy (each (3,)) at one point; phi_ep is (5, 9)."""
-    g = np.zeros((5, 3))
+    Fills g (5, 3) = r_x, r_y, r_xx, r_yy, r_xy, S and (want_tangent) D.
+    Returns (status, energy per area, m, n^ (3 scalars), M (3 scalars)).
+    """
     for k in range(5):
+        g0 = 0.0
+        g1 = 0.0
+        g2 = 0.0
         for a in range(9):
-            c = phi_ep[k, a]
-            for d in range(3):
-                g[k, d] += c * ex[a, d]
-    return g
-
-
-@njit(cache=True)
-def _point_state(kind, params, h, Dm, Db, g, S, D, want_tangent):
-    """Stress resultants at one point. Returns (status, energy per area, n^, m, kappa, M)."""
-    rx = g[0]
-    ry = g[1]
-    n = _cross(rx, ry)
-    m = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
-    nh = np.zeros(3)
-    kappa = np.zeros(3)
-    M = np.zeros(3)
+            c = ph[k, a]
+            g0 += c * ex[a, 0]
+            g1 += c * ex[a, 1]
+            g2 += c * ex[a, 2]
+        g[k, 0] = g0
+        g[k, 1] = g1
+        g[k, 2] = g2
+    rx0 = g[0, 0]
+    rx1 = g[0, 1]
+    rx2 = g[0, 2]
+    ry0 = g[1, 0]
+    ry1 = g[1, 1]
+    ry2 = g[1, 2]
+    n0 = rx1 * ry2 - rx2 * ry1
+    n1 = rx2 * ry0 - rx0 * ry2
+    n2 = rx0 * ry1 - rx1 * ry0
+    m = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
     if not (m > 1e-12):
-        return STATUS_DEGENERATE_NORMAL, 0.0, nh, m, kappa, M
-    nh = n / m
-    cxx = rx[0] * rx[0] + rx[1] * rx[1] + rx[2] * rx[2]
-    cyy = ry[0] * ry[0] + ry[1] * ry[1] + ry[2] * ry[2]
-    cxy = rx[0] * ry[0] + rx[1] * ry[1] + rx[2] * ry[2]
+        return STATUS_DEGENERATE_NORMAL, 0.0, m, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    nh0 = n0 / m
+    nh1 = n1 / m
+    nh2 = n2 / m
+    cxx = rx0 * rx0 + rx1 * rx1 + rx2 * rx2
+    cyy = ry0 * ry0 + ry1 * ry1 + ry2 * ry2
+    cxy = rx0 * ry0 + rx1 * ry1 + rx2 * ry2
+    # det C tested here, not through the sign of the energy: round-off (multiply-add
+    # contraction) can leave the energy of an unstrained point a few ulp below zero.
+    if kind != 0 and cxx * cyy - cxy * cxy <= 0.0:
+        return STATUS_INVERTED_MEMBRANE, 0.0, m, nh0, nh1, nh2, 0.0, 0.0, 0.0
     energy = _membrane_law(kind, params, h, Dm, cxx, cyy, cxy, S, D, want_tangent)
-    if energy < 0.0 and kind != 0:
-        return STATUS_INVERTED_MEMBRANE, 0.0, nh, m, kappa, M
-    for c in range(3):
-        v = g[2 + c]
-        kappa[c] = nh[0] * v[0] + nh[1] * v[1] + nh[2] * v[2]
-    kappa[2] *= 2.0
-    for i in range(3):
-        M[i] = Db[i, 0] * kappa[0] + Db[i, 1] * kappa[1] + Db[i, 2] * kappa[2]
-    energy += 0.5 * (M[0] * kappa[0] + M[1] * kappa[1] + M[2] * kappa[2])
-    return STATUS_OK, energy, nh, m, kappa, M
+    k0 = nh0 * g[2, 0] + nh1 * g[2, 1] + nh2 * g[2, 2]
+    k1 = nh0 * g[3, 0] + nh1 * g[3, 1] + nh2 * g[3, 2]
+    k2 = 2.0 * (nh0 * g[4, 0] + nh1 * g[4, 1] + nh2 * g[4, 2])
+    M0 = Db[0, 0] * k0 + Db[0, 1] * k1 + Db[0, 2] * k2
+    M1 = Db[1, 0] * k0 + Db[1, 1] * k1 + Db[1, 2] * k2
+    M2 = Db[2, 0] * k0 + Db[2, 1] * k1 + Db[2, 2] * k2
+    energy += 0.5 * (M0 * k0 + M1 * k1 + M2 * k2)
+    return STATUS_OK, energy, m, nh0, nh1, nh2, M0, M1, M2
 
 
-@njit(cache=True)
-def _project_over_m(v, nh, m):
-    """P v / m."""
-    dot = nh[0] * v[0] + nh[1] * v[1] + nh[2] * v[2]
-    return (v - dot * nh) / m
+@njit(**_OPTIONS)
+def _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f):
+    """f_a += sum_k phi_k(a) z_k at one point; returns p_e = P v_eff / m (3 scalars)."""
+    rx0 = g[0, 0]
+    rx1 = g[0, 1]
+    rx2 = g[0, 2]
+    ry0 = g[1, 0]
+    ry1 = g[1, 1]
+    ry2 = g[1, 2]
+    # v_eff = M0 r_xx + M1 r_yy + 2 M2 r_xy; p_e = P v_eff / m.
+    v0 = M0 * g[2, 0] + M1 * g[3, 0] + 2.0 * M2 * g[4, 0]
+    v1 = M0 * g[2, 1] + M1 * g[3, 1] + 2.0 * M2 * g[4, 1]
+    v2 = M0 * g[2, 2] + M1 * g[3, 2] + 2.0 * M2 * g[4, 2]
+    vdn = nh0 * v0 + nh1 * v1 + nh2 * v2
+    pe0 = (v0 - vdn * nh0) / m
+    pe1 = (v1 - vdn * nh1) / m
+    pe2 = (v2 - vdn * nh2) / m
+    # p_e x r_x and p_e x r_y
+    pex0 = pe1 * rx2 - pe2 * rx1
+    pex1 = pe2 * rx0 - pe0 * rx2
+    pex2 = pe0 * rx1 - pe1 * rx0
+    pey0 = pe1 * ry2 - pe2 * ry1
+    pey1 = pe2 * ry0 - pe0 * ry2
+    pey2 = pe0 * ry1 - pe1 * ry0
+    S0 = S[0]
+    S1 = S[1]
+    S2 = S[2]
+    zx0 = w * (S0 * rx0 + S2 * ry0 - pey0)
+    zx1 = w * (S0 * rx1 + S2 * ry1 - pey1)
+    zx2 = w * (S0 * rx2 + S2 * ry2 - pey2)
+    zy0 = w * (S1 * ry0 + S2 * rx0 + pex0)
+    zy1 = w * (S1 * ry1 + S2 * rx1 + pex1)
+    zy2 = w * (S1 * ry2 + S2 * rx2 + pex2)
+    wM0 = w * M0
+    wM1 = w * M1
+    wM2 = 2.0 * w * M2
+    for a in range(9):
+        cx = ph[0, a]
+        cy = ph[1, a]
+        cn = ph[2, a] * wM0 + ph[3, a] * wM1 + ph[4, a] * wM2
+        f[a, 0] += cx * zx0 + cy * zy0 + cn * nh0
+        f[a, 1] += cx * zx1 + cy * zy1 + cn * nh1
+        f[a, 2] += cx * zx2 + cy * zy2 + cn * nh2
+    return pe0, pe1, pe2
+
+
+@njit(**_OPTIONS)
+def _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, e_begin, e_end):
+    """plate_forces on the elements e_begin <= e < e_end (serial; buffers allocated once)."""
+    P = weights.shape[1]
+    ex = np.empty((9, 3))
+    g = np.empty((5, 3))
+    S = np.empty(3)
+    D = np.empty((3, 3))
+    f = np.empty((9, 3))
+    for e in range(e_begin, e_end):
+        for a in range(9):
+            for d in range(3):
+                ex[a, d] = q[dofs[e, 3 * a + d]]
+                f[a, d] = 0.0
+        u_e = 0.0
+        st = 0
+        for p in range(P):
+            ph = phi[e, p]
+            st, u_p, m, nh0, nh1, nh2, M0, M1, M2 = _point_state(kind, params, h, Dm, Db, ex, ph, g, S, D, False)
+            if st != 0:
+                break
+            w = weights[e, p]
+            u_e += w * u_p
+            _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f)
+        status[e] = st
+        energy[e] = u_e
+        for a in range(9):
+            for d in range(3):
+                fe[e, 3 * a + d] = f[a, d]
+
+
+@njit(**_OPTIONS)
+def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, e_begin, e_end):
+    """plate_forces_tangents on the elements e_begin <= e < e_end (serial; buffers allocated once).
+
+    Per point, with B(a) = sum_l phi_l(a) V_l the (6, 3) strain gradient of shape function a
+    (V_0 = U1, V_1 = U2: membrane rows and the normal's part of the curvature rows; V_{2+c}: the
+    curvature row c times n^ with psi = (N_xx, N_yy, 2 N_xy)), the point's tangent is
+        K_ab = sum_kl phi_k(a) phi_l(b) W_kl,   W_kl = w V_k^T diag(D, D_kap) V_l + geometric part.
+    Its structure: W_kl (k, l < 2) are full 3x3; the k < 2 <= l blocks are (vector x n^) plus
+    M-multiples of P [r]x / m; the bending-bending blocks are D_kap multiples of n^ n^T. Hence
+        K_ab = N_x(a) Z0(b) + N_y(a) Z1(b) + N_x(b) T0(a) + N_y(b) T1(a) + beta(a, b) w n^ n^T
+    with Z0, Z1, T0, T1 3x3 blocks of one shape function and beta = psi(a).D_kap psi(b).
+    """
+    P = weights.shape[1]
+    ex = np.empty((9, 3))
+    g = np.empty((5, 3))
+    S = np.empty(3)
+    D = np.empty((3, 3))
+    f = np.empty((9, 3))
+    K = np.empty((9, 9, 9))  # K[a, b, 3 i + j], a <= b
+    U1 = np.empty((6, 3))
+    U2 = np.empty((6, 3))
+    DU1 = np.empty((6, 3))
+    DU2 = np.empty((6, 3))
+    W = np.empty((4, 3, 3))  # W00, W01, W10, W11
+    X = np.empty((3, 3))  # [r_x]x
+    Y = np.empty((3, 3))  # [r_y]x
+    H = np.empty((3, 3))
+    HX = np.empty((3, 3))
+    HY = np.empty((3, 3))
+    PX = np.empty((3, 3))  # P [r_x]x / m
+    PY = np.empty((3, 3))
+    Z0 = np.empty((9, 9))
+    Z1 = np.empty((9, 9))
+    T0 = np.empty((9, 9))
+    T1 = np.empty((9, 9))
+    psi = np.empty((9, 3))
+    wdpsi = np.empty((9, 3))  # w D_kap psi(b)
+    NN = np.empty(9)  # n^ n^T
+    nh = np.empty(3)
+    for e in range(e_begin, e_end):
+        for a in range(9):
+            for d in range(3):
+                ex[a, d] = q[dofs[e, 3 * a + d]]
+                f[a, d] = 0.0
+            for b in range(a, 9):
+                for t in range(9):
+                    K[a, b, t] = 0.0
+        u_e = 0.0
+        st = 0
+        for p in range(P):
+            ph = phi[e, p]
+            st, u_p, m, nh0, nh1, nh2, M0, M1, M2 = _point_state(kind, params, h, Dm, Db, ex, ph, g, S, D, True)
+            if st != 0:
+                break
+            w = weights[e, p]
+            u_e += w * u_p
+            pe0, pe1, pe2 = _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f)
+            nh[0] = nh0
+            nh[1] = nh1
+            nh[2] = nh2
+            rx0 = g[0, 0]
+            rx1 = g[0, 1]
+            rx2 = g[0, 2]
+            ry0 = g[1, 0]
+            ry1 = g[1, 1]
+            ry2 = g[1, 2]
+            # --- strain gradients: U1, U2 (6, 3); curvature rows -(p_c x r_y), p_c x r_x ---
+            for d in range(3):
+                U1[0, d] = g[0, d]
+                U1[1, d] = 0.0
+                U1[2, d] = g[1, d]
+                U2[0, d] = 0.0
+                U2[1, d] = g[1, d]
+                U2[2, d] = g[0, d]
+            for c in range(3):
+                fac = 2.0 if c == 2 else 1.0
+                v0 = fac * g[2 + c, 0]
+                v1 = fac * g[2 + c, 1]
+                v2 = fac * g[2 + c, 2]
+                vdn = nh0 * v0 + nh1 * v1 + nh2 * v2
+                p0 = (v0 - vdn * nh0) / m
+                p1 = (v1 - vdn * nh1) / m
+                p2 = (v2 - vdn * nh2) / m
+                U1[3 + c, 0] = -(p1 * ry2 - p2 * ry1)
+                U1[3 + c, 1] = -(p2 * ry0 - p0 * ry2)
+                U1[3 + c, 2] = -(p0 * ry1 - p1 * ry0)
+                U2[3 + c, 0] = p1 * rx2 - p2 * rx1
+                U2[3 + c, 1] = p2 * rx0 - p0 * rx2
+                U2[3 + c, 2] = p0 * rx1 - p1 * rx0
+            # --- material part of W_kl (k, l < 2): w U_k^T diag(D, D_kap) U_l ---
+            for r in range(3):
+                for d in range(3):
+                    DU1[r, d] = D[r, 0] * U1[0, d] + D[r, 1] * U1[1, d] + D[r, 2] * U1[2, d]
+                    DU2[r, d] = D[r, 0] * U2[0, d] + D[r, 1] * U2[1, d] + D[r, 2] * U2[2, d]
+                    DU1[3 + r, d] = Db[r, 0] * U1[3, d] + Db[r, 1] * U1[4, d] + Db[r, 2] * U1[5, d]
+                    DU2[3 + r, d] = Db[r, 0] * U2[3, d] + Db[r, 1] * U2[4, d] + Db[r, 2] * U2[5, d]
+            for i in range(3):
+                for j in range(3):
+                    s00 = 0.0
+                    s01 = 0.0
+                    s10 = 0.0
+                    s11 = 0.0
+                    for r in range(6):
+                        s00 += U1[r, i] * DU1[r, j]
+                        s01 += U1[r, i] * DU2[r, j]
+                        s10 += U2[r, i] * DU1[r, j]
+                        s11 += U2[r, i] * DU2[r, j]
+                    W[0, i, j] = s00
+                    W[1, i, j] = s01
+                    W[2, i, j] = s10
+                    W[3, i, j] = s11
+            # --- geometric part: X = [r_x]x, Y = [r_y]x, H = d2(n^.v_eff)/dn2 scaled, P[r]x/m ---
+            v0 = M0 * g[2, 0] + M1 * g[3, 0] + 2.0 * M2 * g[4, 0]
+            v1 = M0 * g[2, 1] + M1 * g[3, 1] + 2.0 * M2 * g[4, 1]
+            v2 = M0 * g[2, 2] + M1 * g[3, 2] + 2.0 * M2 * g[4, 2]
+            vdn = v0 * nh0 + v1 * nh1 + v2 * nh2
+            mm = m * m
+            X[0, 0] = 0.0
+            X[0, 1] = -rx2
+            X[0, 2] = rx1
+            X[1, 0] = rx2
+            X[1, 1] = 0.0
+            X[1, 2] = -rx0
+            X[2, 0] = -rx1
+            X[2, 1] = rx0
+            X[2, 2] = 0.0
+            Y[0, 0] = 0.0
+            Y[0, 1] = -ry2
+            Y[0, 2] = ry1
+            Y[1, 0] = ry2
+            Y[1, 1] = 0.0
+            Y[1, 2] = -ry0
+            Y[2, 0] = -ry1
+            Y[2, 1] = ry0
+            Y[2, 2] = 0.0
+            for i in range(3):
+                vi = v0 if i == 0 else (v1 if i == 1 else v2)
+                ni = nh[i]
+                for j in range(3):
+                    vj = v0 if j == 0 else (v1 if j == 1 else v2)
+                    hij = -(vi * nh[j] + ni * vj) + 3.0 * vdn * ni * nh[j]
+                    if i == j:
+                        hij -= vdn
+                    H[i, j] = hij / mm
+            for j in range(3):
+                nX = nh0 * X[0, j] + nh1 * X[1, j] + nh2 * X[2, j]
+                nY = nh0 * Y[0, j] + nh1 * Y[1, j] + nh2 * Y[2, j]
+                for i in range(3):
+                    PX[i, j] = (X[i, j] - nh[i] * nX) / m
+                    PY[i, j] = (Y[i, j] - nh[i] * nY) / m
+            for i in range(3):
+                for j in range(3):
+                    HX[i, j] = H[i, 0] * X[0, j] + H[i, 1] * X[1, j] + H[i, 2] * X[2, j]
+                    HY[i, j] = H[i, 0] * Y[0, j] + H[i, 1] * Y[1, j] + H[i, 2] * Y[2, j]
+            for i in range(3):
+                for j in range(3):
+                    xhx = X[i, 0] * HX[0, j] + X[i, 1] * HX[1, j] + X[i, 2] * HX[2, j]
+                    xhy = X[i, 0] * HY[0, j] + X[i, 1] * HY[1, j] + X[i, 2] * HY[2, j]
+                    yhx = Y[i, 0] * HX[0, j] + Y[i, 1] * HX[1, j] + Y[i, 2] * HX[2, j]
+                    yhy = Y[i, 0] * HY[0, j] + Y[i, 1] * HY[1, j] + Y[i, 2] * HY[2, j]
+                    W[0, i, j] = w * (W[0, i, j] - yhy)
+                    W[1, i, j] = w * (W[1, i, j] + yhx)
+                    W[2, i, j] = w * (W[2, i, j] + xhy)
+                    W[3, i, j] = w * (W[3, i, j] - xhx)
+            # [p_e]x: -w in W01, +w in W10; the membrane resultants on the diagonals.
+            W[1, 0, 1] += w * pe2
+            W[1, 0, 2] -= w * pe1
+            W[1, 1, 0] -= w * pe2
+            W[1, 1, 2] += w * pe0
+            W[1, 2, 0] += w * pe1
+            W[1, 2, 1] -= w * pe0
+            W[2, 0, 1] -= w * pe2
+            W[2, 0, 2] += w * pe1
+            W[2, 1, 0] += w * pe2
+            W[2, 1, 2] -= w * pe0
+            W[2, 2, 0] -= w * pe1
+            W[2, 2, 1] += w * pe0
+            for i in range(3):
+                W[0, i, i] += w * S[0]
+                W[1, i, i] += w * S[2]
+                W[2, i, i] += w * S[2]
+                W[3, i, i] += w * S[1]
+            for i in range(3):
+                for j in range(3):
+                    NN[3 * i + j] = nh[i] * nh[j]
+            # --- blocks of each shape function ---
+            for b in range(9):
+                nxb = ph[0, b]
+                nyb = ph[1, b]
+                q0 = ph[2, b]
+                q1 = ph[3, b]
+                q2 = 2.0 * ph[4, b]
+                psi[b, 0] = q0
+                psi[b, 1] = q1
+                psi[b, 2] = q2
+                wb = w * (q0 * M0 + q1 * M1 + q2 * M2)
+                d0 = w * (Db[0, 0] * q0 + Db[0, 1] * q1 + Db[0, 2] * q2)
+                d1 = w * (Db[1, 0] * q0 + Db[1, 1] * q1 + Db[1, 2] * q2)
+                d2 = w * (Db[2, 0] * q0 + Db[2, 1] * q1 + Db[2, 2] * q2)
+                wdpsi[b, 0] = d0
+                wdpsi[b, 1] = d1
+                wdpsi[b, 2] = d2
+                t0 = w * (Db[0, 0] * q0 + Db[1, 0] * q1 + Db[2, 0] * q2)
+                t1 = w * (Db[0, 1] * q0 + Db[1, 1] * q1 + Db[2, 1] * q2)
+                t2 = w * (Db[0, 2] * q0 + Db[1, 2] * q1 + Db[2, 2] * q2)
+                for i in range(3):
+                    s1 = U1[3, i] * d0 + U1[4, i] * d1 + U1[5, i] * d2
+                    s2 = U2[3, i] * d0 + U2[4, i] * d1 + U2[5, i] * d2
+                    s1t = U1[3, i] * t0 + U1[4, i] * t1 + U1[5, i] * t2
+                    s2t = U2[3, i] * t0 + U2[4, i] * t1 + U2[5, i] * t2
+                    for j in range(3):
+                        Z0[b, 3 * i + j] = nxb * W[0, i, j] + nyb * W[1, i, j] + (s1 * nh[j] - wb * PY[j, i])
+                        Z1[b, 3 * i + j] = nxb * W[2, i, j] + nyb * W[3, i, j] + (s2 * nh[j] + wb * PX[j, i])
+                        T0[b, 3 * j + i] = nh[j] * s1t - wb * PY[j, i]
+                        T1[b, 3 * j + i] = nh[j] * s2t + wb * PX[j, i]
+            # --- the pair loop, a <= b ---
+            for a in range(9):
+                nxa = ph[0, a]
+                nya = ph[1, a]
+                pa0 = psi[a, 0]
+                pa1 = psi[a, 1]
+                pa2 = psi[a, 2]
+                for b in range(a, 9):
+                    nxb = ph[0, b]
+                    nyb = ph[1, b]
+                    beta = pa0 * wdpsi[b, 0] + pa1 * wdpsi[b, 1] + pa2 * wdpsi[b, 2]
+                    for t in range(9):
+                        K[a, b, t] += nxa * Z0[b, t] + nya * Z1[b, t] + nxb * T0[a, t] + nyb * T1[a, t] + beta * NN[t]
+        status[e] = st
+        energy[e] = u_e
+        for a in range(9):
+            for d in range(3):
+                fe[e, 3 * a + d] = f[a, d]
+            # Diagonal blocks: symmetric from their lower triangle.
+            for i in range(3):
+                for j in range(3):
+                    Ke[e, 3 * a + i, 3 * a + j] = K[a, a, 3 * i + j] if i >= j else K[a, a, 3 * j + i]
+            for b in range(a + 1, 9):
+                for i in range(3):
+                    for j in range(3):
+                        v = K[a, b, 3 * i + j]
+                        Ke[e, 3 * a + i, 3 * b + j] = v
+                        Ke[e, 3 * b + j, 3 * a + i] = v
 
 
 @njit(cache=True, parallel=True)
@@ -160,46 +505,12 @@ def plate_forces(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, sta
         status: (E,) STATUS_* code.
     """
     E = dofs.shape[0]
-    P = weights.shape[1]
-    for e in prange(E):
-        ex = np.empty((9, 3))
-        _gather(q, dofs[e], ex)
-        S = np.zeros(3)
-        D = np.zeros((3, 3))
-        f = np.zeros((9, 3))
-        u_e = 0.0
-        st = 0
-        for p in range(P):
-            ph = phi[e, p]
-            g = _point_kinematics(ex, ph)
-            st, u_p, nh, m, kappa, M = _point_state(kind, params, h, Dm, Db, g, S, D, False)
-            if st != 0:
-                break
-            w = weights[e, p]
-            u_e += w * u_p
-            rx = g[0]
-            ry = g[1]
-            veff = M[0] * g[2] + M[1] * g[3] + 2.0 * M[2] * g[4]
-            pe = _project_over_m(veff, nh, m)
-            pex = _cross(pe, rx)
-            pey = _cross(pe, ry)
-            z = np.empty((5, 3))
-            for d in range(3):
-                z[0, d] = w * (S[0] * rx[d] + S[2] * ry[d] - pey[d])
-                z[1, d] = w * (S[1] * ry[d] + S[2] * rx[d] + pex[d])
-                z[2, d] = w * M[0] * nh[d]
-                z[3, d] = w * M[1] * nh[d]
-                z[4, d] = w * 2.0 * M[2] * nh[d]
-            for a in range(9):
-                for k in range(5):
-                    c = ph[k, a]
-                    for d in range(3):
-                        f[a, d] += c * z[k, d]
-        status[e] = st
-        energy[e] = u_e
-        for a in range(9):
-            for d in range(3):
-                fe[e, 3 * a + d] = f[a, d]
+    n = _n_chunks(E)
+    if n <= 1:
+        _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, 0, E)
+    else:
+        for c in prange(n):
+            _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, (c * E) // n, ((c + 1) * E) // n)
 
 
 @njit(cache=True, parallel=True)
@@ -207,122 +518,12 @@ def plate_forces_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke
     """Elastic forces and their exact tangent K = dQ/de of every element.
 
     Same arguments as `plate_forces`, plus the output Ke: (E, 27, 27) [N/m, N, N m].
+    Ke is written symmetric from its a <= b blocks.
     """
     E = dofs.shape[0]
-    P = weights.shape[1]
-    for e in prange(E):
-        ex = np.empty((9, 3))
-        _gather(q, dofs[e], ex)
-        S = np.zeros(3)
-        D = np.zeros((3, 3))
-        f = np.zeros((9, 3))
-        K = np.zeros((9, 9, 3, 3))
-        Z = np.empty((5, 9, 3, 3))
-        U1 = np.zeros((6, 3))
-        U2 = np.zeros((6, 3))
-        B = np.empty((6, 3))
-        DB = np.empty((6, 3))
-        u_e = 0.0
-        st = 0
-        for p in range(P):
-            ph = phi[e, p]
-            g = _point_kinematics(ex, ph)
-            st, u_p, nh, m, kappa, M = _point_state(kind, params, h, Dm, Db, g, S, D, True)
-            if st != 0:
-                break
-            w = weights[e, p]
-            u_e += w * u_p
-            rx = g[0]
-            ry = g[1]
-            # --- force (as in plate_forces) ---
-            veff = M[0] * g[2] + M[1] * g[3] + 2.0 * M[2] * g[4]
-            pe = _project_over_m(veff, nh, m)
-            pex = _cross(pe, rx)
-            pey = _cross(pe, ry)
-            for d in range(3):
-                zx = w * (S[0] * rx[d] + S[2] * ry[d] - pey[d])
-                zy = w * (S[1] * ry[d] + S[2] * rx[d] + pex[d])
-                for a in range(9):
-                    f[a, d] += ph[0, a] * zx + ph[1, a] * zy + w * nh[d] * (
-                        ph[2, a] * M[0] + ph[3, a] * M[1] + 2.0 * ph[4, a] * M[2]
-                    )
-            # --- strain gradients: B(a)[c] = Nx_a U1[c] + Ny_a U2[c] + (curvature rows) Ncc_a nh ---
-            for d in range(3):
-                U1[0, d] = rx[d]
-                U1[2, d] = ry[d]
-                U2[1, d] = ry[d]
-                U2[2, d] = rx[d]
-            for c in range(3):
-                vc = g[2 + c] * (2.0 if c == 2 else 1.0)
-                pc = _project_over_m(vc, nh, m)
-                pcx = _cross(pc, rx)
-                pcy = _cross(pc, ry)
-                for d in range(3):
-                    U1[3 + c, d] = -pcy[d]
-                    U2[3 + c, d] = pcx[d]
-            # --- geometric-stiffness matrices of the point ---
-            Xm = _skew(rx)
-            Ym = _skew(ry)
-            PXm = (Xm - np.outer(nh, nh @ Xm)) / m  # P [r_x]x / m
-            PYm = (Ym - np.outer(nh, nh @ Ym)) / m
-            vdn = veff @ nh
-            H = (-(np.outer(veff, nh) + np.outer(nh, veff)) - vdn * np.eye(3) + 3.0 * vdn * np.outer(nh, nh)) / (m * m)
-            XHX = Xm @ H @ Xm
-            XHY = Xm @ H @ Ym
-            YHX = Ym @ H @ Xm
-            YHY = Ym @ H @ Ym
-            Pm = _skew(pe)
-            # --- Z_k(b): K_ab = sum_k phi_k(a) Z_k(b), material + geometric parts ---
-            for b in range(9):
-                nx_b = ph[0, b]
-                ny_b = ph[1, b]
-                wb_b = ph[2, b] * M[0] + ph[3, b] * M[1] + 2.0 * ph[4, b] * M[2]
-                for c in range(6):
-                    for d in range(3):
-                        B[c, d] = nx_b * U1[c, d] + ny_b * U2[c, d]
-                for d in range(3):
-                    B[3, d] += ph[2, b] * nh[d]
-                    B[4, d] += ph[3, b] * nh[d]
-                    B[5, d] += 2.0 * ph[4, b] * nh[d]
-                for c in range(3):
-                    for d in range(3):
-                        DB[c, d] = w * (D[c, 0] * B[0, d] + D[c, 1] * B[1, d] + D[c, 2] * B[2, d])
-                        DB[3 + c, d] = w * (Db[c, 0] * B[3, d] + Db[c, 1] * B[4, d] + Db[c, 2] * B[5, d])
-                sm1 = w * (S[0] * nx_b + S[2] * ny_b)
-                sm2 = w * (S[1] * ny_b + S[2] * nx_b)
-                for i in range(3):
-                    for j in range(3):
-                        v1 = 0.0
-                        v2 = 0.0
-                        for c in range(6):
-                            v1 += U1[c, i] * DB[c, j]
-                            v2 += U2[c, i] * DB[c, j]
-                        t1 = w * (-wb_b * PYm[j, i] + ny_b * YHX[i, j] - nx_b * YHY[i, j] - ny_b * Pm[i, j])
-                        t2 = w * (wb_b * PXm[j, i] - ny_b * XHX[i, j] + nx_b * XHY[i, j] + nx_b * Pm[i, j])
-                        t3 = w * (ny_b * PXm[i, j] - nx_b * PYm[i, j])
-                        if i == j:
-                            t1 += sm1
-                            t2 += sm2
-                        Z[0, b, i, j] = v1 + t1
-                        Z[1, b, i, j] = v2 + t2
-                        Z[2, b, i, j] = nh[i] * DB[3, j] + M[0] * t3
-                        Z[3, b, i, j] = nh[i] * DB[4, j] + M[1] * t3
-                        Z[4, b, i, j] = 2.0 * nh[i] * DB[5, j] + 2.0 * M[2] * t3
-            for a in range(9):
-                for b in range(a, 9):
-                    for k in range(5):
-                        c = ph[k, a]
-                        if c != 0.0:
-                            for i in range(3):
-                                for j in range(3):
-                                    K[a, b, i, j] += c * Z[k, b, i, j]
-        status[e] = st
-        energy[e] = u_e
-        for a in range(9):
-            for d in range(3):
-                fe[e, 3 * a + d] = f[a, d]
-            for b in range(a, 9):
-                for i in range(3):
-                    for j in range(3):
-                        Ke[e, 3 * a + i, 3 * b + j] = K[a, b, i, j]
-                        Ke[e, 3 * b + j, 3 * a + i] = K[a, b, i, j]
+    n = _n_chunks(E)
+    if n <= 1:
+        _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, 0, E)
+    else:
+        for c in prange(n):
+            _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, (c * E) // n, ((c + 1) * E) // n)

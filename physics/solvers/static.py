@@ -78,6 +78,7 @@ class NewtonSettings:
     max_cuts: int = 12
     growth: float = 1.5
     max_substeps: int = 2000
+    min_step: float = 1e-9
 
     def __post_init__(self) -> None:
         if self.line_search not in ("safeguard", "energy", "none"):
@@ -260,12 +261,20 @@ def solve_static(scene: Scene, load_steps: int = 10, settings: NewtonSettings | 
                             residual_history=hist,
                         ) from exc
                     trial_lam = lam + 0.5 * (trial_lam - lam)
+                    if trial_lam - lam < s.min_step:
+                        raise ConvergenceError(
+                            f"load step fell below min_step = {s.min_step:g} ({exc.__class__.__name__}: {exc})",
+                            load_factor=lam,
+                            step_size=trial_lam - lam,
+                            iterations=exc.iterations if isinstance(exc, ConvergenceError) else 0,
+                            residual_history=exc.residual_history if isinstance(exc, ConvergenceError) else [],
+                        ) from exc
             solution.substeps += 1
             solution.newton_iterations += its
             dlam_used = trial_lam - lam
             lam, q = trial_lam, q_new
-            # Grow after easy convergence, shrink a little after a hard one (keeps the count bounded).
-            dlam = dlam_used * (s.growth if its <= 8 else (1.0 if its <= 15 else 0.7))
+            # Grow after easy convergence; only failed attempts shrink the step.
+            dlam = dlam_used * (s.growth if its <= 8 else 1.0)
             if solution.substeps >= s.max_substeps:
                 raise ConvergenceError(
                     f"load stepping stalled: {solution.substeps} sub-steps used to reach load factor {lam:.6g}",

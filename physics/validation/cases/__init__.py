@@ -1,3 +1,5 @@
 """Case modules; importing this package registers every case (in this order)."""
 
 from physics.validation.cases import plate  # noqa: F401
+from physics.validation.cases import fin  # noqa: F401
+from physics.validation.cases import dynamics  # noqa: F401
