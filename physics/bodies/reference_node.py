@@ -94,6 +94,12 @@ class ReferenceNode:
             raise ValueError(f"centre must be a finite 3-vector, got {centre!r}")
         if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)) or not np.allclose(inertia, inertia.T):
             raise ValueError("inertia must be a finite symmetric 3x3 matrix")
+        principal = np.linalg.eigvalsh(inertia)
+        if np.any(principal < -1e-12 * max(1.0, abs(principal).max())) or principal.sum() - 2 * principal.max() < -1e-12 * max(1e-30, principal.sum()):
+            raise ValueError(
+                f"inertia {np.round(principal, 12).tolist()} (principal moments) is not that of a body: "
+                "moments must be >= 0 and satisfy I1 + I2 >= I3"
+            )
         self.inertia = inertia
         self.position = np.asarray(position, dtype=float)
         self.axes = np.eye(3) if axes is None else np.asarray(axes, dtype=float)

@@ -259,8 +259,11 @@ class GeneralizedAlpha:
         s = self.settings
         h = min(max(state.h, s.h_min), s.h_max)
         successes = 0
-        while state.t < t_end - 1e-12 * max(1.0, abs(t_end)):
-            h_try = min(h, t_end - state.t)
+        while state.t < t_end:
+            remaining = t_end - state.t
+            # Absorb a remainder below a millionth of a step into this step (no sliver steps).
+            last = remaining <= h * (1.0 + 1e-6)
+            h_try = remaining if last else h
             try:
                 new = self.step(state, h_try)
             except SingularSystemError:
@@ -280,10 +283,10 @@ class GeneralizedAlpha:
                         residual_history=hist,
                     ) from exc
                 continue
-            state = replace(new, h=h)
+            state = replace(new, h=h, t=t_end if last else new.t)
             if on_step is not None:
                 on_step(state)
-            if h_try == h:
+            if not last:
                 successes += 1
                 if successes >= s.grow_after and h < s.h_max:
                     h = min(2.0 * h, s.h_max)

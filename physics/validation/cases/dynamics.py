@@ -31,7 +31,7 @@ OSC_STEPS = (0.02, 0.01, 0.005, 0.0025)  # [s]: omega h = 0.1 ... 0.0125 (asympt
 ORDER_RHOS = (1.0, 0.8, 0.5)
 
 
-def _oscillator(x0: float = 1.0):
+def oscillator_scene(x0: float = 1.0):
     """Scene of the linear oscillator x'' = -omega^2 x along X (exact: x = x0 cos(omega t))."""
     mass = PointMass(OSC_MASS, (x0, 0.0, 0.0), name="oscillator")
     scene = ph.Scene([mass], [SpringDamper(mass, None, OSC_STIFFNESS, anchor=(0.0, 0.0, 0.0), rest_length=0.0)])
@@ -52,7 +52,7 @@ def _fixed_step_settings(rho_inf: float, h: float, **kw) -> IntegratorSettings:
     "exact x = cos(omega t); Chung & Hulbert, J. Appl. Mech. 60 (1993) 371 (second order); VALIDATION.md",
 )
 def oscillator_order() -> list[Metric]:
-    scene, _ = _oscillator()
+    scene, _ = oscillator_scene()
     out = []
     hs = np.array(OSC_STEPS)
     for rho in ORDER_RHOS:
@@ -61,7 +61,7 @@ def oscillator_order() -> list[Metric]:
         for h in OSC_STEPS:
             ga = GeneralizedAlpha(scene, _fixed_step_settings(rho, h))
             state = ga.initial_state(h=h)
-            e0 = scene.kinetic_energy(state.v) + 0.5 * OSC_STIFFNESS * state.q[0] ** 2
+            e0 = scene.kinetic_energy(state.v) + 0.5 * OSC_STIFFNESS * float(state.q @ state.q)
             drift = [0.0]
 
             def record(s, e0=e0, drift=drift):
@@ -122,7 +122,7 @@ def amplification_matrix(ga: GeneralizedAlpha, omega: float, h: float) -> np.nda
     "Chung & Hulbert 1993: rho(A) -> rho_inf as omega h -> infinity (PHYSICS.md section 8); tolerance 1 % (0.01 absolute at 0)",
 )
 def spectral_radius() -> list[Metric]:
-    scene, _ = _oscillator(0.0)
+    scene, _ = oscillator_scene(0.0)
     h = SPECTRAL_OMEGA_H / OSC_OMEGA
     out = []
     for rho in SPECTRAL_RHOS:
@@ -148,9 +148,11 @@ RB_INERTIA = np.diag([0.02, 0.05, 0.06])
 RB_OMEGA = np.array([2.0, 0.5, 6.0])  # [rad/s], body = global axes at t = 0
 RB_END = 10.0 * 2.0 * math.pi / 6.0  # 10 periods of the fastest spin component [s]
 RB_STEP = 0.01  # [s]: |omega| h = 0.064
-# rho_inf = 1 (and 0.95) is unstable here: the index-3 constrained trapezoidal rule does not damp
-# the multiplier's (-1)^n mode (Cardona & Geradin 1989); an independent dense implementation of
-# the same scheme blows up identically. 0.9 is the largest value tried that stays bounded.
+# Observed: rho_inf = 1 and 0.95 diverge here (energy error grows from 1e-5 to O(1) within 2-4 s,
+# for h = 0.01 and 0.0025 alike); an independent dense implementation of the same Arnold-Bruls
+# equations diverges identically (state differences 1e-14), so it is the scheme, not the code: the
+# undamped (-1)^n multiplier mode of the index-3 constrained trapezoidal rule (cf. Cardona &
+# Geradin 1989). 0.9 stays bounded (checked over 60 s); 0.85 gives a larger energy error.
 RB_RHO = 0.9
 
 
@@ -182,18 +184,21 @@ def _rigid_body_run(h: float):
 
     ga.advance(state, RB_END, on_step=record)
     hist = np.array(hist)
-    # Analytic energy 1/2 omega^T I omega (centre at the node, r_dot = 0).
-    return hist, energy0, 0.5 * RB_OMEGA @ RB_INERTIA @ RB_OMEGA
+    return hist, energy0, L0
 
 
 @register(
     "free-rigid-body",
     f"free full reference node, m={RB_MASS:g} kg, I=diag(0.02, 0.05, 0.06) kg m^2, omega0=(2, 0.5, 6) rad/s, "
-    f"10 periods of the 6 rad/s spin, h={RB_STEP:g} s and h/2, rho_inf={RB_RHO:g} (rho_inf=1 is unstable, see source)",
+    f"10 periods of the 6 rad/s spin, h={RB_STEP:g} s and h/2, rho_inf={RB_RHO:g} (rho_inf=1 diverges: index-3 multiplier mode)",
     "conservation of energy and angular momentum (Euler's torque-free body); PHYSICS.md section 5 rigidity constraints",
 )
 def free_rigid_body() -> list[Metric]:
-    coarse, e0, e_exact = _rigid_body_run(RB_STEP)
+    coarse, e0, L0 = _rigid_body_run(RB_STEP)
+    # Analytic at t = 0 (body axes = global axes, centre at the node, r_dot = 0):
+    # E = 1/2 omega.I.omega and L = I omega.
+    e_exact = 0.5 * RB_OMEGA @ RB_INERTIA @ RB_OMEGA
+    L_exact = RB_INERTIA @ RB_OMEGA
     fine, _, _ = _rigid_body_run(0.5 * RB_STEP)
     # Error estimator: the largest error over the whole run [0, T] (robust against zero crossings
     # of an error that oscillates in time); observed order p = log2(err(h) / err(h/2)).
@@ -203,6 +208,8 @@ def free_rigid_body() -> list[Metric]:
         # Initial kinetic energy 1/2 v^T M v against 1/2 omega^T I omega: the mass matrix of the
         # node is exact, so round-off only (1e-12).
         Metric.relative("initial kinetic energy [J] vs 1/2 omega.I.omega", e0, e_exact, 1e-12),
+        # The same for the momentum formula sum_ij m_s[i,j] e_i x e_j_dot (round-off, 1e-12).
+        Metric.bound("initial |L - I omega| / |I omega|", np.linalg.norm(L0 - L_exact) / np.linalg.norm(L_exact), 1e-12),
         # Conservation laws, tolerance 1e-4 relative (brief), over 10 periods at h.
         Metric.bound(f"h={RB_STEP:g}: max |E(t) - E0| / E0", coarse[:, 0].max(), 1e-4),
         Metric.bound(f"h={RB_STEP:g}: max |L(t) - L0| / |L0|", coarse[:, 1].max(), 1e-4),

@@ -37,7 +37,7 @@ def fin_formation() -> list[Metric]:
     return out
 
 
-def energy_balance_run(spec: FinSpec | None = None, seconds: float = 1.0, h: float = 1e-3, alpha: float = 2.0, rho_inf: float = 1.0):
+def energy_balance_run(spec: FinSpec | None = None, seconds: float = 1.0, h: float = 2e-3, alpha: float = 2.0, rho_inf: float = 1.0):
     """Drive the fin in air with mass damping from its formed rest state.
 
     Returns a dict of histories: t, actuator power (sum over rays) [W], damping power [W],
