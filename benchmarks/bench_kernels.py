@@ -2,17 +2,19 @@
 
 Prints a table (no timed assertions anywhere). Run it on one core as
 
-    NUMBA_NUM_THREADS=1 PYTHONPATH=. python benchmarks/bench_kernels.py [--baseline FILE] [--quick]
+    NUMBA_NUM_THREADS=1 PYTHONPATH=. python benchmarks/bench_kernels.py [--rev REV | --baseline FILE] [--quick]
 
-The baseline is a copy of an older physics/elements/kernels.py (default: the version at git HEAD,
-written once to a directory under the system temporary directory so that its numba cache
-survives between runs). Both are timed in the same process, interleaved, on the same inputs:
+The baseline is a copy of an older physics/elements/kernels.py (--baseline FILE, or the version
+at the git revision --rev, default HEAD; 3063d48 holds the kernels before the rewrite), written
+once to a directory under the system temporary directory so that its numba cache survives
+between runs. Both are timed in the same process, interleaved, on the same inputs:
 median of several repeats of time.perf_counter, each sample at least `min_sample` seconds long.
 
 What is measured, per material (SVK, neo-Hookean), quadrature rule and mesh size:
   - force [us/element]: kernels.plate_forces;
   - force+tangent [us/element]: kernels.plate_forces_tangents;
-  - the per-call overhead [us]: one call on a 2-element mesh (the element work there is ~0.1 us);
+  - per call [us] on 2- and 32-element meshes (the fixed call overhead is what the 2-element
+    call costs beyond twice the per-element time);
   - agreement: max |new - old| / max |old| over fe, Ke and the energy (must stay below 1e-12).
 
 The scene: rectangle_mesh(1, 1, n, n) (2 n^2 elements), h = 2 mm, the flat reference bent into
@@ -37,10 +39,10 @@ if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
 
-def load_baseline(path: str | None):
-    """Import the baseline kernels module from `path` or from git HEAD."""
+def load_baseline(path: str | None, rev: str = "HEAD"):
+    """Import the baseline kernels module from `path` or from the git revision `rev`."""
     if path is None:
-        src = subprocess.run(["git", "show", "HEAD:physics/elements/kernels.py"], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout
+        src = subprocess.run(["git", "show", f"{rev}:physics/elements/kernels.py"], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout
         digest = hashlib.sha1(src.encode()).hexdigest()[:12]
         folder = Path(tempfile.gettempdir()) / f"fufgym_kernels_baseline_{digest}"
         folder.mkdir(exist_ok=True)
@@ -105,7 +107,8 @@ def rel_diff(a, b) -> float:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--baseline", help="path of the baseline kernels.py (default: git HEAD)")
+    parser.add_argument("--baseline", help="path of the baseline kernels.py (default: the one at --rev)")
+    parser.add_argument("--rev", default="HEAD", help="git revision of the baseline kernels.py (default HEAD; 3063d48: the kernels before the rewrite)")
     parser.add_argument("--quick", action="store_true", help="fewer repeats and cases")
     parser.add_argument("--repeats", type=int, default=None)
     args = parser.parse_args(argv)
@@ -115,7 +118,7 @@ def main(argv=None) -> int:
     import physics as ph
     from physics.elements import kernels as new
 
-    old, old_path = load_baseline(args.baseline)
+    old, old_path = load_baseline(args.baseline, args.rev)
     repeats = args.repeats or (3 if args.quick else 7)
     min_sample = 0.02 if args.quick else 0.05
     sizes = (7, 20) if args.quick else (7, 20, 39)  # 98, 800, 3042 elements
@@ -160,27 +163,28 @@ def main(argv=None) -> int:
                 print(f"{mname:<12}{rule:<8}{E:>9} | {us[0]:>10.2f}{us[1]:>8.2f}{us[0] / us[1]:>7.1f} | {us[2]:>9.2f}{us[3]:>8.2f}{us[2] / us[3]:>7.1f} | {diff:>12.1e}")
 
     print()
-    print("per call on a 2-element mesh [us] (fixed overhead)")
-    head2 = f"{'material':<12}{'rule':<8} | {'force old':>10}{'new':>8} | {'f+K old':>9}{'new':>8}"
+    print("per call [us] on small meshes (2 elements: mostly the fixed call overhead; 32: the brief's small mesh)")
+    head2 = f"{'material':<12}{'rule':<8}{'elements':>9} | {'force old':>10}{'new':>8} | {'f+K old':>9}{'new':>8}"
     print(head2)
     print("-" * len(head2))
     for mname, material in materials:
         rule = "radon7"
-        plate, inputs = build_inputs(1, material, rule)
-        E = plate.n_elements
-        fo, Ko, uo, so = outputs(E)
-        t = interleaved_medians(
-            [
-                lambda: old.plate_forces(*inputs, fo, uo, so),
-                lambda: new.plate_forces(*inputs, fo, uo, so),
-                lambda: old.plate_forces_tangents(*inputs, fo, Ko, uo, so),
-                lambda: new.plate_forces_tangents(*inputs, fo, Ko, uo, so),
-            ],
-            repeats,
-            min_sample,
-        )
-        us = [x * 1e6 for x in t]
-        print(f"{mname:<12}{rule:<8} | {us[0]:>10.1f}{us[1]:>8.1f} | {us[2]:>9.1f}{us[3]:>8.1f}")
+        for n in (1, 4):
+            plate, inputs = build_inputs(n, material, rule)
+            E = plate.n_elements
+            fo, Ko, uo, so = outputs(E)
+            t = interleaved_medians(
+                [
+                    lambda: old.plate_forces(*inputs, fo, uo, so),
+                    lambda: new.plate_forces(*inputs, fo, uo, so),
+                    lambda: old.plate_forces_tangents(*inputs, fo, Ko, uo, so),
+                    lambda: new.plate_forces_tangents(*inputs, fo, Ko, uo, so),
+                ],
+                repeats,
+                min_sample,
+            )
+            us = [x * 1e6 for x in t]
+            print(f"{mname:<12}{rule:<8}{E:>9} | {us[0]:>10.1f}{us[1]:>8.1f} | {us[2]:>9.1f}{us[3]:>8.1f}")
     print()
     print(f"worst relative difference new vs baseline: {worst:.1e} ({'ok' if worst <= 1e-12 else 'ABOVE 1e-12'})")
     return 0 if worst <= 1e-12 else 1

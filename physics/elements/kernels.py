@@ -13,7 +13,7 @@ material tangent D; curvature kappa = [n^.r_xx, n^.r_yy, 2 n^.r_xy] with moment 
 The shape-function derivatives enter through the 5 scalars phi_k(a) = (N_x, N_y, N_xx, N_yy, N_xy)
 of shape function a. Both the force and the tangent factor through them:
     f_a = sum_k phi_k(a) z_k                 (z_k: 3-vectors of the point)
-    K_ab = sum_k phi_k(a) Z_k(b)             (Z_k(b): 3x3 blocks of the point and of b)
+    K_ab = sum_kl phi_k(a) phi_l(b) W_kl     (W_kl: 3x3 blocks of the point; see _tangents_range)
 which is what keeps the cost at a few thousand flops per point (no 27-wide products).
 """
 
@@ -30,28 +30,32 @@ STATUS_INVERTED_MEMBRANE = 2  # det C <= 0: the membrane was crushed (incompress
 #  - no allocation below the element loop: every buffer is allocated once per chunk of elements
 #    and the point-level algebra is scalar code or fixed-size loops over those buffers;
 #  - the tangent uses K_ab = sum_kl phi_k(a) phi_l(b) W_kl with the structure of W (see
-#    _element_tangent): per point O(9) 3x3 blocks are prepared and the a <= b pair loop costs
-#    5 multiply-adds per entry;
+#    _tangents_range): per point 18 3x3 blocks are prepared, then a rank-2 update of 9 x 81
+#    contiguous lanes (the one loop LLVM vectorises: numba runs no SLP vectoriser, and loops of
+#    9 are unrolled to scalar code) and a scalar a <= b loop for the bending-bending part;
 #  - small calls run serially (no parallel region: its launch costs more than the elements);
 #    larger ones run over a few chunks of elements, each chunk with its own buffers.
 # error_model="numpy" drops the division-by-zero checks (the divisors m and det C are tested
-# before use); fastmath "contract" only lets LLVM fuse multiply-adds (no reassociation).
-_OPTIONS = dict(cache=True, error_model="numpy", fastmath={"contract"})
+# before use). No fastmath, not even "contract": fused multiply-adds are ~15 % faster here but
+# break exact cancellations (a x b - a x b != 0, so symmetric states get asymmetric round-off),
+# and the fin formation (physics/fin.py) then converged to a different buckled state.
+_OPTIONS = dict(cache=True, error_model="numpy")
 
-SERIAL_ELEMENTS = 64  # calls with fewer elements run serially (no parallel region)
+SERIAL_ELEMENTS = 16  # calls with fewer elements run serially (no parallel region)
 PARALLEL_CHUNKS = 16  # larger calls split the elements into at most this many chunks (prange iterations)
+CHUNK_ELEMENTS = 8  # ... of at least this many elements
 
 
 @njit(cache=True)
 def _n_chunks(E):
-    """Number of element chunks of a call: 1 (serial) below SERIAL_ELEMENTS, else <= PARALLEL_CHUNKS.
+    """Number of element chunks of a call: 1 (serial) below SERIAL_ELEMENTS, else 2..PARALLEL_CHUNKS.
 
     (numba.get_num_threads would make the kernels uncacheable; prange spreads the chunks over
     the threads, and a chunk's buffers cost far less than its elements.)
     """
     if E < SERIAL_ELEMENTS:
         return 1
-    return min(PARALLEL_CHUNKS, E // (SERIAL_ELEMENTS // 4))
+    return min(PARALLEL_CHUNKS, max(2, E // CHUNK_ELEMENTS))
 
 
 @njit(**_OPTIONS)
@@ -151,8 +155,8 @@ def _point_state(kind, params, h, Dm, Db, ex, ph, g, S, D, want_tangent):
     cxx = rx0 * rx0 + rx1 * rx1 + rx2 * rx2
     cyy = ry0 * ry0 + ry1 * ry1 + ry2 * ry2
     cxy = rx0 * ry0 + rx1 * ry1 + rx2 * ry2
-    # det C tested here, not through the sign of the energy: round-off (multiply-add
-    # contraction) can leave the energy of an unstrained point a few ulp below zero.
+    # det C tested here, not through the sign of the energy: round-off can leave the energy of
+    # an unstrained point a few ulp below zero.
     if kind != 0 and cxx * cyy - cxy * cxy <= 0.0:
         return STATUS_INVERTED_MEMBRANE, 0.0, m, nh0, nh1, nh2, 0.0, 0.0, 0.0
     energy = _membrane_law(kind, params, h, Dm, cxx, cyy, cxy, S, D, want_tangent)
@@ -249,12 +253,16 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
 
     Per point, with B(a) = sum_l phi_l(a) V_l the (6, 3) strain gradient of shape function a
     (V_0 = U1, V_1 = U2: membrane rows and the normal's part of the curvature rows; V_{2+c}: the
-    curvature row c times n^ with psi = (N_xx, N_yy, 2 N_xy)), the point's tangent is
+    curvature row c times n^, with psi = (N_xx, N_yy, 2 N_xy)), the point's tangent is
         K_ab = sum_kl phi_k(a) phi_l(b) W_kl,   W_kl = w V_k^T diag(D, D_kap) V_l + geometric part.
-    Its structure: W_kl (k, l < 2) are full 3x3; the k < 2 <= l blocks are (vector x n^) plus
-    M-multiples of P [r]x / m; the bending-bending blocks are D_kap multiples of n^ n^T. Hence
-        K_ab = N_x(a) Z0(b) + N_y(a) Z1(b) + N_x(b) T0(a) + N_y(b) T1(a) + beta(a, b) w n^ n^T
-    with Z0, Z1, T0, T1 3x3 blocks of one shape function and beta = psi(a).D_kap psi(b).
+    Its structure: W_kl (k, l < 2) are full 3x3 (W_10 = W_01^T); the k < 2 <= l blocks are
+    (vector x n^) plus M-multiples of P [r]x / m; the bending-bending blocks are D_kap multiples
+    of n^ n^T. With D and D_kap symmetric (every law: they are Hessians) this gives
+        K_ab = L_ab + L_ba^T + beta(a, b) n^ n^T,   L_ab = N_x(a) Z0(b) + N_y(a) Z1(b),
+        Z0(b) = (N_x(b) W_00 + N_y(b) W_01)/2 + Q0(b),  Z1(b) = (N_x(b) W_10 + N_y(b) W_11)/2 + Q1(b),
+    Q0, Q1 the k < 2 <= l blocks contracted with psi(b), beta = w psi(a).D_kap psi(b).
+    L (all a, b) is a rank-2 update of 9 x 81 contiguous lanes per point (vectorised); the
+    bending-bending part is accumulated for a <= b only (6 entries of n^ n^T); Ke is exactly symmetric.
     """
     P = weights.shape[1]
     ex = np.empty((9, 3))
@@ -262,7 +270,10 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
     S = np.empty(3)
     D = np.empty((3, 3))
     f = np.empty((9, 3))
-    K = np.empty((9, 9, 9))  # K[a, b, 3 i + j], a <= b
+    L = np.empty(729)  # L[81 a + 9 b + 3 i + j]: K_ab = L_ab + L_ba^T
+    R = np.empty((2, 81))  # rows of the point
+    Bn = np.empty(486)  # Bn[6 (9 a + b) + s]: bending-bending blocks, a <= b
+    wdpsi = np.empty((9, 3))  # w D_kap psi(b)
     U1 = np.empty((6, 3))
     U2 = np.empty((6, 3))
     DU1 = np.empty((6, 3))
@@ -275,22 +286,17 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
     HY = np.empty((3, 3))
     PX = np.empty((3, 3))  # P [r_x]x / m
     PY = np.empty((3, 3))
-    Z0 = np.empty((9, 9))
-    Z1 = np.empty((9, 9))
-    T0 = np.empty((9, 9))
-    T1 = np.empty((9, 9))
-    psi = np.empty((9, 3))
-    wdpsi = np.empty((9, 3))  # w D_kap psi(b)
-    NN = np.empty(9)  # n^ n^T
+    psi = np.empty((9, 3))  # psi(b) = (N_xx, N_yy, 2 N_xy)
     nh = np.empty(3)
     for e in range(e_begin, e_end):
         for a in range(9):
             for d in range(3):
                 ex[a, d] = q[dofs[e, 3 * a + d]]
                 f[a, d] = 0.0
-            for b in range(a, 9):
-                for t in range(9):
-                    K[a, b, t] = 0.0
+            for u in range(81):
+                L[81 * a + u] = 0.0
+            for u in range(54):
+                Bn[54 * a + u] = 0.0
         u_e = 0.0
         st = 0
         for p in range(P):
@@ -426,13 +432,10 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
                 W[1, i, i] += w * S[2]
                 W[2, i, i] += w * S[2]
                 W[3, i, i] += w * S[1]
-            for i in range(3):
-                for j in range(3):
-                    NN[3 * i + j] = nh[i] * nh[j]
-            # --- blocks of each shape function ---
+            # --- rows of the point: R[0, 9 b + 3 i + j] = Z0(b)_ij, R[1] = Z1 ---
             for b in range(9):
-                nxb = ph[0, b]
-                nyb = ph[1, b]
+                nxb = 0.5 * ph[0, b]
+                nyb = 0.5 * ph[1, b]
                 q0 = ph[2, b]
                 q1 = ph[3, b]
                 q2 = 2.0 * ph[4, b]
@@ -443,48 +446,64 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
                 d0 = w * (Db[0, 0] * q0 + Db[0, 1] * q1 + Db[0, 2] * q2)
                 d1 = w * (Db[1, 0] * q0 + Db[1, 1] * q1 + Db[1, 2] * q2)
                 d2 = w * (Db[2, 0] * q0 + Db[2, 1] * q1 + Db[2, 2] * q2)
-                wdpsi[b, 0] = d0
-                wdpsi[b, 1] = d1
-                wdpsi[b, 2] = d2
-                t0 = w * (Db[0, 0] * q0 + Db[1, 0] * q1 + Db[2, 0] * q2)
-                t1 = w * (Db[0, 1] * q0 + Db[1, 1] * q1 + Db[2, 1] * q2)
-                t2 = w * (Db[0, 2] * q0 + Db[1, 2] * q1 + Db[2, 2] * q2)
+                o = 9 * b
                 for i in range(3):
                     s1 = U1[3, i] * d0 + U1[4, i] * d1 + U1[5, i] * d2
                     s2 = U2[3, i] * d0 + U2[4, i] * d1 + U2[5, i] * d2
-                    s1t = U1[3, i] * t0 + U1[4, i] * t1 + U1[5, i] * t2
-                    s2t = U2[3, i] * t0 + U2[4, i] * t1 + U2[5, i] * t2
                     for j in range(3):
-                        Z0[b, 3 * i + j] = nxb * W[0, i, j] + nyb * W[1, i, j] + (s1 * nh[j] - wb * PY[j, i])
-                        Z1[b, 3 * i + j] = nxb * W[2, i, j] + nyb * W[3, i, j] + (s2 * nh[j] + wb * PX[j, i])
-                        T0[b, 3 * j + i] = nh[j] * s1t - wb * PY[j, i]
-                        T1[b, 3 * j + i] = nh[j] * s2t + wb * PX[j, i]
-            # --- the pair loop, a <= b ---
+                        t = 3 * i + j
+                        R[0, o + t] = nxb * W[0, i, j] + nyb * W[1, i, j] + (s1 * nh[j] - wb * PY[j, i])
+                        R[1, o + t] = nxb * W[2, i, j] + nyb * W[3, i, j] + (s2 * nh[j] + wb * PX[j, i])
+                wdpsi[b, 0] = d0
+                wdpsi[b, 1] = d1
+                wdpsi[b, 2] = d2
+            # --- L[a] += N_x(a) R[0] + N_y(a) R[1] (three rows a per pass: R loaded once) ---
+            for a in range(0, 9, 3):
+                c0 = ph[0, a]
+                c1 = ph[1, a]
+                e0 = ph[0, a + 1]
+                e1 = ph[1, a + 1]
+                g0 = ph[0, a + 2]
+                g1 = ph[1, a + 2]
+                o = 81 * a
+                for u in range(81):
+                    r0 = R[0, u]
+                    r1 = R[1, u]
+                    L[o + u] += c0 * r0 + c1 * r1
+                    L[o + 81 + u] += e0 * r0 + e1 * r1
+                    L[o + 162 + u] += g0 * r0 + g1 * r1
+            # --- bending-bending part: beta(a, b) n^ n^T, a <= b (6 entries of the symmetric n^ n^T) ---
+            n00 = nh0 * nh0
+            n01 = nh0 * nh1
+            n02 = nh0 * nh2
+            n11 = nh1 * nh1
+            n12 = nh1 * nh2
+            n22 = nh2 * nh2
             for a in range(9):
-                nxa = ph[0, a]
-                nya = ph[1, a]
                 pa0 = psi[a, 0]
                 pa1 = psi[a, 1]
                 pa2 = psi[a, 2]
                 for b in range(a, 9):
-                    nxb = ph[0, b]
-                    nyb = ph[1, b]
                     beta = pa0 * wdpsi[b, 0] + pa1 * wdpsi[b, 1] + pa2 * wdpsi[b, 2]
-                    for t in range(9):
-                        K[a, b, t] += nxa * Z0[b, t] + nya * Z1[b, t] + nxb * T0[a, t] + nyb * T1[a, t] + beta * NN[t]
+                    o = 6 * (9 * a + b)
+                    Bn[o] += beta * n00
+                    Bn[o + 1] += beta * n01
+                    Bn[o + 2] += beta * n02
+                    Bn[o + 3] += beta * n11
+                    Bn[o + 4] += beta * n12
+                    Bn[o + 5] += beta * n22
         status[e] = st
         energy[e] = u_e
+        # K_ab = L_ab + L_ba^T + (bending-bending)_ab, L[81 a + 9 b + 3 i + j] = (L_ab)_ij: exactly symmetric.
         for a in range(9):
             for d in range(3):
                 fe[e, 3 * a + d] = f[a, d]
-            # Diagonal blocks: symmetric from their lower triangle.
-            for i in range(3):
-                for j in range(3):
-                    Ke[e, 3 * a + i, 3 * a + j] = K[a, a, 3 * i + j] if i >= j else K[a, a, 3 * j + i]
-            for b in range(a + 1, 9):
+            for b in range(a, 9):
+                o = 6 * (9 * a + b)
                 for i in range(3):
                     for j in range(3):
-                        v = K[a, b, 3 * i + j]
+                        ij = (0, 1, 2, 1, 3, 4, 2, 4, 5)[3 * i + j]
+                        v = L[81 * a + 9 * b + 3 * i + j] + L[81 * b + 9 * a + 3 * j + i] + Bn[o + ij]
                         Ke[e, 3 * a + i, 3 * b + j] = v
                         Ke[e, 3 * b + j, 3 * a + i] = v
 
