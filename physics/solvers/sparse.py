@@ -127,7 +127,11 @@ class Factorization:
             if empty.size:
                 raise SingularSystemError(f"{what} is singular: constraint equation {int(empty[0])} involves no unknown (conflicting constraints)")
             self.scale[n_q:] = 1.0 / norms
-        scaled = sp.diags(self.scale) @ matrix @ sp.diags(self.scale)
+        # Scale the CSR values directly (two sparse products with diagonal matrices cost a fixed
+        # ~0.4 ms, most of a small dense solve: docs/performance.md).
+        csr = matrix.tocsr()
+        rows = np.repeat(np.arange(n), np.diff(csr.indptr))
+        scaled = sp.csr_matrix((csr.data * self.scale[rows] * self.scale[csr.indices], csr.indices, csr.indptr), shape=csr.shape)
         self.dense = n <= DENSE_LIMIT
         if self.dense:
             self._lu = scipy.linalg.lu_factor(scaled.toarray(), check_finite=False)
