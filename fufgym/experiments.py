@@ -67,7 +67,7 @@ def static_deformation(out: Path) -> list[Path]:
     ax_y.set_ylabel("outer edge Y [m]")
     ax_y.set_xlabel("X along the base [m]")
     ax_z.legend(fontsize=8)
-    ax_z.set_title("Formed fin: outer edge at the wave pose psi = 0 (paper-like scene, assumed values)")
+    ax_z.set_title("Formed fin, outer edge at gait phase 0 (assumed paper-like values)", fontsize=10)
     fig.tight_layout()
     png = out / "static_deformation.png"
     fig.savefig(png, dpi=120)

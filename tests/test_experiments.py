@@ -1,0 +1,35 @@
+"""`fufgym experiment`: each experiment writes its CSV and PNG files where it says."""
+
+import csv
+
+import numpy as np
+import pytest
+
+from fufgym.cli import main
+from fufgym.experiments import EXPERIMENTS, run_experiment
+
+
+def test_list_names_every_experiment(capsys):
+    assert main(["experiment", "--list"]) == 0
+    out = capsys.readouterr().out
+    for name in EXPERIMENTS:
+        assert name in out
+
+
+def test_unknown_experiment_is_a_usage_error(capsys):
+    assert main(["experiment", "no-such-study"]) == 2
+    assert "static-deformation" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", sorted(EXPERIMENTS))
+def test_experiment_writes_csv_and_png(tmp_path, name):
+    paths = run_experiment(name, tmp_path)
+    assert any(p.suffix == ".png" and p.stat().st_size > 1000 for p in paths)
+    for p in paths:
+        assert p.exists() and p.parent == tmp_path / name
+        if p.suffix == ".csv":
+            with open(p) as fh:
+                rows = list(csv.reader(fh))
+            assert len(rows) > 2
+            values = np.array(rows[1:], dtype=float)
+            assert np.all(np.isfinite(values))
