@@ -152,7 +152,7 @@ def build_case(nx: int, ny: int, rule: str = DEFAULT_RULE, seed: int = 0):
     q[:, 1, :] += scale * ux
     q[:, 2, :] += scale * uy
     q = q.ravel()
-    q[scene.prescribed] = scene.prescribed_target
+    q[scene.prescribed] = scene.static_targets()
     return plate, scene, q
 
 

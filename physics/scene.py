@@ -201,8 +201,6 @@ class Scene:
         all_idx = np.concatenate([idx, driven])
         self._prescribed_order = np.argsort(all_idx, kind="stable")
         self.prescribed = all_idx[self._prescribed_order]
-        # Static targets are the supports' values and the driven motion at t = 0 (see prescribed_motion).
-        self.prescribed_target = self.prescribed_motion(0.0, {})[0] if driven.size == 0 else None
 
     def prescribed_motion(self, t: float, extras: dict | None):
         """(q, v, a) of the prescribed coordinates (ordered as `self.prescribed`) at time t."""

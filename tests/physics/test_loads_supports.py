@@ -280,7 +280,7 @@ def test_support_component_names_and_groups():
     np.testing.assert_array_equal(Pin(plate, [1]).local_coordinates, 9 + np.arange(3))
     # Fix holds reference values, Prescribe its own (broadcast over nodes).
     scene = Scene([plate], [], [Fix(plate, [5], ["x", "x_x"]), Prescribe(plate, [0, 3], ["z", "y_y"], [0.2, 1.1])])
-    targets = dict(zip(scene.prescribed.tolist(), scene.prescribed_target.tolist()))
+    targets = dict(zip(scene.prescribed.tolist(), scene.static_targets().tolist()))
     assert targets == {45: mesh.nodes[5, 0], 48: 1.0, 2: 0.2, 7: 1.1, 29: 0.2, 34: 1.1}
 
 
