@@ -9,12 +9,20 @@ Knows nothing about reinforcement learning. The public API:
     effects       NodalForce, LineLoad, SurfaceLoad, Gravity
     scene         Scene
     statics       solve_static, NewtonSettings, StaticSolution
+    dynamics      GeneralizedAlpha, IntegratorSettings, State
+    rigid bodies  ReferenceNode, PointMass, Tie
+    more effects  SpringDamper, MassDamping
+    the fin       physics.fin.Fin, FinSpec; physics.rays.RayKinematics, RayCommands
     errors        PhysicsError, ConvergenceError, SingularSystemError, NonFiniteStateError
 
 Nothing is compiled at import: numba kernels compile (or load from the cache) on first use.
 """
 
 from physics.bodies.plate import ElementFailureError, Plate
+from physics.bodies.reference_node import PointMass, ReferenceNode
+from physics.effects.springs import MassDamping, SpringDamper
+from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, State
+from physics.ties import Tie
 from physics.boundary import POSITION, SLOPE_X, SLOPE_Y, Clamp, Fix, Pin, Prescribe, Support
 from physics.effects.base import Effect, EvaluationContext
 from physics.effects.loads import Gravity, LineLoad, NodalForce, SurfaceLoad
@@ -26,6 +34,14 @@ from physics.scene import ConstraintConflictError, Scene
 from physics.solvers.static import NewtonSettings, StaticSolution, StaticState, solve_static
 
 __all__ = [
+    "GeneralizedAlpha",
+    "IntegratorSettings",
+    "MassDamping",
+    "PointMass",
+    "ReferenceNode",
+    "SpringDamper",
+    "State",
+    "Tie",
     "QUADRATURE_RULES",
     "POSITION",
     "SLOPE_X",
