@@ -1,0 +1,68 @@
+"""Kelvin-Voigt material damping of a plate (see physics/elements/viscous.py)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from physics.effects.base import Effect, EvaluationContext
+from physics.elements.viscous import plate_viscous_forces
+from physics.errors import PhysicsError
+from physics.materials import bending_matrix, membrane_matrix
+
+
+class KelvinVoigtDamping(Effect):
+    """Viscous stresses tau D eps_dot (membrane) and tau D_kap kappa_dot (bending) in a plate.
+
+    Args:
+        plate: the Plate.
+        retardation_time: tau [s] >= 0 (membrane); bending_retardation_time: tau_b [s] (default tau).
+    Measurements: "power" [W], the rate of energy dissipated (>= 0).
+    """
+
+    name = "kelvin-voigt"
+
+    def __init__(self, plate, retardation_time: float, bending_retardation_time: float | None = None):
+        tau_b = retardation_time if bending_retardation_time is None else bending_retardation_time
+        for pname, value in (("retardation_time", retardation_time), ("bending_retardation_time", tau_b)):
+            if not isinstance(value, (int, float, np.floating)) or not math.isfinite(value) or value < 0.0:
+                raise ValueError(f"{pname} must be a finite number >= 0, got {value!r}")
+        self.body = plate
+        self.bodies = [plate]
+        self.D6 = np.zeros((6, 6))
+        self.D6[:3, :3] = retardation_time * membrane_matrix(plate.material, plate.thickness)
+        self.D6[3:, 3:] = tau_b * bending_matrix(plate.material, plate.thickness)
+
+    def _evaluate(self, ctx: EvaluationContext, want_tangent: bool):
+        plate = self.body
+        dofs = plate.element_coordinates + ctx.scene.offset(plate)
+        E = plate.n_elements
+        fe = np.empty((E, 27))
+        Ce = np.empty((E, 27, 27)) if want_tangent else np.empty((1, 27, 27))
+        status = np.zeros(E, dtype=np.int64)
+        plate_viscous_forces(ctx.q, ctx.v, dofs, plate._phi, plate._weights, self.D6, fe, Ce, want_tangent, status)
+        if status.any():
+            raise PhysicsError(f"Kelvin-Voigt damping: element {int(np.flatnonzero(status)[0])} of {plate.name!r} folded")
+        return dofs, fe, Ce
+
+    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
+        if ctx.v is None:
+            return
+        dofs, fe, _ = self._evaluate(ctx, False)
+        np.add.at(f, dofs, -fe)
+
+    def coupling(self, scene):
+        return self.body.element_coordinates + scene.offset(self.body)
+
+    def tangent_blocks(self, ctx: EvaluationContext):
+        if ctx.v is None:
+            return None, None
+        _, _, Ce = self._evaluate(ctx, True)
+        return None, Ce
+
+    def measurements(self, ctx: EvaluationContext) -> dict:
+        if ctx.v is None:
+            return {"power": 0.0}
+        dofs, fe, _ = self._evaluate(ctx, False)
+        return {"power": float(np.sum(fe * ctx.v[dofs]))}

@@ -1,0 +1,73 @@
+"""Kelvin-Voigt material damping: velocity tangent, dissipation, no damping of rigid motion."""
+
+import numpy as np
+import pytest
+
+import physics as ph
+from physics.effects.material_damping import KelvinVoigtDamping
+
+
+def scene_and_state(seed=0):
+    mesh = ph.rectangle_mesh(0.3, 0.2, 3, 2, pattern="alternating")
+    plate = ph.Plate(mesh, ph.NeoHookean(5e5), 0.002, 1200.0)
+    kv = KelvinVoigtDamping(plate, 0.01, 0.02)
+    scene = ph.Scene([plate], [kv])
+    rng = np.random.default_rng(seed)
+    q = plate.reference_coordinates() + 0.05 * rng.standard_normal(plate.n_coordinates)
+    v = rng.standard_normal(plate.n_coordinates)
+    return scene, kv, q, v
+
+
+def applied(kv, scene, q, v):
+    f = np.zeros(scene.n_coordinates)
+    kv.add_force(ph.EvaluationContext(scene, q, v), f)
+    return f
+
+
+def test_velocity_tangent_matches_finite_differences():
+    scene, kv, q, v = scene_and_state()
+    _, D = kv.tangent_blocks(ph.EvaluationContext(scene, q, v))
+    dofs = kv.coupling(scene)
+    C = np.zeros((scene.n_coordinates,) * 2)
+    for e in range(dofs.shape[0]):
+        C[np.ix_(dofs[e], dofs[e])] += D[e]
+    h = 1e-6
+    C_fd = np.empty_like(C)
+    for i in range(v.size):
+        dv = np.zeros(v.size)
+        dv[i] = h
+        C_fd[:, i] = -(applied(kv, scene, q, v + dv) - applied(kv, scene, q, v - dv)) / (2 * h)
+    # The force is linear in v: central differences are exact up to round-off (1e-8 relative).
+    assert np.abs(C - C_fd).max() <= 1e-8 * np.abs(C).max()
+    assert np.abs(C - C.T).max() <= 1e-12 * np.abs(C).max()
+
+
+def test_dissipation_is_non_negative_and_equals_v_dot_force():
+    for seed in range(4):
+        scene, kv, q, v = scene_and_state(seed)
+        power = kv.measurements(ph.EvaluationContext(scene, q, v))["power"]
+        assert power >= 0.0
+        assert power == pytest.approx(-float(v @ applied(kv, scene, q, v)), rel=1e-12)
+
+
+def test_rigid_velocity_fields_are_not_damped():
+    scene, kv, q, _ = scene_and_state()
+    # v = w x r + u for positions, w x r_x, w x r_y for the slopes: a rigid velocity field.
+    w, u = np.array([0.3, -1.2, 0.7]), np.array([0.5, 0.1, -0.2])
+    nodes = q.reshape(-1, 3, 3)
+    v = np.cross(w, nodes)
+    v[:, 0] += u
+    f = applied(kv, scene, q, v.ravel())
+    _, _, v_random = scene_and_state()[1:]
+    scale = np.abs(applied(kv, scene, q, v_random)).max()
+    # Rigid motion has zero strain rate: the force vanishes to round-off relative to a generic one.
+    assert np.abs(f).max() <= 1e-12 * scale
+
+
+def test_bad_retardation_time_is_rejected():
+    mesh = ph.rectangle_mesh(1, 1, 1, 1)
+    plate = ph.Plate(mesh, ph.NeoHookean(5e5), 0.002, 1200.0)
+    with pytest.raises(ValueError, match="retardation_time"):
+        KelvinVoigtDamping(plate, -1.0)
+    with pytest.raises(ValueError, match="bending_retardation_time"):
+        KelvinVoigtDamping(plate, 0.1, float("nan"))
