@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from physics.effects.base import EvaluationContext
-from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError, SingularSystemError
+from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError
 from physics.solvers.sparse import Factorization
 
 
@@ -266,9 +266,9 @@ class GeneralizedAlpha:
             h_try = remaining if last else h
             try:
                 new = self.step(state, h_try)
-            except SingularSystemError:
-                raise
             except PhysicsError as exc:
+                # A singular iteration matrix here (it contains the mass matrix) means the Newton
+                # iterate ran away, like a non-converged step: cut the step as well.
                 self.stats.rejected += 1
                 self._factor = None
                 h = 0.5 * h_try
