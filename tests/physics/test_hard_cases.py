@@ -42,3 +42,67 @@ def test_an_impossible_step_raises_convergence_error_with_its_time_and_step():
     err = info.value
     assert err.time is not None and err.step_size is not None and err.step_size >= 0.02
     assert "h_min" in str(err) and err.residual_history
+
+
+DEG = np.pi / 180.0
+
+
+@pytest.fixture(scope="module")
+def fast_fin():
+    from physics.fin import Fin, FinSpec
+
+    # 4 Hz, 45 deg, coarse mesh (2 cells per bay), amplitude ramp over one period.
+    fin = Fin(FinSpec(n_per_bay=2, frequency=4.0, amplitude=45.0, ramp_periods=1.0))
+    return fin, fin.form(0.0)
+
+
+def _integrator(fin):
+    return GeneralizedAlpha(fin.scene, IntegratorSettings(rho_inf=0.5, h_max=5e-3, h_min=1e-6, rtol=1e-6, atol=1e-9))
+
+
+def test_fin_at_4_hz_and_45_degrees_with_rho_half_for_2_seconds(fast_fin):
+    fin, q0 = fast_fin
+    integ = _integrator(fin)
+    state = integ.initial_state(q=q0, extras=fin.initial_extras(), h=5e-3)
+    peak = {"kinetic": 0.0}
+
+    def watch(st):
+        assert np.all(np.isfinite(st.q)) and np.all(np.isfinite(st.v))
+        peak["kinetic"] = max(peak["kinetic"], fin.scene.kinetic_energy(st.v))
+
+    state = integ.advance(state, 2.0, on_step=watch)
+    assert state.t == 2.0
+    # Physical bound: the whole fin moving rigidly at the rays' peak tip speed
+    # v = w A 2 pi f = 0.1 m * 0.785 * 25.1 /s = 2.0 m/s has 1/2 m v^2 (0.04 J for its 21 g);
+    # a bounded flexible motion stays within a few times that.
+    v_tip = fin.spec.width * 45 * DEG * 2 * np.pi * 4.0
+    assert peak["kinetic"] <= 5 * 0.5 * fin.plate.mass * v_tip**2
+
+
+def test_abrupt_command_change_through_the_dynamics(fast_fin):
+    from dataclasses import replace
+
+    from physics.rays import RayCommands
+
+    fin, q0 = fast_fin
+    n = fin.spec.n_rays
+    kin = fin.kinematics
+    integ = _integrator(fin)
+    state = integ.initial_state(q=q0, extras=fin.initial_extras(), h=5e-3)
+    state = integ.advance(state, 0.3)
+    # Amplitude 45 -> 0 -> 45 deg, each in one 0.1 s control step, at the nominal 4 Hz.
+    for t_cmd, amplitude in ((0.3, 0.0), (0.4, 45 * DEG)):
+        rays = kin.with_commands(state.extras["rays"], state.t, RayCommands.traveling_wave(n, amplitude, 4.0, 90 * DEG))
+        state = integ.advance(replace(state, extras={**state.extras, "rays": rays}), t_cmd + 0.1)
+    rays_final = state.extras["rays"]
+    state = integ.advance(state, 1.5)
+    assert state.t == 1.5 and np.all(np.isfinite(state.q))
+    # The last command's transition, sampled finely: theta_ddot <= |A_dd| + 2 |A_d| w + A w^2 with
+    # the cubic transition's bounds |A_dd| <= 6 dA / T^2, |A_d| <= 1.5 dA / T (its duration T from
+    # the rate limit; dA <= 45 deg) and w = 2 pi 4 Hz (the phase command does not change).
+    ts = np.linspace(0.4, 1.5, 4001)
+    acc = np.array([kin.angles(rays_final, t)[2] for t in ts])
+    dA = 45 * DEG
+    T = max(kin.min_transition, 1.5 * dA / kin.rates[0])
+    w = 2 * np.pi * 4.0
+    assert np.abs(acc).max() <= 6 * dA / T**2 + 3 * dA / T * w + dA * w**2
