@@ -11,7 +11,7 @@ Knows nothing about reinforcement learning. The public API:
     statics       solve_static, NewtonSettings, StaticSolution
     dynamics      GeneralizedAlpha, IntegratorSettings, State
     rigid bodies  ReferenceNode, PointMass, Tie
-    more effects  SpringDamper, MassDamping, KelvinVoigtDamping
+    more effects  SpringDamper, MassDamping, KelvinVoigtDamping, RayleighDamping
     the fin       physics.fin.Fin, FinSpec; physics.rays.RayKinematics, RayCommands
     errors        PhysicsError, ConvergenceError, SingularSystemError, NonFiniteStateError
 
@@ -20,7 +20,7 @@ Nothing is compiled at import: numba kernels compile (or load from the cache) on
 
 from physics.bodies.plate import ElementFailureError, Plate
 from physics.bodies.reference_node import PointMass, ReferenceNode
-from physics.effects.material_damping import KelvinVoigtDamping
+from physics.effects.material_damping import KelvinVoigtDamping, RayleighDamping
 from physics.effects.springs import MassDamping, SpringDamper
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, State
 from physics.ties import Tie
@@ -39,6 +39,7 @@ __all__ = [
     "IntegratorSettings",
     "KelvinVoigtDamping",
     "MassDamping",
+    "RayleighDamping",
     "PointMass",
     "ReferenceNode",
     "SpringDamper",

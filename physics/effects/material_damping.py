@@ -66,3 +66,44 @@ class KelvinVoigtDamping(Effect):
             return {"power": 0.0}
         dofs, fe, _ = self._evaluate(ctx, False)
         return {"power": float(np.sum(fe * ctx.v[dofs]))}
+
+
+class RayleighDamping(Effect):
+    """Rayleigh damping f = -(alpha M + beta K_m) v of a plate.
+
+    K_m is the material stiffness B^T D B at the current configuration (the small-strain moduli),
+    i.e. the stiffness-proportional part is Kelvin-Voigt damping with tau = beta: unlike a fixed
+    reference stiffness it does not damp rigid rotations. The mass-proportional part damps every
+    motion (like drag).
+
+    Args:
+        plate: the Plate; alpha: [1/s] >= 0; beta: [s] >= 0.
+    Measurements: "power" [W] dissipated.
+    """
+
+    name = "rayleigh"
+
+    def __init__(self, plate, alpha: float, beta: float):
+        from physics.effects.springs import MassDamping
+
+        self.body = plate
+        self.bodies = [plate]
+        self._mass = MassDamping([plate], alpha)
+        self._stiffness = KelvinVoigtDamping(plate, beta)
+
+    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
+        self._mass.add_force(ctx, f)
+        self._stiffness.add_force(ctx, f)
+
+    def coupling(self, scene):
+        return self._stiffness.coupling(scene)  # the same element blocks as the mass part
+
+    def tangent_blocks(self, ctx: EvaluationContext):
+        if ctx.v is None:
+            return None, None
+        _, D_mass = self._mass.tangent_blocks(ctx)
+        _, D_stiff = self._stiffness.tangent_blocks(ctx)
+        return None, D_mass + D_stiff
+
+    def measurements(self, ctx: EvaluationContext) -> dict:
+        return {"power": self._mass.measurements(ctx)["power"] + self._stiffness.measurements(ctx)["power"]}

@@ -71,3 +71,25 @@ def test_bad_retardation_time_is_rejected():
         KelvinVoigtDamping(plate, -1.0)
     with pytest.raises(ValueError, match="bending_retardation_time"):
         KelvinVoigtDamping(plate, 0.1, float("nan"))
+
+
+def test_rayleigh_is_mass_plus_stiffness_proportional():
+    from physics.effects.material_damping import RayleighDamping
+    from physics.effects.springs import MassDamping
+
+    scene, kv, q, v = scene_and_state()
+    plate = scene.bodies[0]
+    ray = RayleighDamping(plate, 0.7, 0.01)
+    mass = MassDamping([plate], 0.7)
+    ctx = ph.EvaluationContext(scene, q, v)
+    f_ray, f_sum = np.zeros(scene.n_coordinates), np.zeros(scene.n_coordinates)
+    ray.add_force(ctx, f_ray)
+    mass.add_force(ctx, f_sum)
+    KelvinVoigtDamping(plate, 0.01).add_force(ctx, f_sum)
+    # Same arithmetic in the same order of the two parts: equal to round-off.
+    np.testing.assert_allclose(f_ray, f_sum, rtol=0, atol=1e-12 * np.abs(f_sum).max())
+    _, D = ray.tangent_blocks(ctx)
+    _, Dm = mass.tangent_blocks(ctx)
+    _, Dk = KelvinVoigtDamping(plate, 0.01).tangent_blocks(ctx)
+    np.testing.assert_allclose(D, Dm + Dk, rtol=0, atol=1e-12 * np.abs(D).max())
+    assert ray.measurements(ctx)["power"] == pytest.approx(-float(v @ f_ray), rel=1e-12)
