@@ -99,7 +99,7 @@ class Scene:
         self._effect_couplings = [(eff, eff.coupling(self)) for eff in self.effects]
         mass_blocks = []
         for b in self.bodies:
-            idx, vals = self._mass_blocks(b)
+            idx, vals = b.mass_blocks()
             mass_blocks.append((idx + self.offset(b), vals))
         row = self.n_coordinates
         constraint_blocks = []
@@ -146,14 +146,6 @@ class Scene:
     @property
     def n_unknowns(self) -> int:
         return int(self.unknowns.size)
-
-    @staticmethod
-    def _mass_blocks(body):
-        if hasattr(body, "element_mass"):
-            m = body.element_mass  # (E, 9, 9) scalar -> (E, 27, 27) with the element coordinate order 3a + d
-            full = np.einsum("eab,cd->eacbd", m, np.eye(3)).reshape(m.shape[0], 27, 27)
-            return body.element_coordinates, full
-        return body.mass_blocks()
 
     # ---- prescribed coordinates -------------------------------------------------------------
     def _build_prescriptions(self) -> None:

@@ -126,6 +126,14 @@ class Plate:
         return r if nodes is None else r[self.check_nodes(nodes)]
 
     # ---- constant matrices and loads ----------------------------------------------------------
+    def mass_blocks(self) -> tuple[np.ndarray, np.ndarray]:
+        """Element mass blocks: local coordinate indices (E, 27) and values (E, 27, 27) [kg, kg m, kg m^2].
+
+        The scalar element mass m (E, 9, 9) expanded to m (x) I3 in the element coordinate order 3a + d.
+        """
+        m = self.element_mass
+        return self.element_coordinates, np.einsum("eab,cd->eacbd", m, np.eye(3)).reshape(m.shape[0], 27, 27)
+
     def uniform_load_weights(self) -> np.ndarray:
         """(n_nodes * 3,) consistent weights Int N_a dA per scalar slot [m^2, m^3]: times a force per area gives Q."""
         w = np.zeros(self.mesh.n_nodes * 3)

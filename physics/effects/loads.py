@@ -99,8 +99,8 @@ class LineLoad(_ConstantLoad):
             q_line = _force_vector(force_per_length, "force_per_length")
         else:
             q_line = _force_vector(total_force, "total_force") / self.length
-        weights = self._edge_weights(mesh, edges)  # (n_edges, 9) Int N_a ds
         tri = self._edge_triangles(mesh, edges)
+        weights = self._edge_weights(mesh, edges, tri)  # (n_edges, 9) Int N_a ds
         slots = 3 * mesh.triangles[tri][:, :, None] + np.arange(3)[None, None, :]  # (n_edges, 3, 3) node slot
         slot_idx = slots.reshape(-1, 9)
         idx = (3 * slot_idx[:, :, None] + np.arange(3)[None, None, :]).ravel()
@@ -116,11 +116,10 @@ class LineLoad(_ConstantLoad):
         return np.array([lookup[(int(u), int(v))] for u, v in edges], dtype=np.int64)
 
     @staticmethod
-    def _edge_weights(mesh, edges):
+    def _edge_weights(mesh, edges, tri):
         # Gauss-Legendre with 4 points is exact: the shape functions are cubic along an edge.
         s, ws = np.polynomial.legendre.leggauss(4)
         s, ws = 0.5 * (s + 1.0), 0.5 * ws
-        tri = LineLoad._edge_triangles(mesh, edges)
         out = np.empty((len(edges), 9))
         for n, (t, (u, v)) in enumerate(zip(tri, edges)):
             verts = mesh.triangles[t]

@@ -133,14 +133,7 @@ class MassDamping(Effect):
         if not np.isfinite(alpha) or alpha < 0.0:
             raise ValueError(f"alpha must be a finite number >= 0, got {alpha!r}")
         self.alpha = float(alpha)
-        self._blocks = []
-        for b in self.bodies:
-            if hasattr(b, "element_mass"):
-                m = b.element_mass
-                self._blocks.append((b, b.element_coordinates, np.einsum("eab,cd->eacbd", m, np.eye(3)).reshape(m.shape[0], 27, 27)))
-            else:
-                idx, vals = b.mass_blocks()
-                self._blocks.append((b, idx, vals))
+        self._blocks = [(b, *b.mass_blocks()) for b in self.bodies]
 
     def _forces(self, ctx):
         for b, idx, vals in self._blocks:
