@@ -96,7 +96,14 @@ class Scene:
         self.reduced_index[self.n_coordinates :] = n_u + np.arange(self.n_multipliers)
 
         self._internal = [(b, b.element_coordinates + self.offset(b)) for b in self.bodies if getattr(b, "has_internal_forces", True)]
-        self._effect_couplings = [(eff, eff.coupling(self)) for eff in self.effects]
+        # An effect's coupling is one (m, k) block array or a list of them (point sets of
+        # different widths); its tangent_blocks then returns one (K, D) pair per array.
+        self._effect_couplings = []
+        for eff in self.effects:
+            c = eff.coupling(self)
+            if c is not None:
+                self._effect_couplings.extend((eff, k, arr) for k, arr in enumerate(c if isinstance(c, list) else [c]))
+        self.history_effects = [eff for eff in self.effects if getattr(eff, "has_history", False)]
         mass_blocks = []
         for b in self.bodies:
             idx, vals = b.mass_blocks()
@@ -109,14 +116,14 @@ class Scene:
         blocks = (
             [d for _, d in self._internal]
             + [i for i, _ in mass_blocks]
-            + [c for _, c in self._effect_couplings if c is not None]
+            + [c for _, _, c in self._effect_couplings]
             + constraint_blocks
         )
         self.pattern = SparsePattern(self.reduced_index, blocks)
         pos = iter(self.pattern.positions)
         self._internal_positions = [next(pos) for _ in self._internal]
         mass_positions = [next(pos) for _ in mass_blocks]
-        self._effect_positions = [(eff, next(pos)) for eff, c in self._effect_couplings if c is not None]
+        self._effect_positions = [(eff, k, next(pos)) for eff, k, _ in self._effect_couplings]
         self._constraint_positions = [next(pos) for _ in self.constraints]
 
         # Constant mass: global CSR (inertial forces on every coordinate, reactions included) and
@@ -253,8 +260,12 @@ class Scene:
             eff.add_force(ctx, applied)
         residual -= applied
         if want_tangent:
-            for eff, pos in self._effect_positions:
-                K, D = eff.tangent_blocks(ctx)
+            blocks = {}
+            for eff, k, pos in self._effect_positions:
+                if k == 0:
+                    tb = eff.tangent_blocks(ctx)
+                    blocks[id(eff)] = tb if isinstance(tb, list) else [tb]
+                K, D = blocks[id(eff)][k]
                 if K is not None:
                     scatter_blocks(K, pos, stiffness)
                 if D is not None:
@@ -301,6 +312,24 @@ class Scene:
     def kinetic_energy(self, v: np.ndarray) -> float:
         """1/2 v^T M v over every coordinate [J]."""
         return 0.5 * float(v @ (self.mass_matrix @ v))
+
+    def with_history(self, ctx: EvaluationContext) -> dict:
+        """ctx.extras completed with the initial history of every effect that keeps one (contact
+        anchors) and is missing from it; a new dict, the input is not modified."""
+        extras = dict(ctx.extras or {})
+        for eff in self.history_effects:
+            if eff.history_key not in extras:
+                extras.update(eff.initial_history(EvaluationContext(self, ctx.q, ctx.v, ctx.t, ctx.load_factor, extras)))
+        return extras
+
+    def commit_history(self, ctx: EvaluationContext) -> dict:
+        """The extras after a converged step at ctx: each history effect's updated entries."""
+        if not self.history_effects:
+            return ctx.extras
+        extras = dict(ctx.extras or {})
+        for eff in self.history_effects:
+            extras.update(eff.commit(ctx))
+        return extras
 
     def measurements(self, ctx: EvaluationContext) -> dict:
         """Every listed effect's named measurements, keyed '<effect name>/<quantity>'."""

@@ -46,12 +46,18 @@ class Effect:
         raise NotImplementedError
 
     def coupling(self, scene) -> np.ndarray | None:
-        """(m, k) global coordinate blocks this effect's tangent couples, or None (no tangent)."""
+        """(m, k) global coordinate blocks this effect's tangent couples, a list of such arrays
+        (then tangent_blocks returns one (K, D) pair per array), or None (no tangent)."""
         return None
 
     def tangent_blocks(self, ctx: EvaluationContext):
         """(K, D): (m, k, k) blocks of -df/dq and of -df/dv matching `coupling` (either may be None)."""
         raise NotImplementedError
+
+    # Effects with a history (contact anchors and stick/slip states) set has_history and a
+    # history_key, and implement initial_history(ctx) -> dict and commit(ctx) -> dict: the
+    # extras entries at the start and after each converged step.
+    has_history = False
 
     def measurements(self, ctx: EvaluationContext) -> dict:
         """Named quantities this effect publishes at a state (floats or arrays)."""

@@ -135,6 +135,7 @@ class GeneralizedAlpha:
         q[sc.prescribed], v[sc.prescribed] = qp, vp
         qdd = np.zeros(sc.n_coordinates)
         qdd[sc.prescribed] = ap
+        extras = sc.with_history(EvaluationContext(sc, q, v, t, 1.0, extras))
         ev = sc.evaluate(EvaluationContext(sc, q, v, t, 1.0, extras), want_tangent=False)
         data = sc.mass_data.copy()
         lam0 = np.zeros(sc.n_multipliers)
@@ -234,6 +235,8 @@ class GeneralizedAlpha:
         self.stats.iterations += it
         self.stats.steps += 1
         a1 = a_tilde + c_qdd * qdd
+        if sc.history_effects:
+            extras = sc.commit_history(EvaluationContext(sc, q, v, t1, 1.0, extras))
         return State(t=t1, q=q, v=v, a=a1, qdd=qdd, lam=lam_s / scale_rows, h=state.h, extras=extras)
 
     def _iteration_matrix(self, ev, h, gamma, beta, am, af) -> np.ndarray:

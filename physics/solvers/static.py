@@ -231,6 +231,8 @@ def solve_static(scene: Scene, load_steps: int = 10, settings: NewtonSettings | 
         raise ValueError(f"q_start must be a finite array of shape ({scene.n_coordinates},)")
     if scene.n_multipliers:
         raise PhysicsError("static solves of scenes with free reference nodes (multiplier constraints) are not supported; integrate the dynamics to rest instead")
+    # Effects with a history (contact) start from it: friction anchors at the start shape.
+    extras = scene.with_history(EvaluationContext(scene, q, None, float(time), 1.0, extras))
     te = (float(time), extras)
     start_values = q[scene.prescribed].copy()
     targets = scene.static_targets(*te)

@@ -1,43 +1,12 @@
-"""`fufgym experiment NAME`: the paper's studies, written as CSV and PNG files to a results folder.
-
-Each experiment is a function (out_dir: Path) -> list[Path] registered in EXPERIMENTS; the physics
-runs through the public `physics` API; this module only adds files and plots.
-"""
+"""Experiments of the fin's formation and of plate dynamics (no contact)."""
 
 from __future__ import annotations
 
-import csv
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
-EXPERIMENTS: dict[str, tuple[str, Callable[[Path], list[Path]]]] = {}
-
-
-def experiment(name: str, description: str):
-    def decorate(fn):
-        EXPERIMENTS[name] = (description, fn)
-        return fn
-
-    return decorate
-
-
-def _write_csv(path: Path, header: list[str], rows) -> Path:
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows(rows)
-    return path
-
-
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+from fufgym.experiments.common import experiment, pyplot as _pyplot, write_csv as _write_csv
 
 
 @experiment("static-deformation", "outer-edge shape Z(X) and Y(X) of the formed fin at amplitudes 0, 10, 20, 30, 40 deg")
@@ -128,11 +97,3 @@ def plate_pendulum(out: Path) -> list[Path]:
     fig.savefig(png, dpi=120)
     plt.close(fig)
     return paths + [png]
-
-
-def run_experiment(name: str, out_root: Path) -> list[Path]:
-    if name not in EXPERIMENTS:
-        raise KeyError(f"unknown experiment {name!r}; known experiments: {', '.join(EXPERIMENTS)}")
-    out = Path(out_root) / name
-    out.mkdir(parents=True, exist_ok=True)
-    return EXPERIMENTS[name][1](out)

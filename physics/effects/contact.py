@@ -1,0 +1,407 @@
+"""Master-slave frictional contact with a rigid ground (PHYSICS.md section 7).
+
+Master: a plane (any height and normal, so inclines) that may move tangentially at a constant
+velocity (a treadmill). Slaves: points linear in one body's coordinates, x = sum_j w_j q[b_j:b_j+3]
+(plate nodes, points inside plate elements such as free-edge midpoints, points of reference
+nodes, point masses), each with a gap offset (half the plate thickness: the contact is on the
+plate's face) and a tributary area that turns the per-area penalties into point stiffnesses.
+
+The face offset is taken along the ground normal: a plate point touches when its mid-surface
+comes within h/2 of the ground. That is exact for a plate lying flat and overestimates the gap of
+a face tilted by an angle beta by h/2 (1 - cos beta) (0.13 mm at 30 degrees for h = 2 mm), and it
+keeps every slave point linear in the coordinates (no second derivatives of the kinematics).
+
+Stick-slip: the return map with the consistent tangent runs inside every Newton iteration, with
+the anchors and last states of the last converged step; a step whose Newton solve does not settle
+(stick/slip cycling) fails and the adaptive stepper cuts it. After convergence `commit` moves the
+anchors (free: to the point; stick: kept; slip: to the return-map position) and stores them with
+the forces in the state's extras, so resets and snapshots restore the contact history exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from physics.effects.base import Effect, EvaluationContext
+from physics.effects.friction import FREE, SLIP, STICK, point_law, slip_anchor
+from physics.elements.ancf_triangle import shape_values
+
+
+# ---- masters ------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Plane:
+    """A rigid plane through `point` with unit `normal` (the side slaves stay on), optionally
+    moving tangentially at `velocity` [m/s] (a treadmill belt).
+
+    Attributes: point (3,) [m], normal (3,) unit, velocity (3,) [m/s] with normal . velocity = 0.
+    """
+
+    point: tuple = (0.0, 0.0, 0.0)
+    normal: tuple = (0.0, 0.0, 1.0)
+    velocity: tuple = (0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        p, n, u = (np.asarray(x, dtype=float) for x in (self.point, self.normal, self.velocity))
+        for name, x in (("point", p), ("normal", n), ("velocity", u)):
+            if x.shape != (3,) or not np.all(np.isfinite(x)):
+                raise ValueError(f"plane {name} must be a finite 3-vector, got {getattr(self, name)!r}")
+        norm = float(np.linalg.norm(n))
+        if norm < 1e-12:
+            raise ValueError("plane normal must be non-zero")
+        n = n / norm
+        if abs(float(n @ u)) > 1e-12 * max(1.0, float(np.linalg.norm(u))):
+            raise ValueError(f"a moving plane may only move tangentially: normal . velocity = {float(n @ u):.3g} m/s")
+        object.__setattr__(self, "point", tuple(p))
+        object.__setattr__(self, "normal", tuple(n))
+        object.__setattr__(self, "velocity", tuple(u))
+
+    @classmethod
+    def incline(cls, angle_deg: float, height: float = 0.0) -> Plane:
+        """A slope rising along +X by angle_deg through (0, 0, height)."""
+        a = np.deg2rad(float(angle_deg))
+        if not abs(a) < np.pi / 2:
+            raise ValueError(f"incline angle must lie in (-90, 90) degrees, got {angle_deg!r}")
+        return cls((0.0, 0.0, float(height)), (-np.sin(a), 0.0, np.cos(a)))
+
+
+# ---- slave point sets ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SlavePoints:
+    """Points of one body: x_p = sum_j weights[p, j] q_body[blocks[p, j] : blocks[p, j] + 3].
+
+    Attributes:
+        body: the body the points belong to.
+        blocks: (P, B) local coordinate index of the first component of each 3-vector.
+        weights: (P, B) weights [-, m].
+        offsets: (P,) gap offset (the point touches at gap = offset) [m].
+        areas: (P,) tributary area [m^2].
+        labels: (P,) what each point is (a plate node index, or -1 for other points).
+    """
+
+    body: object
+    blocks: np.ndarray
+    weights: np.ndarray
+    offsets: np.ndarray
+    areas: np.ndarray
+    labels: np.ndarray
+
+    @property
+    def n_points(self) -> int:
+        return int(self.blocks.shape[0])
+
+
+def nodal_areas(mesh) -> np.ndarray:
+    """(n_nodes,) tributary area of each node: a third of each adjacent triangle [m^2]."""
+    area = np.zeros(mesh.n_nodes)
+    np.add.at(area, mesh.triangles.ravel(), np.repeat(mesh.areas() / 3.0, 3))
+    return area
+
+
+def plate_nodes(plate, nodes=None) -> SlavePoints:
+    """The plate's nodes (default all) on its face: offset h/2, tributary areas."""
+    nodes = np.arange(plate.mesh.n_nodes) if nodes is None else plate.check_nodes(nodes)
+    area = nodal_areas(plate.mesh)[nodes]
+    n = nodes.size
+    return SlavePoints(plate, (9 * nodes)[:, None].astype(np.int64), np.ones((n, 1)), np.full(n, 0.5 * plate.thickness), area, nodes.copy())
+
+
+def plate_edge_midpoints(plate, edges=None) -> SlavePoints:
+    """Midpoints of boundary edges (default all free edges of the mesh), interpolated with the
+    element's shape functions (27 coordinates each). Tributary area: a quarter of each end node's
+    nodal area, so combining these with `plate_nodes(..., edge_share=True)` keeps the total."""
+    mesh = plate.mesh
+    edges = mesh.boundary_edges() if edges is None else np.asarray(edges, dtype=np.int64)
+    if edges.ndim != 2 or edges.shape[1] != 2:
+        raise ValueError(f"edges must be (m, 2) node pairs, got shape {edges.shape}")
+    tri = mesh.triangles
+    blocks = np.zeros((len(edges), 9), dtype=np.int64)
+    weights = np.zeros((len(edges), 9))
+    for k, (i, j) in enumerate(edges):
+        hits = np.flatnonzero(np.isin(tri, [i, j]).sum(axis=1) == 2)
+        if hits.size == 0:
+            raise ValueError(f"edge ({i}, {j}) is not an edge of the mesh")
+        e = int(hits[0])
+        L = np.zeros((1, 3))
+        L[0, list(tri[e]).index(i)] = 0.5
+        L[0, list(tri[e]).index(j)] = 0.5
+        N = shape_values(mesh.nodes[tri[e]][None], L).N[0, 0]  # (9,) a = 3 vertex + slot
+        for a in range(9):
+            blocks[k, a] = 9 * tri[e, a // 3] + 3 * (a % 3)
+            weights[k, a] = N[a]
+    area = 0.25 * nodal_areas(mesh)[edges].sum(axis=1)
+    m = len(edges)
+    return SlavePoints(plate, blocks, weights, np.full(m, 0.5 * plate.thickness), area, np.full(m, -1))
+
+
+def body_points(body, points, area, offset: float = 0.0) -> SlavePoints:
+    """Points of a reference node (body coordinates u, (P, 3) [m]) or of a point mass (P = 1,
+    points ignored), each with tributary `area` [m^2] (scalar or (P,)) and gap `offset` [m]."""
+    if hasattr(body, "n_axes"):
+        pts = np.atleast_2d(np.asarray(points, dtype=float))
+        if pts.ndim != 2 or pts.shape[1] != 3 or not np.all(np.isfinite(pts)):
+            raise ValueError(f"points must be finite (P, 3) body coordinates, got {points!r}")
+        nb = 1 + body.n_axes
+        blocks = np.tile(3 * np.arange(nb), (len(pts), 1)).astype(np.int64)
+        weights = np.hstack([np.ones((len(pts), 1)), pts[:, : body.n_axes]])
+        for p in pts:
+            body.point_matrix(p)  # validates u3 = 0 on gradient-deficient nodes
+    else:
+        blocks = np.zeros((1, 1), dtype=np.int64)
+        weights = np.ones((1, 1))
+    P = blocks.shape[0]
+    areas = np.broadcast_to(np.asarray(area, dtype=float), (P,)).copy()
+    if np.any(~np.isfinite(areas)) or np.any(areas <= 0.0):
+        raise ValueError(f"area must be finite and positive, got {area!r}")
+    if not np.isfinite(offset) or offset < 0.0:
+        raise ValueError(f"offset must be a finite number >= 0, got {offset!r}")
+    return SlavePoints(body, blocks, weights, np.full(P, float(offset)), areas, np.full(P, -1))
+
+
+# ---- contact history (lives in the state's extras) ------------------------------------------------
+@dataclass(frozen=True)
+class ContactHistory:
+    """Converged contact data of one GroundContact; arrays are never modified in place.
+
+    Attributes:
+        anchor: (P, 3) stick anchors in the master's frame (world minus belt velocity * t) [m].
+        state: (P,) FREE / STICK / SLIP (0 / 1 / 2).
+        normal_force, friction_force: (P, 3) forces on the points at that step [N].
+        t: time of the step [s].
+    """
+
+    anchor: np.ndarray
+    state: np.ndarray
+    normal_force: np.ndarray
+    friction_force: np.ndarray
+    t: float
+
+
+# ---- the kernel -----------------------------------------------------------------------------------
+@njit(cache=True)
+def _ground_kernel(q, v, t, dofs, weights, offsets, k_n, c_n, k_t, c_t, mu_s, mu_k, normal, origin, belt, anchors, prev, want_tangent, f, K, D, states, F_out, x_out):
+    """Forces of every slave point on a plane; adds generalised forces to f (n_global,).
+
+    dofs: (P, 3B) global coordinate indices of each point's blocks; weights (P, B).
+    K, D: (P, 3B, 3B) outputs of -df/dq, -df/dv (written when want_tangent).
+    states (P,), F_out (P, 3), x_out (P, 3): point states, forces and positions (outputs).
+    """
+    P, B = weights.shape
+    x = np.zeros(3)
+    xd = np.zeros(3)
+    rel = np.zeros(3)
+    vrel = np.zeros(3)
+    F = np.zeros(3)
+    dFx = np.zeros((3, 3))
+    dFv = np.zeros((3, 3))
+    for p in range(P):
+        for c in range(3):
+            x[c] = 0.0
+            xd[c] = 0.0
+        for j in range(B):
+            w = weights[p, j]
+            for c in range(3):
+                x[c] += w * q[dofs[p, 3 * j + c]]
+                xd[c] += w * v[dofs[p, 3 * j + c]]
+        gap = -offsets[p]
+        rate = 0.0
+        for c in range(3):
+            gap += normal[c] * (x[c] - origin[c])
+            rate += normal[c] * xd[c]
+            rel[c] = x[c] - (anchors[p, c] + belt[c] * t)
+            vrel[c] = xd[c] - belt[c]
+            x_out[p, c] = x[c]
+        s = point_law(normal, gap, rate, rel, vrel, k_n[p], c_n[p], k_t[p], c_t[p], mu_s, mu_k, prev[p], F, dFx, dFv)
+        states[p] = s
+        for c in range(3):
+            F_out[p, c] = F[c]
+        if s == FREE:
+            if want_tangent:
+                for a in range(3 * B):
+                    for b in range(3 * B):
+                        K[p, a, b] = 0.0
+                        D[p, a, b] = 0.0
+            continue
+        for j in range(B):
+            w = weights[p, j]
+            for c in range(3):
+                f[dofs[p, 3 * j + c]] += w * F[c]
+        if want_tangent:
+            for i in range(B):
+                for j in range(B):
+                    ww = weights[p, i] * weights[p, j]
+                    for a in range(3):
+                        for b in range(3):
+                            K[p, 3 * i + a, 3 * j + b] = -ww * dFx[a, b]
+                            D[p, 3 * i + a, 3 * j + b] = -ww * dFv[a, b]
+
+
+# ---- the effect -----------------------------------------------------------------------------------
+class GroundContact(Effect):
+    """Penalty contact with Coulomb stick-slip friction between a plane and slave point sets.
+
+    Args:
+        plane: the master Plane.
+        slaves: a SlavePoints or a list of them (e.g. plate nodes and edge midpoints).
+        normal_stiffness: k_N per unit area [N/m^3] (DESIGN.md default 1e7).
+        tangential_stiffness: k_T per unit area [N/m^3]; None: equal to k_N.
+        mu_s, mu_k: static and kinetic friction coefficients (mu_k None: equal to mu_s).
+        normal_damping: c_N per unit area [N s/m^3] (0: none); the damped force never pulls.
+        tangential_damping: c_T per unit area [N s/m^3] (0: none), damps the stick spring.
+        named_points: {name: (slave set index, point index)} whose contact flags are published.
+        name: label; the history lives in extras["contact/<name>"].
+    """
+
+    has_history = True
+
+    def __init__(self, plane: Plane, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground"):
+        if not isinstance(plane, Plane):
+            raise TypeError(f"plane must be a Plane, got {type(plane).__name__}")
+        self.plane = plane
+        self.slaves = [slaves] if isinstance(slaves, SlavePoints) else list(slaves)
+        if not self.slaves or not all(isinstance(s, SlavePoints) for s in self.slaves):
+            raise TypeError("slaves must be a SlavePoints or a non-empty list of them")
+        kt = normal_stiffness if tangential_stiffness is None else tangential_stiffness
+        mu_k = mu_s if mu_k is None else mu_k
+        for pname, value, positive in (("normal_stiffness", normal_stiffness, True), ("tangential_stiffness", kt, True), ("mu_s", mu_s, False), ("mu_k", mu_k, False), ("normal_damping", normal_damping, False), ("tangential_damping", tangential_damping, False)):
+            if not np.isfinite(value) or value < 0.0 or (positive and value == 0.0):
+                raise ValueError(f"{pname} must be a finite number {'> 0' if positive else '>= 0'}, got {value!r}")
+        if mu_k > mu_s:
+            raise ValueError(f"mu_k = {mu_k} exceeds mu_s = {mu_s}: kinetic friction cannot exceed static friction")
+        self.normal_stiffness, self.tangential_stiffness = float(normal_stiffness), float(kt)
+        self.mu_s, self.mu_k, self.normal_damping = float(mu_s), float(mu_k), float(normal_damping)
+        self.tangential_damping = float(tangential_damping)
+        self.name = name
+        self.history_key = f"contact/{name}"
+        self.bodies = list({id(s.body): s.body for s in self.slaves}.values())
+        self.named_points = {}
+        starts = np.cumsum([0] + [s.n_points for s in self.slaves])
+        for label, (k, p) in (named_points or {}).items():
+            if not (0 <= k < len(self.slaves)) or not (0 <= p < self.slaves[k].n_points):
+                raise IndexError(f"named point {label!r} = ({k}, {p}) does not exist")
+            self.named_points[label] = int(starts[k] + p)
+        self._starts = starts
+        self._normal = np.asarray(plane.normal)
+        self._origin = np.asarray(plane.point)
+        self._belt = np.asarray(plane.velocity)
+        self._areas = np.concatenate([s.areas for s in self.slaves])
+        self._per_set = [
+            (s.weights, s.offsets, self.normal_stiffness * s.areas, self.normal_damping * s.areas, self.tangential_stiffness * s.areas, self.tangential_damping * s.areas)
+            for s in self.slaves
+        ]
+        self._dofs_cache = None
+
+    @property
+    def n_points(self) -> int:
+        return int(self._starts[-1])
+
+    def with_friction(self, mu_s: float, mu_k: float | None = None) -> None:
+        """Change the friction coefficients in place (per episode); the penalty layout is unchanged."""
+        mu_k = mu_s if mu_k is None else mu_k
+        if not (np.isfinite(mu_s) and np.isfinite(mu_k) and 0.0 <= mu_k <= mu_s):
+            raise ValueError(f"need finite 0 <= mu_k <= mu_s, got mu_s={mu_s!r}, mu_k={mu_k!r}")
+        self.mu_s, self.mu_k = float(mu_s), float(mu_k)
+
+    # ---- layout ---------------------------------------------------------------------------
+    def _dofs(self, scene):
+        if self._dofs_cache is None or self._dofs_cache[0] is not scene:
+            per = []
+            for s in self.slaves:
+                base = scene.offset(s.body) + s.blocks  # (P, B)
+                per.append((base[:, :, None] + np.arange(3)[None, None, :]).reshape(s.n_points, -1).astype(np.int64))
+            self._dofs_cache = (scene, per)
+        return self._dofs_cache[1]
+
+    def coupling(self, scene):
+        return self._dofs(scene)
+
+    # ---- evaluation -----------------------------------------------------------------------
+    def _history(self, ctx):
+        h = (ctx.extras or {}).get(self.history_key)
+        if h is None:
+            raise KeyError(f"the state has no contact history {self.history_key!r}: build states with the scene's integrator or Scene.with_history")
+        return h
+
+    def _run(self, ctx: EvaluationContext, history, want_tangent: bool, f):
+        v = ctx.v if ctx.v is not None else np.zeros_like(ctx.q)
+        per_dofs = self._dofs(ctx.scene)
+        P = self.n_points
+        states = np.zeros(P, dtype=np.int64)
+        forces = np.zeros((P, 3))
+        positions = np.zeros((P, 3))
+        blocks = []
+        f_target = f if f is not None else np.zeros_like(ctx.q)
+        for k, (dofs, (w, off, kn, cn, kt, ct)) in enumerate(zip(per_dofs, self._per_set)):
+            sl = slice(self._starts[k], self._starts[k + 1])
+            m, width = dofs.shape
+            K = np.empty((m, width, width)) if want_tangent else np.empty((0, 0, 0))
+            D = np.empty((m, width, width)) if want_tangent else np.empty((0, 0, 0))
+            _ground_kernel(
+                ctx.q, v, float(ctx.t), dofs, w, off, kn, cn, kt, ct, self.mu_s, self.mu_k,
+                self._normal, self._origin, self._belt, history.anchor[sl], history.state[sl], want_tangent,
+                f_target, K, D, states[sl], forces[sl], positions[sl],
+            )
+            blocks.append((K, D if self.normal_damping > 0.0 or self.tangential_damping > 0.0 else None))
+        return states, forces, positions, blocks
+
+    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
+        self._run(ctx, self._history(ctx), False, f)
+
+    def tangent_blocks(self, ctx: EvaluationContext):
+        _, _, _, blocks = self._run(ctx, self._history(ctx), True, None)
+        if ctx.v is None:
+            blocks = [(K, None) for K, _ in blocks]
+        return blocks
+
+    # ---- history --------------------------------------------------------------------------
+    def initial_history(self, ctx: EvaluationContext) -> dict:
+        """Anchors at the current points (no tangential preload), every point FREE."""
+        P = self.n_points
+        empty = ContactHistory(np.zeros((P, 3)), np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)), float(ctx.t))
+        _, _, positions, _ = self._run(ctx, empty, False, None)
+        anchor = positions - self._belt[None, :] * ctx.t
+        start = ContactHistory(anchor, np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)), float(ctx.t))
+        return {self.history_key: self._converged(ctx, start)}
+
+    def commit(self, ctx: EvaluationContext) -> dict:
+        """The history after a converged step at ctx (anchors moved by the return map)."""
+        return {self.history_key: self._converged(ctx, self._history(ctx))}
+
+    def _converged(self, ctx, history) -> ContactHistory:
+        states, forces, positions, _ = self._run(ctx, history, False, None)
+        n = self._normal
+        normal = np.outer(forces @ n, n)
+        friction = forces - normal
+        anchor_world = history.anchor + self._belt[None, :] * ctx.t
+        new_anchor = anchor_world.copy()
+        free = states == FREE
+        new_anchor[free] = positions[free]
+        out = np.zeros(3)
+        for p in np.flatnonzero(states == SLIP):
+            slip_anchor(positions[p], friction[p], self.tangential_stiffness * self._areas[p], out)
+            new_anchor[p] = out
+        return ContactHistory(new_anchor - self._belt[None, :] * ctx.t, states, normal, friction, float(ctx.t))
+
+    # ---- measurements ---------------------------------------------------------------------
+    def measurements(self, ctx: EvaluationContext) -> dict:
+        """Per point normal/friction force vectors [N] and state; totals; contact flags of the
+        named points. Read from the converged history stored in the state."""
+        h = self._history(ctx)
+        active = h.state != FREE
+        out = {
+            "normal_force": h.normal_force,
+            "friction_force": h.friction_force,
+            "state": h.state,
+            "total_friction": h.friction_force.sum(axis=0),
+            "total_normal": float(h.normal_force.sum(axis=0) @ self._normal),
+            "n_contact": int(active.sum()),
+            "n_stick": int((h.state == STICK).sum()),
+            "n_slip": int((h.state == SLIP).sum()),
+            "contact_area": float(self._areas[active].sum()),
+            "contact_fraction": float(active.mean()) if active.size else 0.0,
+        }
+        for label, p in self.named_points.items():
+            out[f"in_contact/{label}"] = bool(active[p])
+        return out
