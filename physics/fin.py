@@ -111,6 +111,14 @@ def _ray_pose(x_i: float, height: float, theta: float, dtheta: float, ddtheta: f
     return e, ed, edd
 
 
+def carriage_motion(carriage, t: float) -> tuple[float, float, float]:
+    """(x, v, a) along X at time t of a carriage moving with constant acceleration from
+    carriage = (t0, x0, v0, a0) [s, m, m/s, m/s^2] (one coupling interval of a rail)."""
+    t0, x0, v0, a0 = carriage
+    dt = t - t0
+    return x0 + v0 * dt + 0.5 * a0 * dt * dt, v0 + a0 * dt, a0
+
+
 class Fin:
     """The fin scene: plate, rays, ties, gravity, ray kinematics, markers and measurements.
 
@@ -119,7 +127,8 @@ class Fin:
         extra_effects: further effects (damping, contact) appended to the scene's list; an item
             may also be a callable fin -> Effect, for effects that need the fin's plate or rays.
     The ray nodes read their angles from the state's extras: key "rays" (the RayKinematics filter)
-    or, for static poses, key "ray_angles" ((N,) [rad], rates zero).
+    or, for static poses, key "ray_angles" ((N,) [rad], rates zero). An optional key "carriage"
+    = (t0, x0, v0, a0) moves the whole base along X (a rail carriage; see carriage_motion).
     """
 
     def __init__(self, spec: FinSpec | None = None, extra_effects=()):
@@ -146,9 +155,6 @@ class Fin:
             sy = np.tile([np.sin(ang), np.cos(ang), 0.0], (chuck.size, 1))
             ties.append(Tie(self.plate, chuck, node, "clamped", body_points=u, slope_x=sx, slope_y=sy))
         self.ties = ties
-        self.gravity = Gravity([self.plate], (0.0, 0.0, -spec.gravity))
-        effects = ([self.gravity] if spec.gravity > 0 else []) + [e(self) if callable(e) else e for e in extra_effects]
-        self.scene = Scene([self.plate] + self.rays, effects, ties=ties)
         self.markers = {}
         outer = self.mesh.node_set("outer_arc")
         outer_angle = np.arctan2(self.mesh.nodes[outer, 1], self.mesh.nodes[outer, 0])
@@ -158,6 +164,9 @@ class Fin:
             if abs(outer_angle[k] - target) > 1e-9:
                 raise ValueError(f"marker {name!r} at {pos} ray spacings has no outer-edge node (n_per_bay = {spec.n_per_bay})")
             self.markers[name] = int(outer[k])
+        self.gravity = Gravity([self.plate], (0.0, 0.0, -spec.gravity))
+        effects = ([self.gravity] if spec.gravity > 0 else []) + [e(self) if callable(e) else e for e in extra_effects]
+        self.scene = Scene([self.plate] + self.rays, effects, ties=ties)
         self._design_forms: dict[float, np.ndarray] = {}  # formed fin at the design pose, per gait phase
         # Reaction bookkeeping: prescribed positions of each ray's tied coordinates.
         order = {int(g): k for k, g in enumerate(self.scene.prescribed)}
@@ -168,6 +177,15 @@ class Fin:
         spec = self.spec
 
         def pose(t, extras):
+            e, ed, edd = angle_pose(t, extras)
+            if "carriage" in extras:
+                x, v, a = carriage_motion(extras["carriage"], t)
+                e[0] += x
+                ed[0] += v
+                edd[0] += a
+            return e, ed, edd
+
+        def angle_pose(t, extras):
             if "ray_path" in extras:
                 t0, duration, start, end = extras["ray_path"]
                 x = (t - t0) / duration
