@@ -1,0 +1,197 @@
+"""Ground contact with Coulomb friction against analytic rigid-body results (VALIDATION.md,
+"Frictional contact, analytic").
+
+The slider is a point mass (the analytic case is a particle); the treadmill block is a free full
+reference node resting on four corner points, so the rigid-body slave points are exercised too.
+Penalties follow DESIGN.md (1e7 N/m^3 per unit area); the slider's contact area makes the
+penetration 0.1 mm. Normal and tangential damping are set to critical for the point's mass so the
+stick spring settles instead of ringing against the friction limit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+
+from physics.bodies.reference_node import PointMass, ReferenceNode
+from physics.effects.base import EvaluationContext
+from physics.effects.contact import GroundContact, Plane, body_points
+from physics.effects.friction import STICK
+from physics.effects.loads import Gravity
+from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+from physics.scene import Scene
+from physics.validation.registry import Metric, register
+
+G = 9.81
+MU = 0.6
+SLOPE = 15.0
+SPEED = 2.5
+MASS = 1.0
+AREA = 0.01  # slider footprint [m^2]
+PENALTY = 1e7  # per unit area [N/m^3]
+STEP = 1e-3  # [s]
+
+
+def _critical(mass: float, area: float) -> float:
+    """Critical damping per unit area of a point of `mass` on the penalty spring [N s/m^3]."""
+    return 2.0 * math.sqrt(PENALTY * area * mass) / area
+
+
+def slider_scene(slope_deg: float, mu_s: float = MU, mu_k: float | None = None):
+    """A point mass resting on an incline at its equilibrium penetration.
+
+    Returns (scene, body, tangent (3,) up-slope unit vector, start position (3,)).
+    """
+    plane = Plane.incline(slope_deg)
+    n = np.asarray(plane.normal)
+    a = math.radians(slope_deg)
+    tangent = np.array([math.cos(a), 0.0, math.sin(a)])
+    penetration = MASS * G * math.cos(a) / (PENALTY * AREA)
+    start = -penetration * n
+    body = PointMass(MASS, position=tuple(start), name="slider")
+    c = _critical(MASS, AREA)
+    contact = GroundContact(plane, body_points(body, None, AREA), PENALTY, mu_s=mu_s, mu_k=mu_k, normal_damping=c, tangential_damping=c, name="ground")
+    scene = Scene([body], [Gravity([body], (0.0, 0.0, -G)), contact])
+    return scene, body, tangent, start
+
+
+def run_slider(slope_deg: float, speed: float, t_end: float, step: float = STEP, mu_s: float = MU):
+    """Integrate the slider launched along the slope at `speed` (up if > 0) [m/s].
+
+    At rest (speed 0) the slider starts in equilibrium: its stick spring already carries the
+    down-slope weight (up to mu N), as for a body that has been lying there; without that preload
+    the weight would hit an unloaded spring at once and the transient alone could break it loose.
+    Returns arrays t, s (position along the slope from the start) [m], s_dot [m/s], and the
+    contact state per step.
+    """
+    scene, _, tangent, start = slider_scene(slope_deg, mu_s)
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=step, h_min=step * 1e-4))
+    extras = None
+    if speed == 0.0:
+        contact = scene.effects[1]
+        a = math.radians(slope_deg)
+        preload = MASS * G * min(math.sin(a), mu_s * math.cos(a))  # [N]
+        extras = scene.with_history(EvaluationContext(scene, start.copy()))
+        history = extras[contact.history_key]
+        shift = preload / (PENALTY * AREA) * tangent  # the anchor sits up-slope of the point
+        extras[contact.history_key] = replace(history, anchor=history.anchor + shift)
+    state = ga.initial_state(v=speed * tangent, h=step, extras=extras)
+    rows = [(0.0, 0.0, speed, 0)]
+
+    def record(s):
+        rows.append((s.t, float((s.q - start) @ tangent), float(s.v @ tangent), int(s.extras["contact/ground"].state[0])))
+
+    ga.advance(state, t_end, on_step=record)
+    r = np.array(rows)
+    return r[:, 0], r[:, 1], r[:, 2], r[:, 3].astype(int)
+
+
+def stop_event(t, s, sd):
+    """(time, position) where the slope velocity first changes sign, linearly interpolated."""
+    k = int(np.flatnonzero(np.sign(sd[1:]) != np.sign(sd[0]))[0]) + 1
+    w = sd[k - 1] / (sd[k - 1] - sd[k])
+    return t[k - 1] + w * (t[k] - t[k - 1]), s[k - 1] + w * (s[k] - s[k - 1])
+
+
+def analytic_stop(slope_deg: float, speed: float, mu: float = MU):
+    """(stop time, distance) of a particle launched along a slope (up if speed > 0)."""
+    a = math.radians(slope_deg)
+    decel = G * (math.sin(a) + mu * math.cos(a)) if speed > 0 else G * (mu * math.cos(a) - math.sin(a))
+    return abs(speed) / decel, speed * abs(speed) / (2.0 * decel)
+
+
+@register(
+    "incline-slider",
+    f"particle on a {SLOPE:g} deg slope, mu = {MU:g}, launched up and down at {SPEED:g} m/s; penalty {PENALTY:g} N/m^3, h = {STEP:g} s",
+    "analytic Coulomb sliding (VALIDATION.md: up stops at 0.3040 s after 0.3800 m, down at 0.7946 s after 0.9932 m); tolerances 1 %, drift 0.1 mm (the issue)",
+)
+def incline_slider() -> list[Metric]:
+    out = []
+    for label, speed, t_end in (("up", SPEED, 0.3040 + 1.05), ("down", -SPEED, 0.7946 + 0.3)):
+        t, s, sd, state = run_slider(SLOPE, speed, t_end)
+        t_stop, s_stop = stop_event(t, s, sd)
+        ref_t, ref_s = analytic_stop(SLOPE, speed)
+        out.append(Metric.relative(f"{label}: stop time [s]", t_stop, ref_t, 0.01))
+        out.append(Metric.relative(f"{label}: distance to the stop [m]", abs(s_stop), abs(ref_s), 0.01))
+        if label == "up":
+            after = t >= t_stop
+            drift = float(np.max(np.abs(s[after] - s_stop)))
+            out.append(Metric.bound("up: max drift over the second after the stop [m]", drift, 1e-4))
+            out.append(Metric.at_least("up: fraction of steps sticking after the stop", float(np.mean(state[t >= t_stop + 0.05] == STICK)), 1.0))
+    return out
+
+
+THRESHOLD_MARGIN = 1.0  # degrees below/above atan(mu)
+
+
+@register(
+    "stick-threshold",
+    f"particle at rest on slopes atan(mu) -+ {THRESHOLD_MARGIN:g} deg (mu = {MU:g}) for 1 s",
+    "Coulomb: sticks iff tan(slope) <= mu; sliding acceleration g (sin - mu cos) (VALIDATION.md); tolerance 2 % (the issue), stick drift 0.1 mm",
+)
+def stick_threshold() -> list[Metric]:
+    critical = math.degrees(math.atan(MU))
+    t, s, _, state = run_slider(critical - THRESHOLD_MARGIN, 0.0, 1.0)
+    out = [
+        Metric.bound(f"{critical - THRESHOLD_MARGIN:.2f} deg: max displacement over 1 s [m]", float(np.max(np.abs(s))), 1e-4),
+        Metric.at_least(f"{critical - THRESHOLD_MARGIN:.2f} deg: fraction of steps sticking", float(np.mean(state[1:] == STICK)), 1.0),
+    ]
+    slope = critical + THRESHOLD_MARGIN
+    t, s, _, _ = run_slider(slope, 0.0, 1.0)
+    # Fit s = s0 + v0 t + a t^2 / 2 after the first 0.1 s (the stick spring's release transient).
+    m = t >= 0.1
+    coeffs = np.polyfit(t[m], s[m], 2)
+    a_ref = G * (math.sin(math.radians(slope)) - MU * math.cos(math.radians(slope)))
+    out.append(Metric.relative(f"{slope:.2f} deg: sliding acceleration (down-slope) [m/s^2]", -2.0 * coeffs[0], a_ref, 0.02))
+    return out
+
+
+BELT_SPEED = 0.5  # [m/s]
+BLOCK = (0.1, 0.1, 0.05)  # block edge lengths [m]
+
+
+def treadmill_scene(mu: float = MU):
+    """A 1 kg box (full reference node at its centre) resting on four corner points on a belt
+    moving along +X. Returns (scene, block)."""
+    lx, ly, lz = BLOCK
+    inertia = MASS / 12.0 * np.diag([ly**2 + lz**2, lx**2 + lz**2, lx**2 + ly**2])
+    area = lx * ly / 4.0
+    penetration = MASS * G / (PENALTY * lx * ly)
+    block = ReferenceNode("full", mass=MASS, inertia=inertia, position=(0.0, 0.0, 0.5 * lz - penetration), name="block")
+    corners = np.array([[sx * lx / 2, sy * ly / 2, -lz / 2] for sx in (-1, 1) for sy in (-1, 1)])
+    c = _critical(MASS / 4.0, area)
+    belt = Plane(velocity=(BELT_SPEED, 0.0, 0.0))
+    contact = GroundContact(belt, body_points(block, corners, area), PENALTY, mu_s=mu, normal_damping=c, tangential_damping=c, name="belt")
+    return Scene([block], [Gravity([block], (0.0, 0.0, -G)), contact]), block
+
+
+@register(
+    "treadmill-carry",
+    f"a box at rest on a belt starting at {BELT_SPEED:g} m/s (mu = {MU:g}): slips, then sticks and is carried",
+    "Coulomb: slips with acceleration mu g until it reaches the belt speed at t = v / (mu g), then moves with the belt; tolerances 2 % (time), 0.1 % (speed)",
+)
+def treadmill_carry() -> list[Metric]:
+    scene, block = treadmill_scene()
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=STEP, h_min=STEP * 1e-4))
+    state = ga.initial_state(h=STEP)
+    rows = []
+
+    def record(s):
+        h = s.extras["contact/belt"]
+        rows.append((s.t, s.q[0], s.v[0], np.all(h.state == STICK), s.q[2]))
+
+    ga.advance(state, 0.6, on_step=record)
+    r = np.array(rows)
+    t, x, vx, stick = r[:, 0], r[:, 1], r[:, 2], r[:, 3].astype(bool)
+    t_ref = BELT_SPEED / (MU * G)
+    # Time the block reaches the belt speed: the first step where it is within 0.1 % of it.
+    k = int(np.flatnonzero(vx >= BELT_SPEED * (1.0 - 1e-3))[0])
+    late = t >= 0.3
+    return [
+        Metric.relative("time to reach the belt speed [s]", float(t[k]), t_ref, 0.02),
+        Metric.relative("mean block speed while carried (0.3-0.6 s) [m/s]", float(np.mean(vx[late])), BELT_SPEED, 1e-3),
+        Metric.at_least("fraction of steps with every corner sticking (0.3-0.6 s)", float(np.mean(stick[late])), 1.0),
+        Metric.bound("box height change while carried: max |z - z0| [m]", float(np.max(np.abs(r[late, 4] - block.position[2]))), 1e-4),
+    ]
