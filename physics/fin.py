@@ -20,7 +20,7 @@ from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff
 from physics.mesh import annular_sector_mesh
 from physics.rays import RayCommands, RayKinematics, _smootherstep
 from physics.scene import Scene
-from physics.errors import ConvergenceError
+from physics.errors import ConvergenceError, SingularSystemError
 from physics.solvers.static import NewtonSettings, solve_static
 from physics.ties import Tie
 
@@ -261,7 +261,13 @@ class Fin:
             q[self.scene.body_slice(self.plate)] = self.ruled_surface_guess(design_angles)
             extras = {"ray_angles": design_angles}
             q[self.scene.prescribed] = self.scene.static_targets(0.0, extras)
-            sol = solve_static(self.scene, load_steps=1, settings=settings, q_start=q, extras=extras)
+            try:
+                sol = solve_static(self.scene, load_steps=1, settings=settings, q_start=q, extras=extras)
+            except (ConvergenceError, SingularSystemError):
+                # Newton from the guess met a singular or diverging iterate (seen for some base
+                # heights: the guess differs by round-off): let the plate settle first.
+                q = self._relax(q, design_angles, design_angles, move_time=0.1, settle_time=1.0)
+                sol = solve_static(self.scene, load_steps=1, settings=settings, q_start=q, extras=extras)
             self._design_forms[key] = sol.final.q
         q = self._design_forms[key].copy()
         target = self.wave_angles(A, psi)
@@ -270,7 +276,7 @@ class Fin:
         try:
             sol = solve_static(self.scene, load_steps=load_steps, settings=settings, q_start=q, extras={"ray_angles": target})
             return sol.final.q
-        except ConvergenceError:
+        except (ConvergenceError, SingularSystemError):
             # A limit point on the static path (the buckled pattern snaps): pass it dynamically.
             q = self._relax(q, design_angles, target)
             sol = solve_static(self.scene, load_steps=1, settings=settings, q_start=q, extras={"ray_angles": target})
