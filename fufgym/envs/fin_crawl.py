@@ -1,0 +1,242 @@
+"""The Gymnasium environments of the crawling fin.
+
+FinCrawlEnv (fufgym/FinCrawl-v0): the tethered fin of the paper's rig, its base fixed at a base
+height above the ground; reward from the thrust the ground's friction gives it.
+FinCrawlRailEnv (fufgym/FinCrawlRail-v0): the same fin on a carriage sliding freely along X;
+reward from forward speed.
+
+One env step is one control interval (1 / control_frequency, default 0.1 s): the action becomes
+ray commands (fufgym.envs.task.ActionMapping), the kinematics' rate limiter moves the rays
+smoothly towards them, the physics integrates the interval, and the reward terms, observation and
+info are computed from named measurements. Episodes start from the formed fin with flat rays;
+the nominal wave's amplitude ramps in over gait.ramp_periods (the action can change the commands
+from the first step, the ramp scales all amplitudes until it ends).
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from physics.errors import PhysicsError
+
+from fufgym.envs.config import EnvConfig, load_config
+from fufgym.envs.simulation import FinModel, Simulation
+from fufgym.envs.task import ActionMapping, ObservationLayout, reward_terms, total_reward
+
+
+class FinCrawlEnv(gym.Env):
+    """The tethered crawling fin.
+
+    Args:
+        render_mode: None or "rerun" (one .rrd per episode in config.recording.folder, or a
+            stream; see fufgym.recording).
+        config: None (defaults), an EnvConfig, a mapping or a YAML path.
+        **overrides: top-level EnvConfig keys (sections as mappings), merged over `config`;
+            e.g. fidelity="balanced", reward={"energy_weight": 0.5}.
+
+    Attributes:
+        config: the resolved EnvConfig.
+        observation_layout: ObservationLayout (name -> slice, units).
+        action_mapping: ActionMapping (action -> ray commands).
+
+    reset(options=...) accepts "friction" (mu_s), "base_height" [m], "shear_modulus" [Pa] to fix
+    that parameter for the episode instead of drawing it.
+    """
+
+    metadata = {"render_modes": ["rerun"], "render_fps": 10}
+    rail = False
+
+    def __init__(self, render_mode: str | None = None, config=None, **overrides):
+        cfg = load_config(config, **overrides)
+        if self.rail and cfg.rail is None:
+            cfg = load_config(cfg, rail={})
+        if not self.rail and cfg.rail is not None:
+            raise ValueError("the tethered FinCrawl env takes no rail config (rail: null); use fufgym/FinCrawlRail-v0")
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.config: EnvConfig = cfg
+        self.render_mode = render_mode
+        self.metadata = dict(self.metadata, render_fps=cfg.control_frequency)
+        n = cfg.scene.n_rays
+        self.action_mapping = ActionMapping(n, cfg.action, cfg.gait)
+        self.observation_layout = ObservationLayout(n, cfg.observation.edge_heights, rail=self.rail)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.action_mapping.dim,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.observation_layout.size,), dtype=np.float32)
+        self._models: dict = {}
+        self.sim: Simulation | None = None
+        self.episode_parameters: dict = {}
+        self._failed = False
+        self._step_index = 0
+        self._last_thrust = 0.0
+        self._last_obs = None
+        self._prev_action = self.action_mapping.nominal_action().astype(np.float64)
+        self._recorder = None
+
+    # ---- episode parameters -----------------------------------------------------------------
+    def _draw(self, options: dict) -> dict:
+        """friction, base_height, shear_modulus of the episode: options first, else drawn in
+        that order from np_random over the configured ranges (a fixed range draws nothing)."""
+        allowed = ("friction", "base_height", "shear_modulus")
+        unknown = [k for k in options if k not in allowed]
+        if unknown:
+            raise ValueError(f"unknown reset option {unknown[0]!r}; allowed options: {', '.join(allowed)}")
+        r, s = self.config.randomization, self.config.scene
+        ranges = {"friction": r.friction, "base_height": r.base_height or (s.base_height,) * 2, "shear_modulus": r.shear_modulus or (s.shear_modulus,) * 2}
+        out = {}
+        for name in allowed:
+            if name in options:
+                value = float(options[name])
+                if not math.isfinite(value) or value < 0 or (value == 0 and name != "friction"):
+                    raise ValueError(f"reset option {name} = {options[name]!r} must be a finite number {'>= 0' if name == 'friction' else '> 0'}")
+                out[name] = value
+            else:
+                lo, hi = ranges[name]
+                out[name] = float(lo) if lo == hi else float(self.np_random.uniform(lo, hi))
+        return out
+
+    def _model(self, base_height: float, shear_modulus: float) -> FinModel:
+        key = (base_height, shear_modulus)
+        if key not in self._models:
+            if len(self._models) >= 4:
+                self._models.pop(next(iter(self._models)))
+            self._models[key] = FinModel(self.config, base_height, shear_modulus)
+        return self._models[key]
+
+    # ---- gymnasium API ----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        params = self._draw(dict(options or {}))
+        model = self._model(params["base_height"], params["shear_modulus"])
+        self.sim = Simulation(model, params["friction"], rail=self.config.rail if self.rail else None)
+        self.episode_parameters = params
+        self._failed = False
+        self._step_index = 0
+        self._last_thrust = 0.0
+        self._prev_action = self.action_mapping.nominal_action().astype(np.float64)
+        meas = self.sim.measure()
+        obs = self._observation(meas)
+        info = self._base_info(meas)
+        self._last_obs = obs
+        if self.render_mode == "rerun":
+            self._recording().start_episode(self, meas, info)
+        return obs.copy(), info
+
+    def step(self, action):
+        if self.sim is None:
+            raise RuntimeError("call reset() before step()")
+        if self._failed:
+            raise RuntimeError("the episode ended with a physics error; call reset()")
+        a = self.action_mapping.check(action)  # ValueError for NaN/Inf, clipped to [-1, 1]
+        commands = self.action_mapping.commands(a)
+        cfg = self.config
+        t_end = (self._step_index + 1) / cfg.control_frequency
+        self.sim.apply(commands)
+        try:
+            summary = self.sim.advance(t_end)
+            meas = self.sim.measure()
+        except PhysicsError as exc:
+            if cfg.on_physics_error == "raise":
+                raise
+            self._failed = True
+            terms = {name: 0.0 for name in reward_terms(cfg, thrust=0.0, speed=0.0 if self.rail else None, positive_work=0.0, action_change_sq=0.0)}
+            info = dict(self._failure_info(), physics_error=f"{type(exc).__name__}: {exc}", reward_terms=terms)
+            terminated = cfg.on_physics_error == "terminate"
+            return self._last_obs.copy(), 0.0, terminated, not terminated, info
+        self._step_index += 1
+        change = float(np.mean((a - self._prev_action) ** 2))
+        self._prev_action = a
+        speed = summary.distance / summary.duration if self.rail else None
+        terms = reward_terms(cfg, thrust=summary.thrust, speed=speed, positive_work=summary.positive_work, action_change_sq=change)
+        reward = total_reward(terms)
+        self._last_thrust = summary.thrust
+        obs = self._observation(meas)
+        self._last_obs = obs
+        info = self._base_info(meas)
+        info.update(
+            reward_terms=terms,
+            thrust=summary.thrust,
+            positive_work=summary.positive_work,
+            mean_positive_power=summary.positive_work / summary.duration,
+            physics_steps=summary.physics_steps,
+            rejected_steps=summary.rejected_steps,
+            action=a.copy(),
+        )
+        if self.rail:
+            info.update(speed=speed, distance=summary.distance)
+        if self.render_mode == "rerun":
+            self._recording().log_step(self, meas, info, reward)
+        return obs.copy(), reward, False, False, info
+
+    def render(self):
+        """render_mode "rerun" logs during reset and step; render() itself returns None."""
+        return None
+
+    def close(self):
+        if self._recorder is not None:
+            self._recorder.close()
+            self._recorder = None
+        self.sim = None
+
+    # ---- pieces -----------------------------------------------------------------------------
+    def _recording(self):
+        if self._recorder is None:
+            from fufgym.recording import RerunRecorder
+
+            self._recorder = RerunRecorder(self.config.recording)
+        return self._recorder
+
+    def _observation(self, meas: dict) -> np.ndarray:
+        sim = self.sim
+        theta, dtheta, psi, cmd = sim.gait()
+        values = {
+            "ray_angle": theta,
+            "ray_rate": dtheta,
+            "gait_phase": (math.sin(psi), math.cos(psi)),
+            "amplitude_command": cmd.amplitude,
+            "phase_command": cmd.phase,
+            "frequency_command": cmd.frequency,
+            "contact_fraction": meas["ground/contact_fraction"],
+            "thrust": self._last_thrust,
+        }
+        if "edge_height" in self.observation_layout:
+            values["edge_height"] = sim.model.edge_heights(sim.state)
+        if self.rail:
+            values["carriage_velocity"] = sim.carriage_v
+        return self.observation_layout.pack(values)
+
+    def _base_info(self, meas: dict) -> dict:
+        sim = self.sim
+        info = {
+            "time": sim.t,
+            "friction": sim.friction,
+            "base_height": self.episode_parameters["base_height"],
+            "shear_modulus": self.episode_parameters["shear_modulus"],
+            "contact_fraction": float(meas["ground/contact_fraction"]),
+            "n_contact": int(meas["ground/n_contact"]),
+            "contact_area": float(meas["ground/contact_area"]),
+            "normal_force": float(meas["ground/total_normal"]),
+            "friction_force": np.asarray(meas["ground/total_friction"], float).copy(),
+            "marker_M": np.asarray(meas["marker/M"], float).copy(),
+            "marker_M_in_contact": bool(meas["ground/in_contact/M"]),
+            "fidelity": self.config.fidelity.name,
+        }
+        if self.rail:
+            info.update(carriage_position=sim.carriage_x, carriage_velocity=sim.carriage_v)
+        return info
+
+    def _failure_info(self) -> dict:
+        sim = self.sim
+        info = {"time": sim.t, "friction": sim.friction, "base_height": self.episode_parameters["base_height"], "shear_modulus": self.episode_parameters["shear_modulus"], "fidelity": self.config.fidelity.name}
+        if self.rail:
+            info.update(carriage_position=sim.carriage_x, carriage_velocity=sim.carriage_v)
+        return info
+
+
+class FinCrawlRailEnv(FinCrawlEnv):
+    """The fin on a carriage sliding freely along X (config.rail: carriage mass, rail damping):
+    it crawls; reward from its forward speed. The observation adds carriage_velocity."""
+
+    rail = True

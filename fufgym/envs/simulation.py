@@ -1,0 +1,249 @@
+"""Config -> scene, and one episode's simulation (the physics side of the env).
+
+`FinModel` is the fin of one set of physical parameters and fidelity: the Fin scene with ground
+contact and material damping, and its formed shape (flat rays; the gait's amplitude ramp starts
+from it). `Simulation` integrates one episode on a FinModel: it applies ray commands through
+the rate-limited kinematics, advances one control interval, and accumulates what the task needs
+over that interval from per-step data that costs little (the contact history the integrator
+already stores, and the ray torques):
+
+- thrust: the time mean of the X friction force on the fin (trapezoid rule over the physics
+  steps) [N];
+- positive work: Int sum_i max(tau_i theta_i', 0) dt of the ray actuators (trapezoid rule over
+  the physics steps; the torque needs one force evaluation per step: fin.ray_reactions) [J].
+
+The rail carriage (FinCrawlRail-v0) is coupled explicitly (staggered): each control interval is
+split into coupling intervals of fidelity.coupling_interval; over one, the carriage moves with the
+constant acceleration a = (F_x - c v) / (m_carriage + m_fin), F_x the X friction force at the
+interval's start, c the rail damping; the fin's ray poses follow that motion
+(extras["carriage"], physics.fin.carriage_motion). Treating the fin as moving rigidly with the
+carriage neglects the fin's own X momentum changes relative to the carriage; the explicit
+coupling error is first order in the interval (docs/accuracy.md measures it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from physics.effects.contact import GroundContact, Plane, plate_nodes
+from physics.effects.material_damping import KelvinVoigtDamping
+from physics.fin import Fin, FinSpec, carriage_motion
+from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+from physics.rays import RayKinematics
+
+from fufgym.envs.config import EnvConfig, Fidelity
+
+CONTACT_NAME = "ground"
+HISTORY_KEY = f"contact/{CONTACT_NAME}"
+
+# Formed shapes are static solves (0.1-1 s); they depend only on the spec, shared per process.
+_FORM_CACHE: dict = {}
+_FORM_CACHE_SIZE = 16
+
+
+def fin_spec(config: EnvConfig, base_height: float, shear_modulus: float) -> FinSpec:
+    """The FinSpec of a config at one episode's base height [m] and shear modulus [Pa]."""
+    s, g, f = config.scene, config.gait, config.fidelity
+    return FinSpec(
+        n_rays=s.n_rays,
+        thickness=s.thickness,
+        density=s.density,
+        gravity=s.gravity,
+        shear_modulus=float(shear_modulus),
+        base_height=float(base_height),
+        n_radial=f.n_radial,
+        n_per_bay=f.n_per_bay,
+        quadrature=f.quadrature,
+        amplitude=g.amplitude_deg,
+        frequency=g.frequency_hz,
+        phase_lag=g.phase_lag_deg,
+        offset=g.offset_deg,
+        ramp_periods=g.ramp_periods,
+    )
+
+
+def integrator_settings(fidelity: Fidelity) -> IntegratorSettings:
+    return IntegratorSettings(
+        rho_inf=fidelity.rho_inf,
+        newton=fidelity.newton,
+        rtol=fidelity.rtol,
+        atol=fidelity.atol,
+        max_iterations=fidelity.max_iterations,
+        h_min=fidelity.h_min,
+        h_max=fidelity.h_max,
+    )
+
+
+class FinModel:
+    """The fin scene of one spec: Fin with GroundContact (all plate nodes on the face, marker M
+    named) and Kelvin-Voigt damping, rate limits from the action config, and the formed q0."""
+
+    def __init__(self, config: EnvConfig, base_height: float, shear_modulus: float):
+        self.config = config
+        self.spec = spec = fin_spec(config, base_height, shear_modulus)
+        fid, scene = config.fidelity, config.scene
+        effects = [
+            lambda fin: GroundContact(
+                Plane(),
+                plate_nodes(fin.plate),
+                normal_stiffness=fid.contact_stiffness,
+                mu_s=0.6,
+                named_points={"M": (0, fin.markers["M"])},
+                name=CONTACT_NAME,
+            )
+        ]
+        if scene.damping_time > 0:
+            effects.append(lambda fin: KelvinVoigtDamping(fin.plate, scene.damping_time))
+        self.fin = fin = Fin(spec, extra_effects=effects)
+        self.contact = next(e for e in fin.scene.effects if isinstance(e, GroundContact))
+        a = config.action
+        fin.kinematics = RayKinematics(
+            spec.n_rays,
+            spec.nominal_commands(),
+            ramp_time=spec.ramp_periods / spec.frequency,
+            amplitude_rate=np.deg2rad(a.amplitude_rate_deg),
+            phase_rate=np.deg2rad(a.phase_rate_deg),
+            offset_rate=np.deg2rad(a.amplitude_rate_deg),
+            frequency_rate=a.frequency_rate_hz,
+            min_transition=a.min_transition,
+        )
+        key = (spec, fid.contact_stiffness, scene.damping_time)
+        if key not in _FORM_CACHE:
+            if len(_FORM_CACHE) >= _FORM_CACHE_SIZE:
+                _FORM_CACHE.pop(next(iter(_FORM_CACHE)))
+            q0 = fin.form(0.0)
+            q0.setflags(write=False)
+            _FORM_CACHE[key] = q0
+        self.q0 = _FORM_CACHE[key]
+        self.plate_mass = float(fin.plate.mass)
+        n_edge = (spec.n_rays - 1) * spec.n_per_bay + 1
+        self.edge_index = np.arange(0, n_edge, spec.n_per_bay // 2)
+        self._plate_slice = fin.scene.body_slice(fin.plate)
+
+    # ---- cheap reads of a state -------------------------------------------------------------
+    def friction_x(self, state) -> float:
+        """X component of the total friction force on the fin at a converged state [N]."""
+        return float(state.extras[HISTORY_KEY].friction_force[:, 0].sum())
+
+    def ray_power(self, state) -> np.ndarray:
+        """(N,) actuator power tau_i theta_i' of each ray [W] (one force evaluation)."""
+        fin = self.fin
+        reactions, _ = fin.ray_reactions(state.q, state.v, state.qdd, state.t, state.extras)
+        theta, dtheta, _, _ = fin.kinematics.angles(state.extras["rays"], state.t)
+        torque = reactions[:, 4] * -np.sin(theta) + reactions[:, 5] * np.cos(theta)
+        return torque * dtheta
+
+    def edge_heights(self, state) -> np.ndarray:
+        """(2N - 1,) outer-edge heights at every ray and mid-bay [m]."""
+        return self.fin.outer_edge(state.q)[self.edge_index, 2]
+
+    def plate_positions(self, state) -> np.ndarray:
+        """(n_nodes, 3) plate node positions [m]."""
+        return self.fin.plate.positions(state.q[self._plate_slice])
+
+
+@dataclass(frozen=True)
+class IntervalSummary:
+    """What one control interval produced.
+
+    Attributes:
+        duration [s]; thrust: time mean of the X friction force [N]; positive_work [J];
+        distance: carriage displacement [m] (0 tethered); physics_steps, rejected_steps: counts.
+    """
+
+    duration: float
+    thrust: float
+    positive_work: float
+    distance: float
+    physics_steps: int
+    rejected_steps: int
+
+
+class Simulation:
+    """One episode on a FinModel.
+
+    Args:
+        model: FinModel; friction: mu_s of the episode (mu_k = ratio mu_s); rail: carriage mass
+            and damping (RailConfig) or None for the tethered fin.
+    """
+
+    def __init__(self, model: FinModel, friction: float, rail=None):
+        self.model = model
+        cfg = model.config
+        fin = model.fin
+        model.contact.with_friction(float(friction), float(friction) * cfg.scene.kinetic_friction_ratio)
+        self.friction = float(friction)
+        self.fidelity = cfg.fidelity
+        self.integ = GeneralizedAlpha(fin.scene, integrator_settings(cfg.fidelity))
+        self.rail = rail
+        extras = fin.initial_extras()
+        self.carriage_x = 0.0
+        self.carriage_v = 0.0
+        if rail is not None:
+            extras["carriage"] = (0.0, 0.0, 0.0, 0.0)
+            self.total_mass = rail.carriage_mass + model.plate_mass
+        self.state = self.integ.initial_state(q=model.q0, extras=extras, h=cfg.fidelity.h_max)
+        self._power = model.ray_power(self.state)
+
+    @property
+    def t(self) -> float:
+        return float(self.state.t)
+
+    def apply(self, commands) -> None:
+        """Head the rays for `commands` (RayCommands) from now, through the rate limiter."""
+        st = self.state
+        rays = self.model.fin.kinematics.with_commands(st.extras["rays"], st.t, commands)
+        self.state = dataclasses.replace(st, extras={**st.extras, "rays": rays})
+
+    def advance(self, t_end: float) -> IntervalSummary:
+        """Integrate to t_end [s]; raises physics.errors.PhysicsError (ConvergenceError) on failure."""
+        model = self.model
+        t_start = self.t
+        duration = t_end - t_start
+        acc = {"fx": 0.0, "work": 0.0, "t": t_start, "fx_prev": model.friction_x(self.state), "p_prev": self._power, "steps": 0}
+
+        def on_step(state):
+            dt = state.t - acc["t"]
+            fx = model.friction_x(state)
+            p = model.ray_power(state)
+            acc["fx"] += 0.5 * dt * (fx + acc["fx_prev"])
+            acc["work"] += 0.5 * dt * float(np.sum(np.maximum(p, 0.0) + np.maximum(acc["p_prev"], 0.0)))
+            acc["fx_prev"], acc["p_prev"], acc["t"] = fx, p, state.t
+            acc["steps"] += 1
+
+        rejected0 = self.integ.stats.rejected
+        x0 = self.carriage_x
+        if self.rail is None:
+            self.state = self.integ.advance(self.state, t_end, on_step=on_step)
+        else:
+            n = max(1, int(round(duration / self.fidelity.coupling_interval)))
+            for k in range(n):
+                t0 = self.t
+                t1 = t_end if k == n - 1 else t_start + (k + 1) * duration / n
+                a0 = (model.friction_x(self.state) - self.rail.rail_damping * self.carriage_v) / self.total_mass
+                carriage = (t0, self.carriage_x, self.carriage_v, a0)
+                self.state = dataclasses.replace(self.state, extras={**self.state.extras, "carriage": carriage})
+                self.state = self.integ.advance(self.state, t1, on_step=on_step)
+                self.carriage_x, self.carriage_v, _ = carriage_motion(carriage, t1)
+        self._power = acc["p_prev"]
+        return IntervalSummary(
+            duration=duration,
+            thrust=acc["fx"] / duration if duration > 0 else 0.0,
+            positive_work=acc["work"],
+            distance=self.carriage_x - x0,
+            physics_steps=acc["steps"],
+            rejected_steps=self.integ.stats.rejected - rejected0,
+        )
+
+    def measure(self) -> dict:
+        """fin.measure of the current state (named measurements), one force evaluation."""
+        return self.model.fin.measure(self.state)
+
+    def gait(self):
+        """(theta, theta_dot, psi, current RayCommands) of the rays now."""
+        kin = self.model.fin.kinematics
+        theta, dtheta, _, psi = kin.angles(self.state.extras["rays"], self.state.t)
+        return theta, dtheta, psi, kin.current_commands(self.state.extras["rays"], self.state.t)

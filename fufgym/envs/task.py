@@ -1,0 +1,194 @@
+"""The task layer: actions to ray commands, the observation layout, and the reward terms.
+
+Nothing here integrates physics; the env feeds these with named measurements.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from physics.rays import RayCommands
+
+from fufgym.envs.config import ActionConfig, EnvConfig, GaitConfig
+
+
+# ---- actions ------------------------------------------------------------------------------------
+class ActionMapping:
+    """Box[-1, 1]^(2N+1) -> RayCommands.
+
+    Layout: a[0:N] per-ray amplitude, a[N:2N] per-ray phase offset, a[2N] the common frequency.
+
+    absolute mode: A_i = A_lo + (a_i + 1)/2 (A_hi - A_lo), phi_i = phi_lo + (a_{N+i} + 1)/2
+    (phi_hi - phi_lo), f = f_lo + (a_2N + 1)/2 (f_hi - f_lo) (defaults 0-45 deg, -180..180 deg,
+    0.1-2 Hz).
+    residual mode: A_i = A_nom + a_i dA, phi_i = phi_nom_i + a_{N+i} dphi, f = f_nom + a_2N df
+    around the nominal travelling wave, then A and f clipped to their ranges (phase is free).
+
+    A NaN or Inf action raises ValueError; components outside [-1, 1] are clipped to it.
+    The ray offsets b_i stay at the gait's offset. The commands are applied through the
+    kinematics' rate limiter by the env, so the rays move smoothly whatever the action.
+    """
+
+    def __init__(self, n_rays: int, action: ActionConfig, gait: GaitConfig):
+        self.n = int(n_rays)
+        self.cfg = action
+        self.gait = gait
+        self.dim = 2 * self.n + 1
+        nominal = RayCommands.traveling_wave(self.n, np.deg2rad(gait.amplitude_deg), gait.frequency_hz, np.deg2rad(gait.phase_lag_deg), np.deg2rad(gait.offset_deg))
+        self.nominal = nominal
+        self._A = np.deg2rad(np.asarray(action.amplitude_range_deg, float))
+        self._P = np.deg2rad(np.asarray(action.phase_range_deg, float))
+        self._F = np.asarray(action.frequency_range_hz, float)
+
+    def check(self, action) -> np.ndarray:
+        """(2N+1,) float64 action clipped to [-1, 1]; ValueError for a wrong shape, NaN or Inf."""
+        a = np.asarray(action, dtype=np.float64)
+        if a.shape != (self.dim,):
+            raise ValueError(f"action must have shape ({self.dim},), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be finite, got {a.tolist()}")
+        return np.clip(a, -1.0, 1.0)
+
+    def commands(self, action) -> RayCommands:
+        """The RayCommands of an action (checked and clipped first)."""
+        a = self.check(action)
+        n = self.n
+        if self.cfg.mode == "absolute":
+            u = 0.5 * (a + 1.0)
+            amp = self._A[0] + u[:n] * (self._A[1] - self._A[0])
+            phase = self._P[0] + u[n : 2 * n] * (self._P[1] - self._P[0])
+            freq = self._F[0] + u[2 * n] * (self._F[1] - self._F[0])
+        else:
+            c = self.cfg
+            amp = np.clip(self.nominal.amplitude + a[:n] * np.deg2rad(c.residual_amplitude_deg), *self._A)
+            phase = self.nominal.phase + a[n : 2 * n] * np.deg2rad(c.residual_phase_deg)
+            freq = float(np.clip(self.nominal.frequency + a[2 * n] * c.residual_frequency_hz, *self._F))
+        return RayCommands(np.asarray(amp, float), np.asarray(phase, float), self.nominal.offset.copy(), float(freq))
+
+    def nominal_action(self) -> np.ndarray:
+        """(2N+1,) float32 action whose commands are the nominal travelling wave (phases wrapped
+        into the phase range in absolute mode; zeros in residual mode)."""
+        if self.cfg.mode == "residual":
+            return np.zeros(self.dim, dtype=np.float32)
+        n, nom = self.n, self.nominal
+        lo, hi = self._P
+        phase = lo + np.mod(nom.phase - lo, 2 * np.pi)
+        phase = np.where(phase > hi, phase - 2 * np.pi, phase)
+        a = np.concatenate(
+            [
+                2 * (nom.amplitude - self._A[0]) / max(self._A[1] - self._A[0], 1e-300) - 1,
+                2 * (phase - lo) / max(hi - lo, 1e-300) - 1,
+                [2 * (nom.frequency - self._F[0]) / max(self._F[1] - self._F[0], 1e-300) - 1],
+            ]
+        )
+        return np.clip(a, -1.0, 1.0).astype(np.float32)
+
+
+# ---- observations -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class ObservationEntry:
+    """One named block of the observation vector."""
+
+    name: str
+    slice: slice
+    units: str
+    description: str
+
+
+class ObservationLayout:
+    """name -> (slice, units) of the flat float32 observation vector.
+
+    Entries (N rays): ray_angle (N) rad, ray_rate (N) rad/s, gait_phase (2) [sin psi, cos psi],
+    amplitude_command (N) rad, phase_command (N) rad, frequency_command (1) Hz (the current,
+    rate-limited commands), contact_fraction (1) - (share of contact points touching),
+    thrust (1) N (mean X friction force over the last control step; 0 after reset), then
+    optionally edge_height (2N - 1) m (outer edge at every ray and mid-bay) and, in the rail env,
+    carriage_velocity (1) m/s.
+    """
+
+    def __init__(self, n_rays: int, edge_heights: bool = False, rail: bool = False):
+        n = int(n_rays)
+        spec = [
+            ("ray_angle", n, "rad", "ray angles theta_i"),
+            ("ray_rate", n, "rad/s", "ray angular rates"),
+            ("gait_phase", 2, "-", "sin and cos of the gait phase psi"),
+            ("amplitude_command", n, "rad", "current (rate-limited) amplitude commands A_i"),
+            ("phase_command", n, "rad", "current (rate-limited) phase offsets phi_i"),
+            ("frequency_command", 1, "Hz", "current (rate-limited) frequency f"),
+            ("contact_fraction", 1, "-", "fraction of the fin's contact points touching the ground"),
+            ("thrust", 1, "N", "mean X friction force on the fin over the last control step"),
+        ]
+        if edge_heights:
+            spec.append(("edge_height", 2 * n - 1, "m", "outer-edge heights at every ray and mid-bay"))
+        if rail:
+            spec.append(("carriage_velocity", 1, "m/s", "carriage velocity along X"))
+        entries, start = [], 0
+        for name, size, units, desc in spec:
+            entries.append(ObservationEntry(name, slice(start, start + size), units, desc))
+            start += size
+        self.entries = {e.name: e for e in entries}
+        self.size = start
+
+    def __getitem__(self, name: str) -> slice:
+        return self.entries[name].slice
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.entries
+
+    def as_dict(self) -> dict:
+        """{name: (start, stop, units)} (serialisable)."""
+        return {e.name: (e.slice.start, e.slice.stop, e.units) for e in self.entries.values()}
+
+    def pack(self, values: dict) -> np.ndarray:
+        """The float32 observation from {name: value}; raises if an entry is missing or not finite."""
+        out = np.empty(self.size, dtype=np.float32)
+        for name, e in self.entries.items():
+            v = np.asarray(values[name], dtype=np.float64).ravel()
+            if v.size != e.slice.stop - e.slice.start:
+                raise ValueError(f"observation entry {name!r} needs {e.slice.stop - e.slice.start} values, got {v.size}")
+            out[e.slice] = v
+        if not np.all(np.isfinite(out)):
+            bad = [n for n, e in self.entries.items() if not np.all(np.isfinite(out[e.slice]))]
+            raise ValueError(f"non-finite observation entries: {bad}")
+        return out
+
+    def describe(self) -> str:
+        lines = [f"{'entry':20s} {'slice':>9s}  units  description"]
+        for e in self.entries.values():
+            lines.append(f"{e.name:20s} {e.slice.start:>3d}:{e.slice.stop:<5d}  {e.units:5s}  {e.description}")
+        return "\n".join(lines)
+
+
+# ---- rewards ------------------------------------------------------------------------------------
+REWARD_TERMS = ("thrust", "energy", "smoothness")
+RAIL_REWARD_TERMS = ("speed", "energy", "smoothness")
+
+
+def reward_terms(config: EnvConfig, *, thrust: float, speed: float | None, positive_work: float, action_change_sq: float) -> dict:
+    """The named reward terms of one control step (their sum is the reward).
+
+    Args:
+        thrust: mean X friction force on the fin over the step [N] (tethered env).
+        speed: mean carriage speed over the step [m/s] (rail env) or None (tethered).
+        positive_work: actuators' positive work in the step, Int sum_i max(tau_i theta_i', 0) dt [J].
+        action_change_sq: mean over components of (a_t - a_{t-1})^2 of the clipped actions [-].
+    """
+    r = config.reward
+    terms = {}
+    if speed is None:
+        terms["thrust"] = r.thrust_weight * thrust
+    else:
+        terms["speed"] = r.speed_weight * speed
+    terms["energy"] = -r.energy_weight * positive_work
+    terms["smoothness"] = -r.smoothness_weight * action_change_sq
+    return terms
+
+
+def total_reward(terms: dict) -> float:
+    """The reward: the terms summed in their order."""
+    total = 0.0
+    for v in terms.values():
+        total += float(v)
+    return total
