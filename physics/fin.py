@@ -105,9 +105,33 @@ def _ray_pose(x_i: float, height: float, theta: float, dtheta: float, ddtheta: f
     c, s = np.cos(theta), np.sin(theta)
     e = np.array([x_i, 0.0, height, 0.0, c, s, 1.0, 0.0, 0.0])
     ed = np.zeros(9)
-    ed[4:6] = dtheta * np.array([-s, c])
+    ed[4] = dtheta * -s
+    ed[5] = dtheta * c
     edd = np.zeros(9)
-    edd[4:6] = ddtheta * np.array([-s, c]) - dtheta**2 * np.array([c, s])
+    d2 = dtheta**2
+    edd[4] = ddtheta * -s - d2 * c
+    edd[5] = ddtheta * c - d2 * s
+    return e, ed, edd
+
+
+def _ray_poses(x: np.ndarray, height: float, theta: np.ndarray, dtheta: np.ndarray, ddtheta: np.ndarray):
+    """(e, e_dot, e_ddot), each (N, 9): _ray_pose for every ray at once, with the same operations
+    (the squared rate as the scalar power _ray_pose takes: an array's x**2 can round differently)."""
+    n = theta.size
+    c, s = np.cos(theta), np.sin(theta)
+    d2 = np.array([d**2 for d in dtheta])
+    e = np.zeros((n, 9))
+    e[:, 0] = x
+    e[:, 2] = height
+    e[:, 4] = c
+    e[:, 5] = s
+    e[:, 6] = 1.0
+    ed = np.zeros((n, 9))
+    ed[:, 4] = dtheta * -s
+    ed[:, 5] = dtheta * c
+    edd = np.zeros((n, 9))
+    edd[:, 4] = ddtheta * -s - d2 * c
+    edd[:, 5] = ddtheta * c - d2 * s
     return e, ed, edd
 
 
@@ -139,6 +163,10 @@ class Fin:
         self.mesh = annular_sector_mesh(r_in, r_in + spec.width, self.phi, spec.n_radial, (N - 1) * spec.n_per_bay)
         self.plate = Plate(self.mesh, spec.material_law(), spec.thickness, spec.density, spec.quadrature, name="fin")
         self.kinematics = RayKinematics(N, spec.nominal_commands(), ramp_time=spec.ramp_periods / max(spec.frequency, 1e-9))
+        # The N ray poses of one prescribed_motion(t) read the same angles: the last (kinematics,
+        # filter state, t, poses of all rays) is kept so they are computed once (extras are
+        # immutable values).
+        self._angle_memo = (None, None, None, None)
         self.ray_x = np.linspace(0.0, spec.base_length, N)
         self.rays = []
         ties = []
@@ -194,8 +222,15 @@ class Fin:
                 return _ray_pose(self.ray_x[i], spec.base_height, start[i] + R * d, dR * d / duration, ddR * d / duration**2)
             if "ray_angles" in extras:
                 return _ray_pose(self.ray_x[i], spec.base_height, float(extras["ray_angles"][i]), 0.0, 0.0)
-            th, dth, ddth, _ = self.kinematics.angles(extras["rays"], t)
-            return _ray_pose(self.ray_x[i], spec.base_height, th[i], dth[i], ddth[i])
+            rays = extras["rays"]
+            kin, memo = self.kinematics, self._angle_memo
+            if memo[0] is kin and memo[1] is rays and memo[2] == t:
+                e, ed, edd = memo[3]
+            else:
+                th, dth, ddth, _ = kin.angles(rays, t)
+                e, ed, edd = _ray_poses(self.ray_x, spec.base_height, th, dth, ddth)
+                self._angle_memo = (kin, rays, t, (e, ed, edd))
+            return e[i].copy(), ed[i].copy(), edd[i].copy()
 
         return pose
 

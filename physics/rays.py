@@ -92,16 +92,22 @@ class RayKinematics:
         T = x["duration"]
         dt = t - x["t0"]
         p0, v0, p1 = x["p0"], x["v0"], x["p1"]
+        positive = T > 0
+        if not (positive & (dt < T)).any():
+            # Every parameter rests at its target (no transition running or to come): the common
+            # case between commands, and the same values as the general branch below.
+            return p1.copy(), np.zeros(p1.shape), np.zeros(p1.shape)
         # Times before the segment started are never stepped to; report the start value there.
-        active = (T > 0) & (dt >= 0) & (dt < T)
-        before = (T > 0) & (dt < 0)
-        Ts = np.where(T > 0, T, 1.0)
+        active = positive & (dt >= 0) & (dt < T)
+        before = positive & (dt < 0)
+        Ts = np.where(positive, T, 1.0)
         s = np.clip(dt / Ts, 0.0, 1.0)
-        h00 = 2 * s**3 - 3 * s**2 + 1
-        h10 = s**3 - 2 * s**2 + s
-        h01 = -2 * s**3 + 3 * s**2
+        s2, s3 = s**2, s**3
+        h00 = 2 * s3 - 3 * s2 + 1
+        h10 = s3 - 2 * s2 + s
+        h01 = -2 * s3 + 3 * s2
         p = np.where(active, h00 * p0 + h10 * Ts * v0 + h01 * p1, np.where(before, p0, p1))
-        dp = np.where(active, ((6 * s**2 - 6 * s) * p0 + (3 * s**2 - 4 * s + 1) * Ts * v0 + (-6 * s**2 + 6 * s) * p1) / Ts, np.where(before, v0, 0.0))
+        dp = np.where(active, ((6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * Ts * v0 + (-6 * s2 + 6 * s) * p1) / Ts, np.where(before, v0, 0.0))
         ddp = np.where(active, ((12 * s - 6) * p0 + (6 * s - 4) * Ts * v0 + (-12 * s + 6) * p1) / Ts**2, 0.0)
         return p, dp, ddp
 

@@ -200,25 +200,50 @@ class Scene:
         all_idx = np.concatenate([idx, driven])
         self._prescribed_order = np.argsort(all_idx, kind="stable")
         self.prescribed = all_idx[self._prescribed_order]
+        # Layout of prescribed_motion's (3, n) rows [q; v; a] before the reordering: supports
+        # (constant), then each driven node's pose, then the driven ties' T e, batched into one
+        # einsum per (T shape) group (the same products and sums as one einsum per tie).
+        n_sup = idx.size
+        self._support_motion = np.zeros((3, n_sup))
+        self._support_motion[0] = val
+        col = n_sup
+        node_index = {id(b): k for k, b in enumerate(self._driven_nodes)}
+        self._driven_node_columns = []
+        for b in self._driven_nodes:
+            self._driven_node_columns.append(slice(col, col + b.n_coordinates))
+            col += b.n_coordinates
+        groups: dict = {}
+        for tie in self._driven_ties:
+            n_rows = tie.T.shape[0] * tie.T.shape[1]
+            g = groups.setdefault(tie.T.shape[1:], ([], [], []))
+            g[0].append(tie.T)
+            g[1].append(np.full(tie.T.shape[0], node_index[id(tie.node)]))
+            g[2].append(np.arange(col, col + n_rows))
+            col += n_rows
+        self._driven_tie_groups = []
+        for T, nodes, cols in groups.values():
+            nodes, cols = np.concatenate(nodes), np.concatenate(cols)
+            used, rows = np.unique(nodes, return_inverse=True)
+            contiguous = bool(np.all(np.diff(cols) == 1))
+            self._driven_tie_groups.append((np.concatenate(T), used.tolist(), rows, slice(cols[0], cols[-1] + 1) if contiguous else cols))
 
     def prescribed_motion(self, t: float, extras: dict | None):
         """(q, v, a) of the prescribed coordinates (ordered as `self.prescribed`) at time t."""
         extras = extras or {}
-        qs, vs, as_ = [self._support_values], [np.zeros_like(self._support_values)], [np.zeros_like(self._support_values)]
-        poses = {}
-        for node in self._driven_nodes:
-            e, ed, edd = (np.asarray(x, dtype=float) for x in node.pose(t, extras))
-            poses[id(node)] = (e, ed, edd)
-            qs.append(e)
-            vs.append(ed)
-            as_.append(edd)
-        for tie in self._driven_ties:
-            e, ed, edd = poses[id(tie.node)]
-            qs.append(np.einsum("nij,j->ni", tie.T, e).ravel())
-            vs.append(np.einsum("nij,j->ni", tie.T, ed).ravel())
-            as_.append(np.einsum("nij,j->ni", tie.T, edd).ravel())
-        o = self._prescribed_order
-        return np.concatenate(qs)[o], np.concatenate(vs)[o], np.concatenate(as_)[o]
+        motion = np.empty((3, self._prescribed_order.size))
+        motion[:, : self._support_motion.shape[1]] = self._support_motion
+        poses = []
+        for node, cols in zip(self._driven_nodes, self._driven_node_columns):
+            pose = np.empty((3, node.n_coordinates))
+            pose[0], pose[1], pose[2] = node.pose(t, extras)
+            poses.append(pose)
+            motion[:, cols] = pose
+        for T, nodes, rows, cols in self._driven_tie_groups:
+            # q_k = T_k e_R for every tied coordinate, q, v and a at once: (rows, 3, slots) -> (3, cols).
+            E = np.stack([poses[k] for k in nodes])[rows]
+            motion[:, cols] = np.einsum("nij,nmj->mni", T, E).reshape(3, -1)
+        motion = motion[:, self._prescribed_order]
+        return motion[0], motion[1], motion[2]
 
     def static_targets(self, t: float = 0.0, extras: dict | None = None) -> np.ndarray:
         return self.prescribed_motion(t, extras)[0]

@@ -8,14 +8,26 @@ a new State: there is no hidden state, so reset, snapshots and determinism are t
 
 from __future__ import annotations
 
+import math
 import time as _time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from numba import njit
 
 from physics.effects.base import EvaluationContext
 from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError
 from physics.solvers.sparse import Factorization
+
+
+@njit(cache=True)
+def _csr_matvec(indptr, indices, data, x, out):
+    """out = A x for a CSR matrix A, each row summed in storage order (as scipy's csr_matvec)."""
+    for i in range(out.size):
+        acc = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            acc += data[k] * x[indices[k]]
+        out[i] = acc
 
 
 @dataclass(frozen=True)
@@ -115,6 +127,8 @@ class GeneralizedAlpha:
         self.settings = settings or IntegratorSettings()
         self.stats = StepStatistics()
         self._factor = None  # modified Newton: (h, Factorization)
+        # The mass matrix's rows of the unknowns (the constant M of the residual's inertia term).
+        self._mass_unknown_rows = scene.mass_matrix[scene.unknowns].tocsr()
 
     # ---- initial state ----------------------------------------------------------------------
     def initial_state(self, q=None, v=None, t: float = 0.0, extras: dict | None = None, h: float | None = None) -> State:
@@ -184,24 +198,33 @@ class GeneralizedAlpha:
         gamma_p = gamma / (h * beta)
         scale_rows = beta * h * h
         history: list[float] = []
+        constrained = bool(sc.constraints)
+        mass_u = self._mass_unknown_rows
+        inertia = np.empty(u.size)
+        # Without constraints g is empty and C_q^T lambda zero (kept in the sums, as with constraints).
+        g, cforce_u = np.zeros(0), np.zeros(u.size)
         # --- Newton on the unknowns and the scaled multipliers ---
         for it in range(s.max_iterations + 1):
             reuse = s.newton == "modified" and self._factor is not None and self._factor[0] == h
             t0 = _time.perf_counter()
             ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
-            ev = sc.evaluate(ctx, want_tangent=not reuse)
-            inertia = sc.mass_matrix @ qdd
+            # The first iteration always needs the tangent; later ones first test convergence on
+            # the forces alone (the same forces), so a converged step never forms an unused tangent.
+            ev = sc.evaluate(ctx, want_tangent=not reuse and it == 0)
+            _csr_matvec(mass_u.indptr, mass_u.indices, mass_u.data, qdd, inertia)  # (M qdd)[u]
             lam = lam_s / scale_rows
-            data = None if reuse else self._iteration_matrix(ev, h, gamma, beta, am, af)
-            g, cforce = sc.constraint_terms(q, lam, t1, data, hessian_multipliers=lam_s)
+            if constrained:
+                g, cforce = sc.constraint_terms(q, lam, t1, None, hessian_multipliers=lam_s)
+                cforce_u = cforce[u]
             self.stats.assembly_seconds += _time.perf_counter() - t0
-            r = (inertia + ev.residual + cforce)[u]
-            rnorm = float(np.linalg.norm(r))
+            residual_u = ev.residual[u]
+            r = inertia + residual_u + cforce_u
+            rnorm = math.sqrt(r.dot(r))
             gnorm = float(np.max(np.abs(g))) if g.size else 0.0
             history.append(rnorm)
-            if not (np.isfinite(rnorm) and np.isfinite(gnorm)):
+            if not (math.isfinite(rnorm) and math.isfinite(gnorm)):
                 raise NonFiniteStateError(f"non-finite residual at t = {t1:.6g} s")
-            scale = float(np.linalg.norm(inertia[u]) + np.linalg.norm(ev.residual[u]) + np.linalg.norm(cforce[u]))
+            scale = math.sqrt(inertia.dot(inertia)) + math.sqrt(residual_u.dot(residual_u)) + math.sqrt(cforce_u.dot(cforce_u))
             if rnorm <= s.rtol * scale + s.atol and gnorm <= s.constraint_tol and it > 0:
                 break
             if it == s.max_iterations:
@@ -215,6 +238,13 @@ class GeneralizedAlpha:
                 )
             if not reuse:
                 t0 = _time.perf_counter()
+                if ev.stiffness is None:
+                    ev = sc.evaluate(ctx, want_tangent=True)
+                data = self._iteration_matrix(ev, h, gamma, beta, am, af)
+                if constrained:
+                    sc.constraint_terms(q, lam, t1, data, hessian_multipliers=lam_s)
+                self.stats.assembly_seconds += _time.perf_counter() - t0
+                t0 = _time.perf_counter()
                 fact = Factorization(sc.pattern.matrix(data), "the generalised-alpha iteration matrix", sc.n_multipliers)
                 self.stats.factorization_seconds += _time.perf_counter() - t0
                 self.stats.factorizations += 1
@@ -223,7 +253,7 @@ class GeneralizedAlpha:
             else:
                 fact = self._factor[1]
             t0 = _time.perf_counter()
-            dx = fact.solve(np.concatenate([scale_rows * r, g]))
+            dx = fact.solve(np.concatenate([scale_rows * r, g]) if constrained else scale_rows * r)
             self.stats.solve_seconds += _time.perf_counter() - t0
             dq = dx[: u.size]
             q[u] -= dq
