@@ -203,11 +203,11 @@ def format_table(rows: list[dict]) -> str:
 # fufgym bench
 # --------------------------------------------------------------------------------------------
 
-BENCHMARKS = ("plate", "fin")
+BENCHMARKS = ("plate", "fin", "env")
 
 
 def configure_bench(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (plate: benchmarks/bench_plate.py, fin: benchmarks/bench_fin.py)")
+    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (plate: benchmarks/bench_plate.py, fin: benchmarks/bench_fin.py, env: benchmarks/bench_env.py)")
     parser.add_argument("--quick", action="store_true", help="fewer meshes, repeats and fresh processes (about a minute)")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
 
@@ -263,6 +263,96 @@ def run_experiment(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# fufgym simulate
+# --------------------------------------------------------------------------------------------
+
+SIMULATE_GAITS = ("traveling-wave", "random")
+
+
+def configure_simulate(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", metavar="FILE", help="env config YAML (configs/env/fin_crawl.yaml; a `rail` section selects the rail env); default: the defaults")
+    parser.add_argument("--gait", choices=SIMULATE_GAITS, default="traveling-wave", help="scripted gait: traveling-wave (the config's nominal wave) or random (uniform random actions); default traveling-wave")
+    parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds (default 10)")
+    parser.add_argument("--friction", type=float, help="friction coefficient mu (default: drawn from the config's range with --seed)")
+    parser.add_argument("--fidelity", help="fidelity preset: fast, balanced or accurate (default: the config's)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the episode (default 0)")
+    parser.add_argument("--rrd", metavar="FILE", help="write a rerun recording of the run to FILE")
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    import math
+    import os
+
+    # One thread per process: multithreaded BLAS/numba slow small dense solves down (docs/performance.md).
+    for var in ("NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+    if not (math.isfinite(args.seconds) and args.seconds > 0):
+        print(f"fufgym simulate: error: --seconds must be a positive number, got {args.seconds}", file=sys.stderr)
+        return EXIT_USAGE
+    from tqdm import tqdm
+
+    from fufgym.envs.config import ConfigError, load_config
+    from fufgym.envs.fin_crawl import FinCrawlEnv, FinCrawlRailEnv
+
+    try:
+        overrides = {"fidelity": args.fidelity} if args.fidelity else {}
+        config = load_config(args.config, **overrides)
+    except ConfigError as exc:
+        print(f"fufgym simulate: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    env = (FinCrawlRailEnv if config.rail is not None else FinCrawlEnv)(config=config)
+    recorder = None
+    options = {} if args.friction is None else {"friction": args.friction}
+    try:
+        obs, info = env.reset(seed=args.seed, options=options)
+    except ValueError as exc:
+        print(f"fufgym simulate: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    if args.rrd:
+        from fufgym.recording import RerunRecorder
+
+        recorder = RerunRecorder(config.recording, path=args.rrd)
+        recorder.start_episode(env, env.last_measurements, info)
+    env.action_space.seed(args.seed)
+    nominal = env.action_mapping.nominal_action()
+    n_steps = max(1, int(round(args.seconds * config.control_frequency)))
+    thrust, work, distance, steps, error = [], 0.0, 0.0, 0, None
+    progress = tqdm(range(n_steps), desc="simulate", unit="step", file=sys.stderr, disable=None)
+    for _ in progress:
+        action = nominal if args.gait == "traveling-wave" else env.action_space.sample()
+        obs, reward, terminated, truncated, info = env.step(action)
+        if "physics_error" in info:
+            error = info["physics_error"]
+            break
+        steps += 1
+        thrust.append(info["thrust"])
+        work += info["positive_work"]
+        distance += info.get("distance", 0.0)
+        if recorder is not None:
+            recorder.log_step(env, env.last_measurements, info, reward)
+        progress.set_postfix(t=f"{info['time']:.1f}s", thrust=f"{info['thrust']:+.3f}N")
+    progress.close()
+    if recorder is not None:
+        recorder.close()
+    env.close()
+    seconds = steps / config.control_frequency
+    ramp = config.gait.ramp_periods / config.gait.frequency_hz
+    after = [f for k, f in enumerate(thrust) if (k + 1) / config.control_frequency > ramp + 1e-9]
+    kind = "FinCrawlRail" if config.rail is not None else "FinCrawl"
+    print(f"{kind}, fidelity {config.fidelity.name}, mu = {info['friction']:.3f}, gait {args.gait}: {seconds:.2f} s simulated")
+    print(f"mean thrust: {sum(thrust) / max(len(thrust), 1):+.4f} N over the run, {sum(after) / max(len(after), 1):+.4f} N after the {ramp:g} s ramp")
+    print(f"energy: positive actuator work {work:.4f} J, mean positive power {work / max(seconds, 1e-12):.4f} W")
+    if config.rail is not None:
+        print(f"carriage: distance {distance:+.4f} m, mean speed {distance / max(seconds, 1e-12):+.4f} m/s")
+    if args.rrd:
+        print(f"recording: {args.rrd}")
+    if error:
+        print(f"fufgym simulate: physics error after {seconds:.2f} s: {error}", file=sys.stderr)
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
 # The one place where subcommands are registered.
 # --------------------------------------------------------------------------------------------
 
@@ -284,6 +374,17 @@ SUBCOMMANDS: tuple[Subcommand, ...] = (
         ),
         configure=configure_validate,
         run=run_validate,
+    ),
+    Subcommand(
+        name="simulate",
+        help="run an env scene with a scripted gait (headless) and print mean thrust and energy",
+        description=(
+            "Run the crawling fin of an env config with a scripted gait for some simulated seconds, headless, with a "
+            "progress bar; print the mean thrust [N] (speed on the rail) and the positive actuator work [J]; "
+            "optionally write a rerun recording (--rrd). Exit 1 if the physics fails."
+        ),
+        configure=configure_simulate,
+        run=run_simulate,
     ),
     Subcommand(
         name="bench",

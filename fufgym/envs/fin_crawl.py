@@ -39,6 +39,8 @@ class FinCrawlEnv(gym.Env):
 
     Attributes:
         config: the resolved EnvConfig.
+        sim: the episode's fufgym.envs.simulation.Simulation (None before reset).
+        last_measurements: fin.measure() of the state after the last reset/step.
         observation_layout: ObservationLayout (name -> slice, units).
         action_mapping: ActionMapping (action -> ray commands).
 
@@ -74,6 +76,7 @@ class FinCrawlEnv(gym.Env):
         self._last_obs = None
         self._prev_action = self.action_mapping.nominal_action().astype(np.float64)
         self._recorder = None
+        self.last_measurements: dict = {}
 
     # ---- episode parameters -----------------------------------------------------------------
     def _draw(self, options: dict) -> dict:
@@ -117,6 +120,7 @@ class FinCrawlEnv(gym.Env):
         self._last_thrust = 0.0
         self._prev_action = self.action_mapping.nominal_action().astype(np.float64)
         meas = self.sim.measure()
+        self.last_measurements = meas
         obs = self._observation(meas)
         info = self._base_info(meas)
         self._last_obs = obs
@@ -152,6 +156,7 @@ class FinCrawlEnv(gym.Env):
         terms = reward_terms(cfg, thrust=summary.thrust, speed=speed, positive_work=summary.positive_work, action_change_sq=change)
         reward = total_reward(terms)
         self._last_thrust = summary.thrust
+        self.last_measurements = meas
         obs = self._observation(meas)
         self._last_obs = obs
         info = self._base_info(meas)

@@ -1,0 +1,202 @@
+"""rerun recordings of fin episodes: one .rrd file per episode, or a stream to a viewer.
+
+Two ways in, both off by default and free when off (rerun is imported only when recording):
+
+    env = gym.make("fufgym/FinCrawl-v0", render_mode="rerun", recording={"folder": "runs/rrd"})
+    env = RecordEpisodes(gym.make("fufgym/FinCrawl-v0"), folder="runs/rrd")   # any fufgym env
+
+Every episode gets its own RecordingStream (application "fufgym", recording id
+"episode_NNNN") saved to FOLDER/episode_NNNN.rrd with a blueprint that opens on a 3D view beside
+the plots. One frame is logged at reset and one per env step, on the "physics_time" timeline
+(duration, seconds of simulated time):
+
+    world/ground                static  Mesh3D    the ground plane z = 0
+    world/fin                   frame   Mesh3D    the plate surface, vertices coloured by contact
+                                                  state (free grey-blue, stick green, slip orange)
+    world/rays                  frame   LineStrips3D  each ray's chuck, from the base line outwards
+    world/contact_forces        frame   Arrows3D  normal + friction force on each touching node
+                                                  (recording.force_scale m/N)
+    world/marker_M              frame   Points3D  marker M
+    world/marker_M_trail        frame   LineStrips3D  marker M's path so far
+    plots/thrust                step    Scalars   mean X friction force of the step [N]
+    plots/power                 step    Scalars   mean positive actuator power of the step [W]
+    plots/reward/<term>, plots/reward/total  step Scalars   the reward terms and their sum
+    plots/mu                    frame   Scalars   the episode's friction coefficient
+    plots/speed                 step    Scalars   rail env: carriage speed [m/s]
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+FREE_COLOR = (150, 170, 200)
+STICK_COLOR = (40, 170, 60)
+SLIP_COLOR = (240, 140, 30)
+TIMELINE = "physics_time"
+
+
+def blueprint(reward_terms=("thrust", "energy", "smoothness")):
+    """The default layout: the 3D view (2/3 of the width) beside a column of time series."""
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="/world", name="fin"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/plots/thrust", name="thrust [N]"),
+                rrb.TimeSeriesView(origin="/plots/power", name="power [W]"),
+                rrb.TimeSeriesView(origin="/plots/reward", name="reward terms"),
+                rrb.TimeSeriesView(origin="/plots/mu", name="mu"),
+            ),
+            column_shares=[2, 1],
+        ),
+        collapse_panels=True,
+    )
+
+
+class RerunRecorder:
+    """Writes fin episodes to rerun. Fed by the env (render_mode="rerun") or by RecordEpisodes.
+
+    Args:
+        config: fufgym.envs.config.RecordingConfig (folder, stream, url, force_scale).
+        path: write the next episode to exactly this file instead of FOLDER/episode_NNNN.rrd
+            (one-episode recordings such as `fufgym simulate --rrd`).
+    """
+
+    def __init__(self, config, path: str | Path | None = None):
+        import rerun  # noqa: F401  (fail early if rerun-sdk is missing)
+
+        self.config = config
+        self.path = Path(path) if path is not None else None
+        self.episode = -1
+        self.rec = None
+        self.files: list[Path] = []
+        self._trail: list[np.ndarray] = []
+        self._static_done = False
+
+    # ---- episodes -----------------------------------------------------------------------------
+    def start_episode(self, env, meas: dict, info: dict) -> None:
+        import rerun as rr
+
+        self.close()
+        self.episode += 1
+        rec_id = f"episode_{self.episode:04d}"
+        self.rec = rr.RecordingStream("fufgym", recording_id=rec_id)
+        bp = blueprint()
+        cfg = self.config
+        if cfg.stream == "spawn":
+            self.rec.spawn(default_blueprint=bp)
+        elif cfg.stream == "connect":
+            if cfg.url:
+                self.rec.connect_grpc(cfg.url, default_blueprint=bp)
+            else:
+                self.rec.connect_grpc(default_blueprint=bp)
+        else:
+            if self.path is not None:
+                path = self.path
+            else:
+                path = Path(cfg.folder) / f"{rec_id}.rrd"
+            path.parent.mkdir(parents=True, exist_ok=True)
+            self.rec.save(path, default_blueprint=bp)
+            self.files.append(path)
+        self._trail = []
+        self._static(env)
+        self._frame(env, meas, info)
+
+    def log_step(self, env, meas: dict, info: dict, reward: float) -> None:
+        if self.rec is None:
+            return
+        import rerun as rr
+
+        rec = self.rec
+        self._frame(env, meas, info)
+        rec.log("plots/thrust", rr.Scalars(float(info["thrust"])))
+        rec.log("plots/power", rr.Scalars(float(info["mean_positive_power"])))
+        for name, value in info["reward_terms"].items():
+            rec.log(f"plots/reward/{name}", rr.Scalars(float(value)))
+        rec.log("plots/reward/total", rr.Scalars(float(reward)))
+        if "speed" in info:
+            rec.log("plots/speed", rr.Scalars(float(info["speed"])))
+
+    def close(self) -> None:
+        """Finish the current episode's file or stream."""
+        if self.rec is not None:
+            self.rec.flush()
+            self.rec.disconnect()
+            self.rec = None
+
+    # ---- content ------------------------------------------------------------------------------
+    def _static(self, env) -> None:
+        import rerun as rr
+
+        fin = env.sim.model.fin
+        L, W = fin.spec.base_length, fin.spec.width
+        x0, x1, y0, y1 = -0.3 * L, 1.3 * L + 2.0, -0.5 * W, 2.5 * W
+        ground = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
+        self.rec.log("world/ground", rr.Mesh3D(vertex_positions=ground, triangle_indices=[[0, 1, 2], [0, 2, 3]], albedo_factor=(205, 200, 190, 255)), static=True)
+        self.rec.log("plots/mu", rr.SeriesLines(names="mu"), static=True)
+
+    def _frame(self, env, meas: dict, info: dict) -> None:
+        import rerun as rr
+
+        rec = self.rec
+        sim = env.sim
+        model = sim.model
+        fin = model.fin
+        rec.set_time(TIMELINE, duration=float(sim.t))
+        pos = model.plate_positions(sim.state)
+        state = np.asarray(meas["ground/state"])
+        colors = np.empty((pos.shape[0], 3), dtype=np.uint8)
+        colors[:] = FREE_COLOR
+        colors[state == 1] = STICK_COLOR
+        colors[state == 2] = SLIP_COLOR
+        rec.log("world/fin", rr.Mesh3D(vertex_positions=pos, triangle_indices=fin.mesh.triangles, vertex_colors=colors))
+        theta = np.asarray(meas["ray_angle"])
+        x_c = sim.carriage_x
+        base = np.stack([fin.ray_x + x_c, np.zeros_like(theta), np.full_like(theta, fin.spec.base_height)], axis=1)
+        tip = base + fin.spec.chuck_length * np.stack([np.zeros_like(theta), np.cos(theta), np.sin(theta)], axis=1)
+        rec.log("world/rays", rr.LineStrips3D(np.stack([base, tip], axis=1), radii=0.003, colors=(60, 60, 60)))
+        touching = state != 0
+        forces = (np.asarray(meas["ground/normal_force"]) + np.asarray(meas["ground/friction_force"]))[touching]
+        rec.log("world/contact_forces", rr.Arrows3D(origins=pos[touching], vectors=forces * self.config.force_scale, colors=(200, 40, 40)))
+        m = np.asarray(meas["marker/M"], float)
+        self._trail.append(m)
+        rec.log("world/marker_M", rr.Points3D([m], radii=0.005, colors=(30, 30, 220)))
+        rec.log("world/marker_M_trail", rr.LineStrips3D([np.array(self._trail)], radii=0.0015, colors=(30, 30, 220)))
+        rec.log("plots/mu", rr.Scalars(float(info["friction"])))
+
+
+class RecordEpisodes(gym.Wrapper):
+    """A gymnasium wrapper that records every episode of a fufgym env to rerun (the same
+    content as render_mode="rerun").
+
+    Args:
+        env: a fufgym env (possibly wrapped); folder: where episode_NNNN.rrd files go;
+        stream: "none", "spawn" or "connect" (then url); force_scale: arrow length [m/N].
+    """
+
+    def __init__(self, env, folder="recordings", stream="none", url=None, force_scale=0.05):
+        super().__init__(env)
+        from fufgym.envs.config import RecordingConfig
+
+        self.recorder = RerunRecorder(RecordingConfig(folder=str(folder), stream=stream, url=url, force_scale=force_scale))
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        base = self.env.unwrapped
+        self.recorder.start_episode(base, base.last_measurements, info)
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if "physics_error" not in info:
+            base = self.env.unwrapped
+            self.recorder.log_step(base, base.last_measurements, info, reward)
+        return obs, reward, terminated, truncated, info
+
+    def close(self):
+        self.recorder.close()
+        super().close()
