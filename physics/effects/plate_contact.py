@@ -34,21 +34,27 @@ happens only within the elastic slip distance mu f_N / k_T of an edge: Specht's 
 so both interpolations agree there up to a term quadratic in that distance). Force and tangent
 then involve only the slave point's coordinates and the contact element's 27 coordinates.
 
-Tangent (first-order consistent): exact derivatives of the gap (the closest-point property
-removes the projection's motion from it), of the tangential relative displacement and of the
-relative velocity with respect to the slave coordinates and the contact element's 27 coordinates,
-including the motion of the contact point xi* (implicit derivative of the projection) in the
-reaction's shape functions and in the master velocity. Neglected: the rotation of the normal n
-(in f_N n and in the tangential projector I - n n^T); its terms are O(|F|) while the kept ones are
-O(k_N A), a relative size of about the penetration over the element size or times the master's
-curvature. tests/physics/test_plate_contact.py checks the tangent against central differences
-and that Newton still converges with it.
+Tangent (consistent): exact derivatives of the force on the slave point and of the reaction with
+respect to the slave point's coordinates and the contact element's 27 coordinates: the gap (the
+closest-point property removes the projection's motion from it), the tangential slip measured on
+the surface, x_rel = r(xi*) - S(xi_a) e (foot point minus anchor), the relative velocity, the
+motion of the contact point xi* (implicit derivative of the projection's optimality condition,
+H dxi = -dR) in the reaction's shape functions, the foot point and the master velocity, and the
+rotation of the normal n (in f_N n, in the tangential projector I - n n^T, and in the gap rate),
+with the stick or slip branch of the return map. Not differentiated: a point projected on an edge
+(EDGE: xi* constrained, its motion left out) and a point entering contact without a previous
+projection (its anchor is put at xi* itself, so x_rel = 0 for that step). Newton then converges
+quadratically (tests/physics/test_plate_contact.py: the tangent against central differences to
+1e-6 of its largest entry; residual histories of a step on a flexible, free master).
 
 Tangent coupling in the scene's fixed sparse pattern: blocks (slave point, its coordinates)
 always; when the master has unknowns also blocks (slave point, master element) for every pair
 (`tangent_reach=None`) or for pairs within `tangent_reach` in the scene's reference
 configuration. A contact in an element outside the point's pairs keeps its exact force and the
-slave part of its tangent and drops the cross terms (counted in the 'tangent_misses' measurement).
+slave part of its tangent and drops the cross terms (counted in the 'tangent_misses' measurement
+of the last tangent evaluation). Dropping them costs Newton its convergence on a free master (in
+the test set-up: ~10 iterations per step and repeated step cuts instead of 3 iterations), so
+keep the reach above the distance a point slides during a run.
 
 History (stick anchors, states, last projections as warm starts) lives in the state's extras
 under "contact/<name>", committed after each converged step like GroundContact's.
@@ -66,7 +72,7 @@ from physics.effects.base import Effect, EvaluationContext
 from physics.effects.contact import SlavePoints, plate_nodes
 from physics.effects.friction import FREE, SLIP, STICK, point_law
 from physics.elements.ancf_triangle import _combination_matrix, _geometry, shape_values
-from physics.errors import ConvergenceError
+from physics.errors import ConvergenceError, NonFiniteStateError
 
 # Projection outcomes.
 INSIDE, OUTSIDE, EDGE, NOT_CONVERGED = 0, 1, 2, 3
@@ -510,6 +516,11 @@ def _contact_kernel(
     JV = np.zeros((3, W))
     dxi = np.zeros((2, W))
     dxr = np.zeros((3, W))
+    drx = np.zeros((3, W))
+    dry = np.zeros((3, W))
+    dn = np.zeros((3, W))
+    Tn = np.zeros((3, 3))
+    Mn = np.zeros((3, 3))
     dg = np.zeros(W)
     rdot = np.zeros((2, 3))
     for p in range(P):
@@ -641,6 +652,53 @@ def _contact_kernel(
                 for c in range(3):
                     s += Bv[i, c] * rdot[al, c]
                 Brd[al, i] = s
+        # Rotation of the normal: dF = Mn dn with dn = side P (dr_x x r_y + r_x x dr_y) / |r_x x r_y|
+        # and dr_al = sum_a N_a,al de_a + r_al,be dxi_be.
+        fn = F[0] * n[0] + F[1] * n[1] + F[2] * n[2]
+        xn = rel[0] * n[0] + rel[1] * n[1] + rel[2] * n[2]
+        vn = vrel[0] * n[0] + vrel[1] * n[1] + vrel[2] * n[2]
+        for i in range(3):
+            for c in range(3):
+                Tn[i, c] = kt[p] * (xn * (1.0 if i == c else 0.0) + n[i] * rel[c]) + ct[p] * (vn * (1.0 if i == c else 0.0) + n[i] * vrel[c])
+        for i in range(3):
+            for c in range(3):
+                Mn[i, c] = fn * (1.0 if i == c else 0.0) - cn[p] * n[i] * vrel[c]
+        if s_ == STICK:
+            for i in range(3):
+                for c in range(3):
+                    Mn[i, c] += Tn[i, c]
+        else:
+            ttr = np.zeros(3)
+            for i in range(3):
+                ttr[i] = -kt[p] * (rel[i] - xn * n[i]) - ct[p] * (vrel[i] - vn * n[i])
+            tnorm = np.sqrt(ttr[0] ** 2 + ttr[1] ** 2 + ttr[2] ** 2)
+            for i in range(3):
+                th_i = ttr[i] / tnorm
+                for c in range(3):
+                    s = 0.0
+                    for k in range(3):
+                        s += ((1.0 if i == k else 0.0) - th_i * ttr[k] / tnorm) * Tn[k, c]
+                    Mn[i, c] += mu_k * (fn * s / tnorm - cn[p] * th_i * vrel[c])
+        for u in range(W):
+            for c in range(3):
+                drx[c, u] = S[3, c] * dxi[0, u] + S[5, c] * dxi[1, u]
+                dry[c, u] = S[5, c] * dxi[0, u] + S[4, c] * dxi[1, u]
+        for a in range(9):
+            for c in range(3):
+                drx[c, 3 * B + 3 * a + c] += Nb[1, a]
+                dry[c, 3 * B + 3 * a + c] += Nb[2, a]
+        rx0, rx1, rx2 = S[1, 0], S[1, 1], S[1, 2]
+        ry0, ry1, ry2 = S[2, 0], S[2, 1], S[2, 2]
+        for u in range(W):
+            # dn~ = dr_x x r_y + r_x x dr_y
+            w0 = (drx[1, u] * ry2 - drx[2, u] * ry1) + (rx1 * dry[2, u] - rx2 * dry[1, u])
+            w1 = (drx[2, u] * ry0 - drx[0, u] * ry2) + (rx2 * dry[0, u] - rx0 * dry[2, u])
+            w2 = (drx[0, u] * ry1 - drx[1, u] * ry0) + (rx0 * dry[1, u] - rx1 * dry[0, u])
+            wn = w0 * n[0] + w1 * n[1] + w2 * n[2]
+            scale = side / nn
+            dn[0, u] = scale * (w0 - wn * n[0])
+            dn[1, u] = scale * (w1 - wn * n[1])
+            dn[2, u] = scale * (w2 - wn * n[2])
         # dg/du and d(x_rel)/du, x_rel = r(xi*) - S(xi_a) e: the foot point moves with xi*.
         for u in range(W):
             for c in range(3):
@@ -655,6 +713,8 @@ def _contact_kernel(
         for i in range(3):
             for u in range(W):
                 s = An[i] * dg[u] - Brd[0, i] * dxi[0, u] - Brd[1, i] * dxi[1, u]
+                for c in range(3):
+                    s += Mn[i, c] * dn[c, u]
                 for c in range(3):
                     s += (A[i, c] - An[i] * n[c]) * dxr[c, u]
                 J[i, u] = s
@@ -968,14 +1028,14 @@ class PlateContact(Effect):
         boxes = np.empty((E, 6))
         _boxes(em, self._N7, self._pad, boxes)
         if not np.all(np.isfinite(boxes)):
-            from physics.errors import NonFiniteStateError
-
             raise NonFiniteStateError(f"non-finite master coordinates in plate contact {self.name!r}")
         grid = _build_grid(boxes)
         return em, emd, boxes, grid
 
     def _run(self, ctx: EvaluationContext, history: PlateContactHistory, want_tangent: bool, f, search: str | None = None) -> _Evaluation:
         scene, mdofs, per, _ = self._get_layout(ctx.scene)
+        if not (np.all(np.isfinite(ctx.q)) and (ctx.v is None or np.all(np.isfinite(ctx.v)))):
+            raise NonFiniteStateError(f"plate contact {self.name!r}: coordinates or velocities contain NaN or Inf")
         v = ctx.v if ctx.v is not None else np.zeros_like(ctx.q)
         em, emd, boxes, (lo, cell, dims, start, items) = self._master_state(ctx, mdofs)
         mode = 0 if (search or self.search) == "grid" else 1
@@ -1007,9 +1067,7 @@ class PlateContact(Effect):
                 )
             out.K.append(K)
             out.D.append(D)
-        if not (np.all(np.isfinite(out.forces))):
-            from physics.errors import NonFiniteStateError
-
+        if not np.all(np.isfinite(out.forces)):
             raise NonFiniteStateError(f"non-finite contact force in plate contact {self.name!r}")
         return out
 
