@@ -175,6 +175,18 @@ class FinCrawlEnv(gym.Env):
             self._recording().log_step(self, meas, info, reward)
         return obs.copy(), reward, False, False, info
 
+    def runtime_threads(self) -> dict:
+        """Threads this process's physics runs on: numba's count and the BLAS/OpenMP variables
+        (vector-env workers should report 1 everywhere)."""
+        import os
+
+        import numba
+
+        threads = {"numba": int(numba.get_num_threads())}
+        for var in ("NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
+            threads[var] = os.environ.get(var)
+        return threads
+
     def render(self):
         """render_mode "rerun" logs during reset and step; render() itself returns None."""
         return None

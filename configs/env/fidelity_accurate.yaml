@@ -1,0 +1,19 @@
+# The `accurate` fidelity preset written out in full. The values live in fufgym/envs/config.py
+# (FIDELITY_PRESETS; tests/env/test_config.py checks this file equals the preset). Errors and
+# costs: docs/accuracy.md. Copy and edit for a custom fidelity (it is then named 'custom'):
+#   fufgym simulate --config configs/env/fidelity_accurate.yaml
+fidelity:
+  preset: accurate
+  name:              accurate      # preset name (a changed knob makes it 'custom')
+  n_radial:          5             # plate elements across the fin width
+  n_per_bay:         4             # plate elements along the base between two rays (even)
+  quadrature:        gauss6        # force quadrature rule: gauss3 | gauss6 | radon7 | duffy16 | duffy25
+  h_max:             0.0025        # largest time step [s]
+  h_min:             1e-06         # smallest time step before a ConvergenceError [s]
+  rtol:              1e-06         # Newton tolerance relative to the force terms
+  atol:              1e-08         # Newton absolute tolerance [N]
+  newton:            modified      # modified (reuse factorisations) | full
+  rho_inf:           0.8           # generalised-alpha spectral radius at infinity
+  max_iterations:    15            # Newton iterations per step attempt
+  contact_stiffness: 10000000.0    # ground penalty per unit area [N/m^3]
+  coupling_interval: 0.0025        # rail env: staggered carriage coupling interval [s]

@@ -1,0 +1,117 @@
+"""Configs: frozen dataclasses, YAML overrides, named errors, presets, registration."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import gymnasium as gym
+import pytest
+
+import fufgym
+from fufgym.envs.config import FIDELITY_PRESETS, ConfigError, EnvConfig, Fidelity, load_config, read_yaml
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "env"
+
+
+def test_defaults_are_frozen():
+    cfg = EnvConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        cfg.control_frequency = 5.0
+    assert cfg.fidelity == FIDELITY_PRESETS["fast"]
+
+
+def test_unknown_top_level_key_names_key_and_allowed():
+    with pytest.raises(ConfigError) as err:
+        load_config({"control_frequncy": 5.0})
+    msg = str(err.value)
+    assert "control_frequncy" in msg and "control_frequency" in msg and "fidelity" in msg
+
+
+def test_unknown_section_key_names_key_and_allowed():
+    with pytest.raises(ConfigError) as err:
+        load_config(reward={"energy_wieght": 1.0})
+    msg = str(err.value)
+    assert "reward.energy_wieght" in msg and "energy_weight" in msg and "smoothness_weight" in msg
+
+
+@pytest.mark.parametrize(
+    "overrides, names",
+    [
+        ({"on_physics_error": "ignore"}, ("on_physics_error", "'truncate'", "'terminate'", "'raise'")),
+        ({"fidelity": "ultra"}, ("fidelity", "'fast'", "'balanced'", "'accurate'")),
+        ({"fidelity": {"newton": "quasi"}}, ("fidelity.newton", "'modified'", "'full'")),
+        ({"fidelity": {"n_per_bay": 3}}, ("fidelity.n_per_bay", "even")),
+        ({"action": {"mode": "delta"}}, ("action.mode", "'absolute'", "'residual'")),
+        ({"randomization": {"friction": [0.8, 0.2]}}, ("randomization.friction", "low <= high")),
+        ({"scene": {"base_height": -1.0}}, ("scene.base_height", "> 0")),
+        ({"control_frequency": 0}, ("control_frequency", "> 0")),
+    ],
+)
+def test_invalid_values_name_field_and_allowed_values(overrides, names):
+    with pytest.raises(ConfigError) as err:
+        load_config(**overrides)
+    for n in names:
+        assert n in str(err.value)
+
+
+def test_overrides_merge_into_sections():
+    cfg = load_config(reward={"energy_weight": 0.25}, randomization={"friction": [0.6, 0.6]}, fidelity="balanced")
+    assert cfg.reward.energy_weight == 0.25 and cfg.reward.thrust_weight == 1.0
+    assert cfg.randomization.friction == (0.6, 0.6)
+    assert cfg.fidelity == FIDELITY_PRESETS["balanced"]
+
+
+def test_fidelity_mapping_over_a_preset_is_custom():
+    f = load_config(fidelity={"preset": "balanced", "h_max": 0.004}).fidelity
+    assert f.name == "custom" and f.h_max == 0.004 and f.n_per_bay == FIDELITY_PRESETS["balanced"].n_per_bay
+    assert load_config(fidelity={"preset": "accurate"}).fidelity == FIDELITY_PRESETS["accurate"]
+
+
+def test_yaml_configs_load():
+    tethered = load_config(CONFIGS / "fin_crawl.yaml")
+    assert tethered.rail is None and tethered.gait.frequency_hz == 1.0
+    rail = load_config(CONFIGS / "fin_crawl_rail.yaml")
+    assert rail.rail is not None and rail.rail.carriage_mass == 1.0
+
+
+@pytest.mark.parametrize("name", list(FIDELITY_PRESETS))
+def test_fidelity_yaml_files_spell_out_the_presets(name):
+    """configs/env/fidelity_NAME.yaml writes the preset out in full; it must equal the Python preset."""
+    path = CONFIGS / f"fidelity_{name}.yaml"
+    data = read_yaml(path)
+    assert set(data["fidelity"]) == {f.name for f in dataclasses.fields(Fidelity)} | {"preset"}
+    assert load_config(path).fidelity == FIDELITY_PRESETS[name]
+
+
+def test_unknown_key_in_yaml_file(tmp_path):
+    p = tmp_path / "bad.yaml"
+    p.write_text("gait:\n  amplitude: 30\n")
+    with pytest.raises(ConfigError, match="gait.amplitude.*amplitude_deg"):
+        load_config(p)
+
+
+def test_registered_ids_have_max_episode_steps():
+    ids = [env_id for env_id, _, _ in fufgym.ENV_SPECS]
+    assert ids == ["fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0"]
+    for env_id in ids:
+        assert gym.registry[env_id].max_episode_steps == 50
+
+
+def test_make_passes_overrides():
+    env = gym.make("fufgym/FinCrawl-v0", fidelity="balanced", reward={"energy_weight": 0.5})
+    cfg = env.unwrapped.config
+    assert cfg.fidelity.name == "balanced" and cfg.reward.energy_weight == 0.5
+    with pytest.raises(ConfigError, match="allowed keys"):
+        gym.make("fufgym/FinCrawl-v0", not_a_key=1)
+    env.close()
+
+
+def test_import_fufgym_does_not_import_gymnasium():
+    import subprocess
+    import sys
+
+    code = "import sys, fufgym; assert 'gymnasium' not in sys.modules; import gymnasium; print(sorted(k for k in gymnasium.registry if k.startswith('fufgym/')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=Path(__file__).resolve().parents[2])
+    assert out.returncode == 0, out.stderr
+    assert "['fufgym/FinCrawl-v0', 'fufgym/FinCrawlRail-v0']" in out.stdout

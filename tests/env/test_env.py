@@ -1,0 +1,185 @@
+"""The env contract: checkers over the registry, rewards as summed terms, info, randomisation,
+determinism, physics-error policy. Fast preset, episodes of a few 0.1 s steps."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils import seeding
+
+import fufgym  # noqa: F401  (registration)
+from physics.errors import ConvergenceError
+
+FUFGYM_IDS = sorted(k for k in gym.registry if k.startswith("fufgym/"))
+# Gymnasium's checker warns about any unbounded Box; the observation has no physical bound
+# (thrust, rates), so Box(-inf, inf) is deliberate. Nothing else may warn.
+EXPECTED_WARNINGS = ("observation space minimum value is -infinity", "observation space maximum value is infinity")
+
+
+def test_registry_holds_both_envs():
+    assert FUFGYM_IDS == ["fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0"]
+
+
+@pytest.mark.parametrize("env_id", FUFGYM_IDS)
+def test_checkers_pass(env_id, tmp_path, monkeypatch):
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    monkeypatch.chdir(tmp_path)  # the render-mode check records an episode to ./recordings
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = gym.make(env_id)
+        check_env(env.unwrapped)
+        env.close()
+        sb3_check_env(gym.make(env_id), warn=True)
+    unexpected = [str(w.message) for w in caught if not any(e in str(w.message) for e in EXPECTED_WARNINGS) and w.category is not RuntimeWarning]
+    assert not unexpected, unexpected
+
+
+def nominal_steps(env, n, seed=0, friction=0.6):
+    obs, info = env.reset(seed=seed, options={"friction": friction})
+    a = env.unwrapped.action_mapping.nominal_action()
+    out = [(obs, None, info)]
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(a)
+        assert not term and not trunc
+        out.append((obs, r, info))
+    return out
+
+
+@pytest.mark.parametrize("env_id", FUFGYM_IDS)
+def test_reward_is_sum_of_terms_and_info_is_complete(env_id):
+    env = gym.make(env_id)
+    rail = env.unwrapped.rail
+    steps = nominal_steps(env, 3)
+    for k, (obs, r, info) in enumerate(steps[1:], start=1):
+        terms = info["reward_terms"]
+        assert set(terms) == ({"speed", "energy", "smoothness"} if rail else {"thrust", "energy", "smoothness"})
+        # Exact: the reward is the terms summed in order (same float operations).
+        total = 0.0
+        for v in terms.values():
+            total += v
+        assert r == total
+        assert abs(info["time"] - 0.1 * k) < 1e-12  # physics time lands exactly on the control grid
+        assert info["friction"] == 0.6
+        for key in ("contact_fraction", "n_contact", "contact_area", "normal_force", "positive_work", "thrust", "physics_steps"):
+            assert key in info
+        assert info["positive_work"] >= 0.0
+        assert terms["energy"] == -env.unwrapped.config.reward.energy_weight * info["positive_work"]
+        if rail:
+            assert math.isclose(info["speed"], info["distance"] / 0.1, rel_tol=1e-12)
+            assert terms["speed"] == env.unwrapped.config.reward.speed_weight * info["speed"]
+        else:
+            assert terms["thrust"] == env.unwrapped.config.reward.thrust_weight * info["thrust"]
+        lay = env.unwrapped.observation_layout
+        # The observed thrust is the step's mean thrust (float32 rounding, 1e-6 relative).
+        assert math.isclose(float(obs[lay["thrust"]][0]), info["thrust"], rel_tol=1e-6, abs_tol=1e-9)
+        assert np.all(np.isfinite(obs))
+    env.close()
+
+
+def test_observation_at_reset():
+    """At t = 0 the ramp is zero: the rays are flat (angle 0, rate 0), the gait phase is 0 and
+    the commands are the nominal wave (exact up to float32 rounding)."""
+    env = gym.make("fufgym/FinCrawl-v0")
+    obs, _ = env.reset(seed=0)
+    lay = env.unwrapped.observation_layout
+    assert np.all(obs[lay["ray_angle"]] == 0.0) and np.all(obs[lay["ray_rate"]] == 0.0)
+    assert np.array_equal(obs[lay["gait_phase"]], np.array([0.0, 1.0], np.float32))
+    nom = env.unwrapped.action_mapping.nominal
+    assert np.allclose(obs[lay["amplitude_command"]], nom.amplitude, rtol=1e-6)
+    assert np.isclose(obs[lay["frequency_command"]][0], nom.frequency, rtol=1e-6)
+    assert obs[lay["thrust"]][0] == 0.0
+    env.close()
+
+
+@pytest.mark.parametrize("env_id", FUFGYM_IDS)
+def test_same_seed_same_actions_bitwise_identical(env_id):
+    def run():
+        env = gym.make(env_id)
+        obs, info = env.reset(seed=123)
+        env.action_space.seed(7)
+        out = [obs]
+        rewards = []
+        for _ in range(3):
+            obs, r, *_ = env.step(env.action_space.sample())
+            out.append(obs)
+            rewards.append(r)
+        env.close()
+        return out, rewards, info["friction"]
+
+    a, ra, mu_a = run()
+    b, rb, mu_b = run()
+    assert mu_a == mu_b
+    assert all(x.tobytes() == y.tobytes() for x, y in zip(a, b))
+    assert ra == rb
+
+
+def test_friction_drawn_from_np_random_or_fixed_by_option():
+    env = gym.make("fufgym/FinCrawl-v0", randomization={"friction": [0.2, 0.9]})
+    for seed in (0, 1, 2):
+        _, info = env.reset(seed=seed)
+        expected = seeding.np_random(seed)[0].uniform(0.2, 0.9)  # the env's first draw
+        assert info["friction"] == expected
+        assert env.unwrapped.sim.model.contact.mu_s == expected
+    _, info = env.reset(seed=0, options={"friction": 0.35})
+    assert info["friction"] == 0.35 and env.unwrapped.sim.model.contact.mu_s == 0.35
+    with pytest.raises(ValueError, match="allowed options"):
+        env.reset(options={"mu": 0.3})
+    env.close()
+
+
+def test_base_height_and_stiffness_randomised():
+    env = gym.make("fufgym/FinCrawl-v0", randomization={"friction": [0.6, 0.6], "base_height": [0.04, 0.05], "shear_modulus": [4e5, 6e5]})
+    _, info = env.reset(seed=5)
+    rng = seeding.np_random(5)[0]  # friction range is fixed: nothing drawn for it
+    assert info["base_height"] == rng.uniform(0.04, 0.05)
+    assert info["shear_modulus"] == rng.uniform(4e5, 6e5)
+    spec = env.unwrapped.sim.model.spec
+    assert spec.base_height == info["base_height"] and spec.shear_modulus == info["shear_modulus"]
+    _, info = env.reset(options={"base_height": 0.045, "shear_modulus": 5e5})
+    assert env.unwrapped.sim.model.spec.base_height == 0.045
+    env.close()
+
+
+def test_nan_action_raises_and_out_of_range_is_clipped():
+    env = gym.make("fufgym/FinCrawl-v0")
+    env.reset(seed=0)
+    a = np.zeros(env.action_space.shape, np.float32)
+    a[0] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        env.step(a)
+    _, _, _, _, info = env.step(np.full(env.action_space.shape, 5.0, np.float32))
+    assert np.array_equal(info["action"], np.ones(env.action_space.shape))
+    env.close()
+
+
+# rtol = atol = 0 and h_min = h_max: no Newton step can converge, the first step must fail.
+IMPOSSIBLE = {"rtol": 0.0, "atol": 0.0, "h_min": 0.01, "h_max": 0.01, "max_iterations": 2}
+
+
+@pytest.mark.parametrize("policy", ["truncate", "terminate"])
+def test_physics_error_ends_the_episode(policy):
+    env = gym.make("fufgym/FinCrawl-v0", fidelity=IMPOSSIBLE, on_physics_error=policy)
+    obs0, _ = env.reset(seed=0)
+    obs, r, term, trunc, info = env.step(env.unwrapped.action_mapping.nominal_action())
+    assert (term, trunc) == ((True, False) if policy == "terminate" else (False, True))
+    assert "ConvergenceError" in info["physics_error"]
+    assert r == 0.0 and all(v == 0.0 for v in info["reward_terms"].values())
+    assert np.array_equal(obs, obs0) and np.all(np.isfinite(obs))
+    with pytest.raises(RuntimeError, match="reset"):
+        env.unwrapped.step(env.action_space.sample())
+    env.reset(seed=0)  # a reset starts a fresh episode
+    env.close()
+
+
+def test_physics_error_raise():
+    env = gym.make("fufgym/FinCrawl-v0", fidelity=IMPOSSIBLE, on_physics_error="raise")
+    env.reset(seed=0)
+    with pytest.raises(ConvergenceError):
+        env.step(env.action_space.sample())
+    env.close()

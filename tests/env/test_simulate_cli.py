@@ -1,0 +1,31 @@
+"""`fufgym simulate`: a scripted gait through the env, headless, with a recording."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fufgym import cli
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "env"
+
+
+def test_simulate_prints_thrust_and_energy(tmp_path, capsys):
+    rrd = tmp_path / "out.rrd"
+    code = cli.main(["simulate", "--config", str(CONFIGS / "fin_crawl.yaml"), "--gait", "traveling-wave", "--seconds", "0.3", "--friction", "0.6", "--rrd", str(rrd)])
+    out = capsys.readouterr().out
+    assert code == 0
+    assert "mean thrust:" in out and "positive actuator work" in out and "mu = 0.600" in out
+    assert rrd.stat().st_size > 0
+
+
+def test_simulate_rail_prints_distance(capsys):
+    code = cli.main(["simulate", "--config", str(CONFIGS / "fin_crawl_rail.yaml"), "--seconds", "0.2", "--gait", "random"])
+    out = capsys.readouterr().out
+    assert code == 0 and "carriage: distance" in out
+
+
+def test_simulate_rejects_bad_config(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("fidelity: ultra\n")
+    assert cli.main(["simulate", "--config", str(bad), "--seconds", "0.1"]) == cli.EXIT_USAGE
+    assert "fidelity" in capsys.readouterr().err
