@@ -1,16 +1,27 @@
 """Driven-fin benchmark: time per dynamic step of the fin (physics.fin) under generalised-alpha.
 
-Prints one table (no timed assertions). Run it as
+Prints tables (no timed assertions). Run it as
 
     fufgym bench fin [--quick] [--markdown FILE]
-    PYTHONPATH=. python benchmarks/bench_fin.py [--quick] [--markdown FILE]
+    PYTHONPATH=. python benchmarks/bench_fin.py [--quick] [--markdown FILE] [--compare REV]
 
 For three meshes (FinSpec(n_radial, n_per_bay), about 100 / 1,000 / 5,000 free DOF) it times
 fin.form(0.0) and then integrates the driven fin (frequency 1 Hz, amplitude 30 deg, ramp 0.5
 periods) at a fixed step h = 1e-3 s with full and with modified Newton, reporting steps/s, the
 real-time factor, Newton iterations per step and the split of the wall time taken from
-integ.stats. Optionally (not with --quick) the accuracy on the coarse mesh: the marker's
-trajectory over 0.5 s at h = 4, 2, 1 ms against h = 0.25 ms.
+integ.stats. Full and modified Newton run interleaved over a few rounds; each keeps its fastest.
+
+Then the step budget of the coarse mesh: how many force evaluations (with and without tangent),
+factorisations and solves a step makes, what each costs timed alone (fastest of many calls at a
+state of the run), and what is left for the integrator's own Python (prediction, prescribed
+motion, norms, updates, the new state).
+
+--compare REV additionally times the coarse and medium fin steps of the physics package at the git
+revision REV (extracted once under the temporary directory) against the working tree's, in
+alternating worker processes, and checks that both end in the same state (np.array_equal).
+
+The marker accuracy against the step size (and its cost) is `fufgym bench accuracy`
+(benchmarks/bench_accuracy.py).
 
 The measuring process runs with NUMBA_NUM_THREADS=1 and OPENBLAS_NUM_THREADS=1 (one core): if
 they are not set, the module re-executes itself in a subprocess with them set. Physics is only
@@ -20,24 +31,29 @@ imported in that process.
 from __future__ import annotations
 
 import argparse
+import hashlib
+import json
 import os
-import platform
 import subprocess
 import sys
+import tempfile
 import time
+import timeit
 from pathlib import Path
 
-REPO_ROOT = Path(__file__).resolve().parents[1]
-THREAD_VARS = {"NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+if __package__ in (None, ""):
+    # As a script: the repository root after whatever PYTHONPATH puts first (a --compare worker
+    # puts an older physics package there).
+    sys.path.append(str(Path(__file__).resolve().parents[1]))
+
+from benchmarks._common import REPO_ROOT, THREAD_VARS, interleaved_min, machine_line, reexec_single_core, table
 
 H = 1e-3  # fixed step [s]
-# (label, n_radial, n_per_bay, simulated window [s])
-MESHES = (("coarse", 5, 1, 0.1), ("medium", 7, 4, 0.1), ("fine", 14, 10, 0.02))
-QUICK_MESHES = (("coarse", 5, 1, 0.05), ("medium", 7, 4, 0.02))
+# (label, n_radial, n_per_bay, simulated window [s], rounds)
+MESHES = (("coarse", 5, 1, 0.1, 5), ("medium", 7, 4, 0.1, 3), ("fine", 14, 10, 0.02, 1))
+QUICK_MESHES = (("coarse", 5, 1, 0.05, 3), ("medium", 7, 4, 0.02, 1))
 TARGETS = {"coarse": 1000.0, "fine": 20.0}  # steps/s
-ACCURACY_STEPS = (4e-3, 2e-3, 1e-3)
-ACCURACY_REFERENCE = 2.5e-4
-ACCURACY_WINDOW = 0.5
+COMPARE_ROUNDS = 3
 
 
 def _spec(n_radial, n_per_bay):
@@ -50,7 +66,7 @@ def _spec(n_radial, n_per_bay):
 
 
 def _integrate(fin, q0, newton, h, t_end, on_step=None):
-    """(wall seconds, integrator) of a fixed-step run from the formed fin at rest."""
+    """(wall seconds, integrator, final state) of a fixed-step run from the formed fin at rest."""
     from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 
     integ = GeneralizedAlpha(fin.scene, IntegratorSettings(rho_inf=0.8, h_max=h, h_min=h / 64, newton=newton))
@@ -60,133 +76,217 @@ def _integrate(fin, q0, newton, h, t_end, on_step=None):
     return time.perf_counter() - t0, integ, state
 
 
-def _machine_line() -> str:
-    import numba
-    import numpy
-    import scipy
-
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        cpu = platform.processor() or cpu
-    return (
-        f"machine: {cpu}, {os.cpu_count()} logical cores, {platform.system()} {platform.release()}; "
-        f"python {platform.python_version()}, numpy {numpy.__version__}, scipy {scipy.__version__}, numba {numba.__version__}; "
-        + ", ".join(f"{k}={os.environ.get(k)}" for k in THREAD_VARS)
-    )
-
-
-def measure(quick: bool) -> list[str]:
+def _step_table(quick: bool) -> list[str]:
     from physics.errors import PhysicsError
     from physics.fin import Fin
 
-    lines = [f"fufgym fin benchmark ({'quick' if quick else 'full'}), {time.strftime('%Y-%m-%d %H:%M')}", _machine_line(), ""]
-    # Warm-up: compile the kernels (numba cache) outside every timed region.
-    warm = Fin(_spec(5, 1))
-    q = warm.form(0.0)
-    _integrate(warm, q, "full", H, 3 * H)
-    _integrate(warm, q, "modified", H, 3 * H)
-
-    head = f"{'mesh':7s} {'DOF':>5s} {'form[s]':>8s} {'newton':8s} {'steps':>5s} {'steps/s':>8s} {'RTF':>7s} {'it/step':>7s} {'fact/st':>7s} {'rej':>3s} {'asm%':>5s} {'fact%':>5s} {'solve%':>6s} {'other%':>6s}  target"
-    lines += [head, "-" * len(head)]
-    for label, nr, nb, window in QUICK_MESHES if quick else MESHES:
+    rows = []
+    for label, nr, nb, window, rounds in QUICK_MESHES if quick else MESHES:
         fin = Fin(_spec(nr, nb))
         dof = fin.scene.n_unknowns
         t0 = time.perf_counter()
         try:
             q0 = fin.form(0.0)
         except PhysicsError as exc:
-            lines.append(f"{label:7s} {dof:5d} form failed: {type(exc).__name__}: {str(exc)[:80]}")
+            rows.append([label, dof, f"form failed: {type(exc).__name__}: {str(exc)[:80]}"] + [""] * 13)
             continue
         t_form = time.perf_counter() - t0
+        variants = {newton: (lambda newton=newton: _integrate(fin, q0, newton, H, window)) for newton in ("full", "modified")}
+        try:
+            for fn in variants.values():
+                fn()  # warm-up
+            best = interleaved_min(variants, rounds)
+        except PhysicsError as exc:
+            rows.append([label, dof, f"{type(exc).__name__}: {str(exc)[:90]}"] + [""] * 13)
+            continue
         for newton in ("full", "modified"):
-            prefix = f"{label:7s} {dof:5d} {t_form:8.2f} {newton:8s}"
-            try:
-                wall, integ, _ = _integrate(fin, q0, newton, H, window)
-            except PhysicsError as exc:
-                lines.append(f"{prefix} {type(exc).__name__}: {str(exc)[:90]}")
-                continue
+            wall, integ, _ = best[newton]
             s = integ.stats
             rate = s.steps / wall
             pct = [100 * x / wall for x in (s.assembly_seconds, s.factorization_seconds, s.solve_seconds)]
-            other = 100 - sum(pct)
             target = ""
             if label in TARGETS:
                 goal = TARGETS[label]
                 target = f">= {goal:g}/s: {'met' if rate >= goal else 'missed'} (x{rate / goal:.2f})"
-            lines.append(
-                f"{prefix} {s.steps:5d} {rate:8.1f} {window / wall:7.3f} {s.iterations / s.steps:7.2f} {s.factorizations / s.steps:7.2f} "
-                f"{s.rejected:3d} {pct[0]:5.1f} {pct[1]:5.1f} {pct[2]:6.1f} {other:6.1f}  {target}"
-            )
-    lines += [
+            rows.append([
+                label, dof, f"{t_form:.2f}", newton, s.steps, f"{rate:.1f}", f"{1e3 * wall / s.steps:.3f}", f"{window / wall:.3f}",
+                f"{s.iterations / s.steps:.2f}", f"{s.factorizations / s.steps:.2f}", s.rejected,
+                f"{pct[0]:.1f}", f"{pct[1]:.1f}", f"{pct[2]:.1f}", f"{100 - sum(pct):.1f}", target,
+            ])
+    head = ["mesh", "DOF", "form[s]", "newton", "steps", "steps/s", "ms/step", "RTF", "it/step", "fact/st", "rej",
+            "asm%", "fact%", "solve%", "other%", "target"]
+    meshes = QUICK_MESHES if quick else MESHES
+    return table(head, rows, "lrrlrrrrrrrrrrrl") + [
         "",
-        f"h = {H:g} s fixed (h_min = h/64), rho_inf = 0.8; windows: "
-        + ", ".join(f"{lab} {w:g} s" for lab, _, _, w in (QUICK_MESHES if quick else MESHES))
-        + "; RTF = simulated s / wall s; it/step = Newton iterations (corrections) per step;",
-        "fact/st = factorisations per step; asm/fact/solve = shares of the wall time of advance() from integ.stats;",
-        "other = prediction, prescribed motion, residual norms, state copies. form = fin.form(0.0) (static, not in the step figures).",
+        f"h = {H:g} s fixed (h_min = h/64), rho_inf = 0.8; windows: " + ", ".join(f"{m[0]} {m[3]:g} s" for m in meshes)
+        + "; fastest of " + ", ".join(f"{m[4]}" for m in meshes) + " interleaved rounds (full, modified, full, ...);",
+        "RTF = simulated s / wall s; it/step = Newton iterations (corrections) per step; fact/st = factorisations per step;",
+        "asm/fact/solve = shares of the wall time of advance() from integ.stats (asm: Scene.evaluate, mass and constraint terms);",
+        "other = prediction, prescribed motion, residual norms, updates, state copies. form = fin.form(0.0) (static, not in the step figures).",
     ]
 
-    if not quick:
-        lines += ["", f"accuracy, coarse mesh (5 x 1), modified Newton: marker M over {ACCURACY_WINDOW:g} s against h = {ACCURACY_REFERENCE:g} s"]
-        head = f"{'h[s]':>8s} {'steps':>6s} {'rej':>4s} {'wall[s]':>8s} {'max|dx_M| t<=0.2s':>18s} {'max|dx_M| t<=0.5s':>18s}"
-        lines += [head, "-" * len(head)]
-        fin = Fin(_spec(5, 1))
-        q0 = fin.form(0.0)
-        every = 4e-3  # compare on the coarsest grid
 
-        def record(h):
-            out = {}
+def _budget_table(nr: int, nb: int, label: str) -> list[str]:
+    """Per-step counts and isolated costs of the parts of a step (see the module docstring)."""
+    import numpy as np
 
-            def cb(state):
-                k = round(state.t / every)
-                if abs(state.t - k * every) < 1e-7:
-                    out[k] = fin.measure(state)["marker/M"]
+    from physics.effects.base import EvaluationContext
+    from physics.fin import Fin
+    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, _csr_matvec
+    from physics.solvers.sparse import Factorization
 
-            _, integ, _ = _integrate(fin, q0, "modified", h, ACCURACY_WINDOW, on_step=cb)
-            return integ.stats, out
+    fin = Fin(_spec(nr, nb))
+    sc = fin.scene
+    q0 = fin.form(0.0)
+    window = 0.1
+    _, _, mid = _integrate(fin, q0, "modified", H, 0.05)
+    ctx = EvaluationContext(sc, mid.q, mid.v, mid.t, 1.0, mid.extras)
 
-        import numpy as np
+    def cost(fn, number=200):
+        fn()
+        return min(timeit.repeat(fn, number=number, repeat=7)) / number
 
-        def max_err(traj, ref, t_max):
-            common = [k for k in ref if k in traj and k * every <= t_max + 1e-9]
-            return max(float(np.linalg.norm(traj[k] - ref[k])) for k in common), len(common)
+    integ = GeneralizedAlpha(sc, IntegratorSettings(rho_inf=0.8, h_max=H, h_min=H / 64))
+    am, af, gamma, beta = integ.settings.coefficients
+    ev = sc.evaluate(ctx, True)
+    data = integ._iteration_matrix(ev, H, gamma, beta, am, af)
+    fact = Factorization(sc.pattern.matrix(data))
+    rhs = np.ones(sc.n_unknowns)
+    mu = integ._mass_unknown_rows
+    out = np.empty(sc.n_unknowns)
+    times = iter(mid.t + 1e-7 * np.arange(1, 10**7))
+    unit = {
+        "evaluate F": cost(lambda: sc.evaluate(ctx, False)),
+        "evaluate FT": cost(lambda: sc.evaluate(ctx, True), 50),
+        "factorise": cost(lambda: Factorization(sc.pattern.matrix(integ._iteration_matrix(ev, H, gamma, beta, am, af))), 50),
+        "solve": cost(lambda: fact.solve(rhs)),
+        "prescribed motion": cost(lambda: sc.prescribed_motion(next(times), mid.extras)),
+        "inertia M qdd": cost(lambda: _csr_matvec(mu.indptr, mu.indices, mu.data, mid.qdd, out)),
+    }
+    rows = []
+    for newton in ("full", "modified"):
+        counts = {"evaluate F": 0, "evaluate FT": 0}
+        original = sc.evaluate
 
+        def counting(ctx, want_tangent, original=original, counts=counts):
+            counts["evaluate FT" if want_tangent else "evaluate F"] += 1
+            return original(ctx, want_tangent)
+
+        sc.evaluate = counting
         try:
-            _, ref = record(ACCURACY_REFERENCE)
-            x0 = fin.measure(_integrate(fin, q0, "modified", H, 0.0)[2])["marker/M"]
-            excursion = max(float(np.linalg.norm(ref[k] - x0)) for k in ref)
-            for h in ACCURACY_STEPS:
-                try:
-                    # measure() in the callback costs a force evaluation per point: time a run without it.
-                    wall, integ, _ = _integrate(fin, q0, "modified", h, ACCURACY_WINDOW)
-                    _, traj = record(h)
-                    e1, _ = max_err(traj, ref, 0.2)
-                    e2, n2 = max_err(traj, ref, ACCURACY_WINDOW)
-                    lines.append(f"{h:8.1e} {integ.stats.steps:6d} {integ.stats.rejected:4d} {wall:8.3f} {e1:18.3e} {e2:18.3e}")
-                except PhysicsError as exc:
-                    lines.append(f"{h:8.1e} {type(exc).__name__}: {str(exc)[:90]}")
-            lines.append(f"errors on the common {every:g} s grid; max marker excursion from its start in the reference run: {excursion:.3e} m;")
-            lines.append("rej = steps rejected and halved by advance() (the adaptive stepper takes over: h is then not fixed).")
-        except PhysicsError as exc:
-            lines.append(f"reference run failed: {type(exc).__name__}: {str(exc)[:90]}")
+            _, integ_c, _ = _integrate(fin, q0, newton, H, window)
+        finally:
+            del sc.evaluate
+        s = integ_c.stats
+        per_step = {
+            "evaluate F": counts["evaluate F"] / s.steps,
+            "evaluate FT": counts["evaluate FT"] / s.steps,
+            "factorise": s.factorizations / s.steps,
+            "solve": (s.iterations) / s.steps,
+            "prescribed motion": 1.0,
+            "inertia M qdd": (s.iterations + s.steps) / s.steps,  # once per Newton iteration
+        }
+        step_time = min(_integrate(fin, q0, newton, H, window)[0] for _ in range(5)) / s.steps
+        accounted = 0.0
+        for part, n in per_step.items():
+            t = n * unit[part]
+            accounted += t
+            rows.append([newton, part, f"{n:.2f}", f"{1e6 * unit[part]:.1f}", f"{1e6 * t:.1f}", f"{100 * t / step_time:.1f}"])
+        rest = step_time - accounted
+        rows.append([newton, "integrator Python (rest)", "", "", f"{1e6 * rest:.1f}", f"{100 * rest / step_time:.1f}"])
+        rows.append([newton, "step (measured)", "", "", f"{1e6 * step_time:.1f}", "100.0"])
+    head = ["newton", "part", "per step", "us each", "us/step", "% of step"]
+    return [f"step budget, {label} mesh ({nr} x {nb}, {sc.n_unknowns} unknowns), h = {H:g} s, {window:g} s window"] + table(head, rows, "llrrrr") + [
+        "per step: calls per step counted in the run; us each: that call alone at a state of the run (fastest of 7 x 200 calls);",
+        "evaluate F / FT = Scene.evaluate without / with tangent (plate kernel + scatter + gravity); inertia = (M qdd)[u] once per iteration;",
+        "rest = measured step - sum of the parts: prediction, residual/norm/update arithmetic, EvaluationContext/State objects, stats.",
+    ]
+
+
+# ---- --compare REV: the same steps with the physics package of another revision ------------------
+def _extract(rev: str) -> Path:
+    """The repository's physics/ at `rev`, extracted once under the temporary directory."""
+    sha = subprocess.run(["git", "rev-parse", rev], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout.strip()
+    root = Path(tempfile.gettempdir()) / f"fufgym_physics_{hashlib.sha1(sha.encode()).hexdigest()[:12]}"
+    if not (root / "physics").is_dir():
+        root.mkdir(exist_ok=True)
+        archive = subprocess.run(["git", "archive", sha, "physics"], cwd=REPO_ROOT, capture_output=True, check=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(root)], input=archive, check=True)
+    return root
+
+
+def _worker(options: dict) -> dict:
+    """Time the fin's steps with whichever physics package comes first on sys.path."""
+    import numpy as np
+
+    import physics
+    from physics.fin import Fin
+
+    fin = Fin(_spec(options["n_radial"], options["n_per_bay"]))
+    q0 = fin.form(0.0)
+    _integrate(fin, q0, options["newton"], H, 3 * H)
+    best = None
+    for _ in range(options["repeats"]):
+        wall, integ, st = _integrate(fin, q0, options["newton"], H, options["window"])
+        best = wall if best is None else min(best, wall)
+    np.save(options["out"], st.q)
+    return {"wall": best, "steps": integ.stats.steps, "physics": str(Path(physics.__file__).parent)}
+
+
+def _compare(rev: str) -> list[str]:
+    import numpy as np
+
+    old_root = _extract(rev)
+    cases = [("coarse", 5, 1, 0.1), ("medium", 7, 4, 0.05)]
+    rows = []
+    tmp = Path(tempfile.mkdtemp(prefix="fufgym_bench_fin_"))
+    for label, nr, nb, window in cases:
+        for newton in ("full", "modified"):
+            best = {}
+            for rnd in range(COMPARE_ROUNDS):
+                for which, root in (("old", old_root), ("new", REPO_ROOT)):
+                    out = tmp / f"{label}_{newton}_{which}.npy"
+                    opts = dict(n_radial=nr, n_per_bay=nb, newton=newton, window=window, repeats=3, out=str(out))
+                    env = dict(os.environ, **THREAD_VARS, PYTHONPATH=str(root))
+                    proc = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--worker", json.dumps(opts)],
+                                          env=env, cwd=str(tmp), capture_output=True, text=True)
+                    if proc.returncode != 0:
+                        raise RuntimeError(f"compare worker ({which}) failed:\n{proc.stderr[-2000:]}")
+                    res = json.loads(proc.stdout.strip().splitlines()[-1])
+                    if which not in best or res["wall"] < best[which]["wall"]:
+                        best[which] = res
+            same = np.array_equal(np.load(tmp / f"{label}_{newton}_old.npy"), np.load(tmp / f"{label}_{newton}_new.npy"))
+            o, n = best["old"], best["new"]
+            rows.append([label, newton, o["steps"], f"{o['steps'] / o['wall']:.0f}", f"{n['steps'] / n['wall']:.0f}",
+                         f"{o['wall'] / n['wall']:.2f}", "yes" if same else "NO"])
+    head = ["mesh", "newton", "steps", f"steps/s at {rev}", "steps/s working tree", "speed-up", "final q bitwise equal"]
+    return [f"before/after: physics at {rev} ({old_root}) against the working tree, alternating worker processes,"
+            f" fastest of {COMPARE_ROUNDS} x 3 runs each"] + table(head, rows, "llrrrrl")
+
+
+def measure(quick: bool, compare: str | None = None) -> list[str]:
+    lines = [f"fufgym fin benchmark ({'quick' if quick else 'full'}), {time.strftime('%Y-%m-%d %H:%M')}", machine_line(), ""]
+    # Warm-up: compile the kernels (numba cache) outside every timed region.
+    from physics.fin import Fin
+
+    warm = Fin(_spec(5, 1))
+    q = warm.form(0.0)
+    _integrate(warm, q, "full", H, 3 * H)
+    _integrate(warm, q, "modified", H, 3 * H)
+    lines += _step_table(quick)
+    if not quick:
+        lines += [""] + _budget_table(5, 1, "coarse")
+    if compare:
+        lines += [""] + _compare(compare)
     return lines
 
 
-def run(quick: bool = False, markdown: str | None = None) -> int:
-    if any(os.environ.get(k) != v for k, v in THREAD_VARS.items()):
-        env = dict(os.environ, **THREAD_VARS)
-        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
-        cmd = [sys.executable, str(Path(__file__).resolve())] + (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else [])
-        return subprocess.run(cmd, env=env, cwd=os.getcwd()).returncode
-    if str(REPO_ROOT) not in sys.path:
-        sys.path.insert(0, str(REPO_ROOT))
-    lines = measure(quick)
-    text = "\n".join(lines)
+def run(quick: bool = False, markdown: str | None = None, compare: str | None = None) -> int:
+    argv = (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else []) + (["--compare", compare] if compare else [])
+    code = reexec_single_core(__file__, argv)
+    if code is not None:
+        return code
+    text = "\n".join(measure(quick, compare))
     print(text)
     if markdown:
         Path(markdown).write_text("```\n" + text + "\n```\n")
@@ -195,10 +295,15 @@ def run(quick: bool = False, markdown: str | None = None) -> int:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="two meshes, shorter windows, no accuracy table")
-    p.add_argument("--markdown", metavar="FILE", help="also write the table to FILE")
+    p.add_argument("--quick", action="store_true", help="two meshes, shorter windows, no step budget")
+    p.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
+    p.add_argument("--compare", metavar="REV", help="also time the coarse/medium steps of physics/ at git revision REV against the working tree")
+    p.add_argument("--worker", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
-    return run(quick=a.quick, markdown=a.markdown)
+    if a.worker:
+        print(json.dumps(_worker(json.loads(a.worker))))
+        return 0
+    return run(quick=a.quick, markdown=a.markdown, compare=a.compare)
 
 
 if __name__ == "__main__":

@@ -203,11 +203,11 @@ def format_table(rows: list[dict]) -> str:
 # fufgym bench
 # --------------------------------------------------------------------------------------------
 
-BENCHMARKS = ("plate", "fin", "env")
+BENCHMARKS = ("plate", "fin", "env", "scene", "ties", "accuracy")
 
 
 def configure_bench(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (plate: benchmarks/bench_plate.py, fin: benchmarks/bench_fin.py, env: benchmarks/bench_env.py)")
+    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (benchmarks/bench_<name>.py: plate, fin, env, scene (scene overhead), ties (eliminated vs constraint ties), accuracy (marker error vs step and its cost))")
     parser.add_argument("--quick", action="store_true", help="fewer meshes, repeats and fresh processes (about a minute)")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
 
