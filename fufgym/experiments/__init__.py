@@ -8,5 +8,6 @@ scenes' set-up, files and plots. Importing this package registers every module's
 from fufgym.experiments.common import EXPERIMENTS, experiment, run_experiment
 from fufgym.experiments import dynamics  # noqa: F401  (registers its experiments)
 from fufgym.experiments import contact  # noqa: F401
+from fufgym.experiments import plate_contact  # noqa: F401
 
 __all__ = ["EXPERIMENTS", "experiment", "run_experiment"]

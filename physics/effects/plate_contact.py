@@ -933,7 +933,9 @@ class PlateContact(Effect):
         margin = 0.1 * float(self._size.mean()) if search_margin is None else float(search_margin)
         if not np.isfinite(margin) or margin < 0.0:
             raise ValueError(f"search_margin must be a finite number >= 0, got {search_margin!r}")
-        self._pad = float(offsets.max() + self._max_pen.max() + margin)
+        # A point touches when 0 <= offset - max_penetration <= its signed distance < offset:
+        # boxes padded by the larger distance plus the margin hold every such point.
+        self._pad = float(max(offsets.max(), (self._max_pen - offsets).max()) + margin)
         if tangent_reach is not None and (not np.isfinite(tangent_reach) or tangent_reach <= 0.0):
             raise ValueError(f"tangent_reach must be None or a finite distance > 0, got {tangent_reach!r}")
         self.tangent_reach = tangent_reach
