@@ -218,6 +218,40 @@ def _clamp_to_triangle(X, e, L, xy):
 
 
 @njit(cache=True)
+def _edge_minimum(xs, e, i, em, Cm, gp, X, L, Nb, S, work, xy):
+    """Closest point to xs on the edge of element e opposite vertex i (1D Newton in the edge
+    parameter, clamped to the edge); leaves the material point in xy and the surface data."""
+    j, k = (i + 1) % 3, (i + 2) % 3
+    ax, ay = X[e, j, 0], X[e, j, 1]
+    dx, dy = X[e, k, 0] - ax, X[e, k, 1] - ay
+    t = 0.5
+    for _ in range(MAX_PROJECTION_ITERATIONS):
+        _surface(e, ax + t * dx, ay + t * dy, em, Cm, gp, L, Nb, S, work)
+        G = 0.0
+        Hs = 0.0
+        for c in range(3):
+            rt = S[1, c] * dx + S[2, c] * dy
+            rtt = S[3, c] * dx * dx + 2.0 * S[5, c] * dx * dy + S[4, c] * dy * dy
+            d = S[0, c] - xs[c]
+            G += rt * d
+            Hs += rt * rt + rtt * d
+        if not Hs > 0.0:
+            Hs = 0.0
+            for c in range(3):
+                rt = S[1, c] * dx + S[2, c] * dy
+                Hs += rt * rt
+        step = -G / Hs
+        t_new = min(1.0, max(0.0, t + step))
+        done = abs(t_new - t) <= 1e-13
+        t = t_new
+        if done:
+            break
+    xy[0] = ax + t * dx
+    xy[1] = ay + t * dy
+    _surface(e, xy[0], xy[1], em, Cm, gp, L, Nb, S, work)
+
+
+@njit(cache=True)
 def _project(xs, e, x, y, walk, em, Cm, gp, X, nbr, size, L, Nb, S, work, xy):
     """Closest point of the master surface to xs, starting in element e at material point (x, y).
 
@@ -270,8 +304,7 @@ def _project(xs, e, x, y, walk, em, Cm, gp, X, nbr, size, L, Nb, S, work, xy):
                     bounces += 1
                 if bounces > 3:
                     # The iterate bounces across one edge: the closest point lies on the edge.
-                    _clamp_to_triangle(X, e, L, xy)
-                    _surface(e, xy[0], xy[1], em, Cm, gp, L, Nb, S, work)
+                    _edge_minimum(xs, e, imin, em, Cm, gp, X, L, Nb, S, work, xy)
                     return EDGE, e
                 prev = e
                 e = nb
@@ -1184,7 +1217,10 @@ class PlateContact(Effect):
             "n_slip": int((h.state == SLIP).sum()),
             "contact_area": float(self._areas[active].sum()),
             "contact_fraction": float(active.mean()) if active.size else 0.0,
-            "max_penetration": float(max(0.0, -np.min(h.gap[np.isfinite(h.gap)], initial=0.0))),
+            "max_penetration": float(max(0.0, -np.min(np.where(active, h.gap, 0.0), initial=0.0))),
+            # Points whose projection lies deeper than max_penetration (taken as passed through,
+            # free): many of them usually mean the wrong `side`.
+            "n_passed_through": int(((h.element >= 0) & (h.gap < -self._max_pen)).sum()),
             "tangent_misses": int(getattr(self, "_last_misses", 0)),
         }
         return out

@@ -16,7 +16,7 @@ from scipy.optimize import least_squares
 
 import physics as ph
 from physics.effects.base import EvaluationContext
-from physics.effects.contact import nodal_areas
+from physics.effects.contact import nodal_areas, plate_nodes
 from physics.effects.friction import FREE, SLIP, STICK
 from physics.effects.plate_contact import PlateContact, _shape_at
 from physics.elements.ancf_triangle import _combination_matrix, _geometry, shape_values
@@ -139,8 +139,6 @@ def _point_cloud_scene(points, contact_kw=None, master_cells=(6, 3)):
     n = len(points)
     master = ph.Plate(ph.rectangle_mesh(0.2, 0.1, *master_cells, origin=(-0.1, -0.05)), ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0, name="master")
     slave = ph.Plate(ph.rectangle_mesh(0.1, 0.1, n - 1, 1), ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0, name="cloud")
-    from physics.effects.contact import plate_nodes
-
     nodes = np.arange(n)  # the bottom row of nodes carries the points
     contact = PlateContact(master, plate_nodes(slave, nodes), **(contact_kw or {}))
     # The master is held (its bent shape given as Prescribe values would do as well; here only
@@ -479,3 +477,33 @@ def test_experiment_writes_histories_and_figure(tmp_path):
     assert sliding.sum() > 100 and np.all(np.isfinite(a))
     assert np.max(np.abs(a[sliding] - a_ref[sliding]) / a_ref[sliding]) <= 0.02
     assert (tmp_path / "two-plate-friction" / "two_plate_friction.png").stat().st_size > 10_000
+
+
+def test_projection_onto_a_ridge_ends_on_the_edge():
+    """Two elements forming a ridge z = -|u| (u: distance from the shared diagonal, elements not
+    sharing slopes): a point above the ridge has its closest point on the shared edge; each face's
+    own foot lies beyond the edge, so the walk bounces and stops there (status EDGE).
+    Reference: the ridge line, exactly (each element reproduces its plane exactly)."""
+    from physics.effects.plate_contact import EDGE, _project
+
+    mesh = ph.mesh_from_arrays([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], [[0, 1, 2], [0, 2, 3]])
+    master = ph.Plate(mesh, ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0, name="ridge")
+    slave = ph.Plate(ph.rectangle_mesh(0.1, 0.1, 1, 1), ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0)
+    contact = PlateContact(master, slave)
+    s = 1.0 / np.sqrt(2.0)
+    em = np.zeros((2, 9, 3))
+    for e, tri in enumerate(mesh.triangles):
+        sign = 1.0 if e == 0 else -1.0  # element 0 lies at u = (x - y)/sqrt(2) > 0
+        for i, node in enumerate(tri):
+            x, y = mesh.nodes[node]
+            u = (x - y) * s
+            em[e, 3 * i] = (x, y, -abs(u))
+            em[e, 3 * i + 1] = (1.0, 0.0, -sign * s)
+            em[e, 3 * i + 2] = (0.0, 1.0, sign * s)
+    L, Nb, S, xy = np.zeros(3), np.zeros((6, 9)), np.zeros((6, 3)), np.zeros(2)
+    work = (np.zeros(9), np.zeros((9, 3)), np.zeros((9, 3, 3)))
+    for start in (0, 1):
+        c = contact._centroid[start]
+        st, e = _project(np.array([0.6, 0.6, 0.1]), start, c[0], c[1], True, em, contact._Cm, contact._gp, contact._X, contact._nbr, contact._size, L, Nb, S, work, xy)
+        assert st == EDGE
+        assert np.allclose(xy, [0.6, 0.6], atol=1e-12) and np.allclose(S[0], [0.6, 0.6, 0.0], atol=1e-12)
