@@ -902,7 +902,10 @@ class PlateContact(Effect):
             element diameter (covers the surface's bulge between the box samples).
         tangent_reach: None: tangent coupling blocks for every (slave point, master element)
             pair when the master has unknowns; a distance [m]: only pairs within it in the
-            scene's reference configuration (see the module doc).
+            scene's reference configuration (see the module doc). Every pair makes the
+            pattern grow as P x E (a 300-point set on a free 144-element master took 20 s to
+            build on a loaded machine), so give a reach for large sets on a free master; a held
+            master needs no pairs.
         name: label; the history lives in extras["contact/<name>"].
     """
 
