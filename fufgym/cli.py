@@ -14,9 +14,18 @@ Exit codes: 0 success, 1 a failure (e.g. a validation case that fails or raises)
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from dataclasses import dataclass
 from typing import Callable, Sequence
+
+# One thread per process unless the user sets these: the physics factorises many small matrices
+# and runs numba loops over tens to thousands of elements, where extra threads mostly wait on each
+# other; on a shared 2-core machine at load 8 a 144-unknown LU took 80 ms with default OpenBLAS
+# threads against 0.2 ms with one, and a coarse fin's force kernel 7 ms against ~50 us. numpy and
+# numba read them when first imported, which happens after this module is loaded.
+for _var in ("NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
 EXIT_OK = 0
 EXIT_FAILED = 1
@@ -203,11 +212,11 @@ def format_table(rows: list[dict]) -> str:
 # fufgym bench
 # --------------------------------------------------------------------------------------------
 
-BENCHMARKS = ("plate", "fin", "env", "scene", "ties", "accuracy")
+BENCHMARKS = ("plate", "fin", "env", "scene", "ties", "accuracy", "contact")
 
 
 def configure_bench(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (benchmarks/bench_<name>.py: plate, fin, env, scene (scene overhead), ties (eliminated vs constraint ties), accuracy (marker error vs step and its cost))")
+    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (benchmarks/bench_<name>.py: plate, fin, env, scene (scene overhead), ties (eliminated vs constraint ties), accuracy (marker error vs step and its cost), contact (crawl: contact overhead, real-time factor, thrust accuracy vs cost))")
     parser.add_argument("--quick", action="store_true", help="fewer meshes, repeats and fresh processes (about a minute)")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
 
@@ -241,6 +250,7 @@ def configure_experiment(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("name", nargs="?", help="experiment name (omit with --list)")
     parser.add_argument("--out", default="results", help="results folder (default: ./results); files go to OUT/NAME/")
     parser.add_argument("--list", action="store_true", help="list the experiments")
+    parser.add_argument("--quick", action="store_true", help="a reduced run (coarse mesh, short), where the experiment offers one")
 
 
 def run_experiment(args: argparse.Namespace) -> int:
@@ -255,7 +265,7 @@ def run_experiment(args: argparse.Namespace) -> int:
     if args.name not in EXPERIMENTS:
         print(f"fufgym experiment: unknown experiment {args.name!r}; known: {', '.join(EXPERIMENTS)}", file=sys.stderr)
         return EXIT_USAGE
-    paths = run(args.name, Path(args.out))
+    paths = run(args.name, Path(args.out), quick=args.quick)
     print(f"{args.name}: wrote")
     for p in paths:
         print(f"  {p}")

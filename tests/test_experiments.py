@@ -23,7 +23,9 @@ def test_unknown_experiment_is_a_usage_error(capsys):
 
 @pytest.mark.parametrize("name", sorted(EXPERIMENTS))
 def test_experiment_writes_csv_and_png(tmp_path, name):
-    paths = run_experiment(name, tmp_path)
+    # The reduced version where an experiment offers one (coarse mesh, short runs): this checks
+    # the files, the behaviour tests check the physics.
+    paths = run_experiment(name, tmp_path, quick=True)
     assert any(p.suffix == ".png" and p.stat().st_size > 1000 for p in paths)
     for p in paths:
         assert p.exists() and p.parent == tmp_path / name

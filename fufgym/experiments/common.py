@@ -35,10 +35,19 @@ def pyplot():
 
 
 
-def run_experiment(name: str, out_root: Path) -> list[Path]:
-    """Run a registered experiment into out_root/name; returns the files written."""
+def run_experiment(name: str, out_root: Path, quick: bool = False) -> list[Path]:
+    """Run a registered experiment into out_root/name; returns the files written.
+
+    quick: a reduced version (coarser mesh, shorter runs) for smoke tests, where the experiment
+    offers one (its function takes a `quick` keyword); the full study otherwise.
+    """
+    import inspect
+
     if name not in EXPERIMENTS:
         raise KeyError(f"unknown experiment {name!r}; known experiments: {', '.join(EXPERIMENTS)}")
     out = Path(out_root) / name
     out.mkdir(parents=True, exist_ok=True)
-    return EXPERIMENTS[name][1](out)
+    fn = EXPERIMENTS[name][1]
+    if quick and "quick" in inspect.signature(fn).parameters:
+        return fn(out, quick=True)
+    return fn(out)

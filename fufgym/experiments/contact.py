@@ -64,6 +64,23 @@ def _build(cls, values: dict, where: str):
     return cls(**values)
 
 
+# The reduced runs of `run_experiment(..., quick=True)` and of the behaviour tests: the coarse mesh
+# (3 x 8 elements) and one steady period after the ramp.
+QUICK_FIN = {"n_radial": 3, "n_per_bay": 2}
+QUICK_PERIODS = 2.0
+
+
+def quick_config(config: CrawlConfig) -> CrawlConfig:
+    """config on the coarse mesh with one period after the ramp, two base heights, two mus."""
+    return dataclasses.replace(
+        config,
+        fin={**config.fin, **QUICK_FIN},
+        periods=min(config.periods, QUICK_PERIODS),
+        base_heights=config.base_heights[1::3] if config.base_heights else (),
+        frictions=(config.frictions[0], config.frictions[-1]) if config.frictions else (),
+    )
+
+
 def load_config(name_or_path) -> CrawlConfig:
     """A CrawlConfig from configs/experiments/<name>.yaml or from a path; errors name the key."""
     import yaml
@@ -134,7 +151,7 @@ def simulate_crawl(config: CrawlConfig, progress: bool = True, **fin_overrides) 
     state = integ.initial_state(q=q0, extras=fin.initial_extras(), h=d.step)
     t_end = config.periods / fin.spec.frequency
     rows = []
-    bar = tqdm(total=t_end, desc="crawl", unit="sim s", disable=not progress, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
+    bar = tqdm(total=t_end, desc="crawl", unit="sim s", disable=not progress, mininterval=1.0, bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} s [{elapsed}<{remaining}]")
     marker = fin.markers["M"]
     plate_slice = fin.scene.body_slice(fin.plate)
     key = contact.history_key
@@ -212,8 +229,9 @@ def _write_summary(out: Path, name: str, summary: dict) -> Path:
 
 
 @experiment("crawl", "tethered fin crawling on the ground: marker M histories and XZ path, friction forces, mean thrust vs the paper")
-def crawl(out: Path) -> list[Path]:
+def crawl(out: Path, quick: bool = False) -> list[Path]:
     config = load_config("crawl")
+    config = quick_config(config) if quick else config
     run = simulate_crawl(config)
     summary = crawl_summary(run)
     summary.update({"paper_model_thrust_N": PAPER_THRUST_MODEL, "paper_experiment_thrust_N": PAPER_THRUST_EXPERIMENT})
@@ -288,8 +306,9 @@ def friction_sweep_runs(config: CrawlConfig, progress: bool = True) -> list[dict
 
 
 @experiment("friction-sweep", "mean thrust and contact area of the crawling fin for mu from 0.2 to 1.0")
-def friction_sweep(out: Path) -> list[Path]:
+def friction_sweep(out: Path, quick: bool = False) -> list[Path]:
     config = load_config("friction-sweep")
+    config = quick_config(config) if quick else config
     rows = friction_sweep_runs(config)
     keys = ["mu", "mean_thrust_N", "mean_lateral_N", "mean_normal_N", "mean_contact_area_m2", "M_contact_fraction", "real_time_factor"]
     csv_path = write_csv(out / "friction_sweep.csv", keys, [[r[k] for k in keys] for r in rows])
@@ -343,8 +362,9 @@ def static_contact_shapes(config: CrawlConfig, progress: bool = True) -> dict:
 
 
 @experiment("static-contact", "formed fin pressed on the ground at several base heights: waveforms, contact extent, change above/below the base line")
-def static_contact(out: Path) -> list[Path]:
+def static_contact(out: Path, quick: bool = False) -> list[Path]:
     config = load_config("static-contact")
+    config = quick_config(config) if quick else config
     shapes = static_contact_shapes(config)
     rows, summary = [], []
     for H, s in shapes.items():

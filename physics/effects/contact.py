@@ -384,6 +384,24 @@ class GroundContact(Effect):
             new_anchor[p] = out
         return ContactHistory(new_anchor - self._belt[None, :] * ctx.t, states, normal, friction, float(ctx.t))
 
+    def potential_energy(self, ctx: EvaluationContext) -> float:
+        """Elastic energy stored in the penalty springs [J]: 1/2 k_N g^2 for penetrating points
+        plus 1/2 |f_T|^2 / k_T of the tangential springs (their elastic part at the return map's
+        force; the dampers store nothing). For energy balances of contact scenes."""
+        history = self._history(ctx)
+        states, forces, positions, _ = self._run(ctx, history, False, None)
+        n = self._normal
+        energy = 0.0
+        start = 0
+        for s, (w, off, kn, cn, kt, ct) in zip(self.slaves, self._per_set):
+            sl = slice(start, start + s.n_points)
+            gap = (positions[sl] - self._origin) @ n - off
+            pen = np.where((states[sl] != FREE) & (gap < 0.0), -gap, 0.0)
+            ft = forces[sl] - np.outer(forces[sl] @ n, n)
+            energy += float(0.5 * np.sum(kn * pen**2) + 0.5 * np.sum(np.einsum("pc,pc->p", ft, ft) / kt))
+            start += s.n_points
+        return energy
+
     # ---- measurements ---------------------------------------------------------------------
     def measurements(self, ctx: EvaluationContext) -> dict:
         """Per point normal/friction force vectors [N] and state; totals; contact flags of the

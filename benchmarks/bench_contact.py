@@ -1,0 +1,196 @@
+"""Crawl-scene benchmark: the cost of ground contact, real-time factors, accuracy and its cost.
+
+Prints tables (no timed assertions). Run it as
+
+    fufgym bench contact [--quick] [--markdown FILE]
+    PYTHONPATH=. python benchmarks/bench_contact.py [--quick] [--markdown FILE]
+
+The scene is configs/experiments/crawl.yaml (the tethered fin, paper-like gait at 0.25 Hz, ground
+contact with mu = 0.6, Kelvin-Voigt damping) with the mesh overridden:
+1. contact overhead: from one state in the crawl (t = 6 s, points in contact), the same fixed-step
+   window integrated with and without the contact effect in the scene, interleaved, min of rounds;
+2. steps per second and real-time factor of the crawl with adaptive steps (h_max 5 ms) over the
+   window 4..6 s (contact active) for three meshes;
+3. accuracy and its cost: the mean thrust over the second gait period (4..8 s) per mesh and
+   largest step, against the finest run (finest mesh, smallest step), with its wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+if __package__ in (None, ""):
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from benchmarks._common import interleaved_min, machine_line, reexec_single_core, table  # noqa: E402
+
+# (label, n_radial, n_per_bay)
+MESHES = (("coarse", 3, 2), ("medium", 5, 4), ("fine", 7, 8))
+QUICK_MESHES = MESHES[:2]
+STEPS = (1e-2, 5e-3, 2.5e-3)
+QUICK_STEPS = (1e-2, 5e-3)
+OVERHEAD_START = 6.0  # [s] (the second period, M in contact around 8 s; several points at 6 s)
+OVERHEAD_WINDOW = 0.25  # [s]
+RTF_WINDOW = (4.0, 6.0)
+THRUST_WINDOW = (4.0, 8.0)  # the second gait period at 0.25 Hz
+
+
+def _config(step=5e-3):
+    from fufgym.experiments.contact import load_config
+
+    cfg = load_config("crawl")
+    return dataclasses.replace(cfg, dynamics=dataclasses.replace(cfg.dynamics, step=step))
+
+
+def _run(fin, q0, extras, t0, t1, step, on_step=None, fixed=False, v0=None):
+    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+
+    cfg = _config(step).dynamics
+    settings = IntegratorSettings(rho_inf=cfg.rho_inf, h_max=step, h_min=step / 64 if fixed else cfg.min_step, rtol=cfg.rtol, atol=cfg.atol, newton=cfg.newton)
+    integ = GeneralizedAlpha(fin.scene, settings)
+    state = integ.initial_state(q=q0, v=v0, extras=extras, t=t0, h=step)
+    start = time.perf_counter()
+    state = integ.advance(state, t1, on_step=on_step)
+    return time.perf_counter() - start, integ, state
+
+
+def _fin(n_radial, n_per_bay, with_contact=True):
+    from fufgym.experiments.contact import crawling_fin
+    from physics.effects.material_damping import KelvinVoigtDamping
+    from physics.fin import Fin, FinSpec
+
+    cfg = _config()
+    if with_contact:
+        return crawling_fin(cfg, n_radial=n_radial, n_per_bay=n_per_bay)
+    spec = FinSpec(**{**cfg.fin, "n_radial": n_radial, "n_per_bay": n_per_bay})
+    return Fin(spec, extra_effects=[lambda fin: KelvinVoigtDamping(fin.plate, cfg.dynamics.retardation_time)]), None
+
+
+def overhead(mesh, rounds):
+    """Per-step wall time and Newton iterations of one fixed-step window from a crawl state:
+    the fin in air (no contact effect), with the contact effect listed but the ground 1 m below
+    (evaluated, never active: the pure cost of the effect), and crawling (contact active)."""
+    from physics.effects.contact import GroundContact, Plane, plate_nodes
+    from physics.fin import Fin
+
+    label, nr, nb = mesh
+    fin, contact = _fin(nr, nb)
+    q0 = fin.form(0.0)
+    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, OVERHEAD_START, 5e-3)
+    air, _ = _fin(nr, nb, with_contact=False)
+    c = _config().contact
+    far = Fin(air.spec, extra_effects=[lambda f: GroundContact(Plane(point=(0.0, 0.0, -1.0)), plate_nodes(f.plate), c.normal_stiffness, c.tangential_stiffness, mu_s=c.mu_s, mu_k=c.mu_k, name="ground"), air.scene.effects[-1]])
+    extras_air = {k: v for k, v in state.extras.items() if not k.startswith("contact/")}
+    h = 2.5e-3
+    n_active = int((state.extras[contact.history_key].state != 0).sum())
+
+    def window(f, extras):
+        def run():
+            w, integ, _ = _run(f, state.q, extras, state.t, state.t + OVERHEAD_WINDOW, h, fixed=True, v0=state.v)
+            return w / integ.stats.steps, integ.stats.iterations / integ.stats.steps
+
+        return run
+
+    best = interleaved_min({"air": window(air, extras_air), "far": window(far, extras_air), "crawl": window(fin, state.extras)}, rounds)
+    return label, fin.scene.unknowns.size, n_active, best
+
+
+def real_time(mesh):
+    label, nr, nb = mesh
+    fin, _ = _fin(nr, nb)
+    q0 = fin.form(0.0)
+    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, RTF_WINDOW[0], 5e-3)
+    wall, integ, _ = _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], 5e-3, v0=state.v)
+    span = RTF_WINDOW[1] - RTF_WINDOW[0]
+    return label, fin.scene.unknowns.size, integ.stats.steps, integ.stats.rejected, integ.stats.steps / wall, span / wall
+
+
+def mean_thrust(mesh, step):
+    """(mean X friction over THRUST_WINDOW [N], wall seconds of the whole 0..8 s run)."""
+    import numpy as np
+
+    label, nr, nb = mesh
+    fin, contact = _fin(nr, nb)
+    q0 = fin.form(0.0)
+    rows = []
+    key = contact.history_key
+
+    def rec(s):
+        if s.t >= THRUST_WINDOW[0] - 1e-12:
+            rows.append((s.t, float(s.extras[key].friction_force[:, 0].sum())))
+
+    wall, integ, _ = _run(fin, q0, fin.initial_extras(), 0.0, THRUST_WINDOW[1], step, on_step=rec)
+    r = np.array(rows)
+    return float(np.trapezoid(r[:, 1], r[:, 0]) / (r[-1, 0] - r[0, 0])), wall, integ.stats.steps
+
+
+def main(argv=None) -> int:
+    code = reexec_single_core(__file__, list(sys.argv[1:] if argv is None else argv))
+    if code is not None:
+        return code
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="two meshes, two step sizes, fewer rounds")
+    parser.add_argument("--markdown", type=Path, help="also write the tables to this file")
+    args = parser.parse_args(argv)
+    meshes = QUICK_MESHES if args.quick else MESHES
+    steps = QUICK_STEPS if args.quick else STEPS
+    lines = [machine_line(), ""]
+    print(lines[0], flush=True)
+
+    rows = []
+    for mesh in meshes:
+        label, n, active, best = overhead(mesh, rounds=2 if args.quick else 3)
+        air, far, crawl = best["air"], best["far"], best["crawl"]
+        rows.append([label, n, active, f"{1e3 * air[0]:.2f}", f"{1e3 * far[0]:.2f}", f"{far[0] / air[0]:.2f}", f"{1e3 * crawl[0]:.2f}", f"{crawl[0] / air[0]:.2f}", f"{air[1]:.2f}", f"{far[1]:.2f}", f"{crawl[1]:.2f}"])
+    block = [
+        f"Contact overhead (fixed h = 2.5 ms, {OVERHEAD_WINDOW:g} s from the crawl state at t = {OVERHEAD_START:g} s; min of interleaved rounds)",
+        "air: no contact effect; listed: contact effect evaluated, ground 1 m below (never active); crawl: contact active",
+    ] + table(
+        ["mesh", "unknowns", "points in contact", "air ms/step", "listed ms/step", "listed/air", "crawl ms/step", "crawl/air", "air its", "listed its", "crawl its"], rows
+    )
+    print("\n".join(block), flush=True)
+    lines += block + [""]
+
+    rows = []
+    for mesh in meshes:
+        label, n, nsteps, rej, sps, rtf = real_time(mesh)
+        rows.append([label, n, nsteps, rej, f"{sps:.0f}", f"{rtf:.2f}"])
+    block = [f"Crawl real-time factor (adaptive, h_max 5 ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s)"] + table(
+        ["mesh", "unknowns", "steps", "rejected", "steps/s", "real-time factor"], rows
+    )
+    print("\n".join(block), flush=True)
+    lines += block + [""]
+
+    results = {}
+    for mesh in meshes:
+        for h in steps:
+            results[(mesh[0], h)] = mean_thrust(mesh, h)
+            print(f"  {mesh[0]} h={h:g}: thrust {results[(mesh[0], h)][0]:.5f} N in {results[(mesh[0], h)][1]:.1f} s", flush=True)
+    ref_key = (meshes[-1][0], min(steps))
+    ref = results[ref_key][0]
+    rows = []
+    for (label, h), (thrust, wall, nsteps) in results.items():
+        err = abs(thrust - ref) / abs(ref) if (label, h) != ref_key else 0.0
+        rows.append([label, f"{1e3 * h:g}", f"{thrust:.5f}", f"{100 * err:.1f}" if (label, h) != ref_key else "reference", nsteps, f"{wall:.1f}", f"{(THRUST_WINDOW[1]) / wall:.2f}"])
+    block = [f"Mean thrust over {THRUST_WINDOW[0]:g}..{THRUST_WINDOW[1]:g} s (second gait period) vs the finest run ({ref_key[0]}, h = {1e3 * ref_key[1]:g} ms)"] + table(
+        ["mesh", "h_max ms", "mean thrust N", "error %", "steps", "wall s (0..8 s)", "real-time factor"], rows
+    )
+    print("\n".join(block), flush=True)
+    lines += block
+    if args.markdown:
+        args.markdown.write_text("```\n" + "\n".join(lines) + "\n```\n")
+    return 0
+
+
+def run(quick: bool = False, markdown=None) -> int:
+    """Entry point of `fufgym bench contact`."""
+    argv = (["--quick"] if quick else []) + (["--markdown", str(markdown)] if markdown else [])
+    return main(argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
