@@ -168,6 +168,7 @@ def configure_evaluate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--friction", nargs="+", type=float, default=list(DEFAULT_FRICTION), metavar="MU", help=f"friction coefficients (default {' '.join(map(str, DEFAULT_FRICTION))})")
     parser.add_argument("--episodes", type=int, default=1, metavar="K", help="deterministic episodes per policy and mu (default 1)")
     parser.add_argument("--seed", type=int, default=0, help="episode k starts with reset(seed=SEED + k) (default 0)")
+    parser.add_argument("--max-episode-steps", type=int, metavar="N", help="episode length in control steps (default: the run's, else the registered 50)")
     parser.add_argument("--config", metavar="FILE", help="without --run: take the env (env_id, env_config, env) from this agent config YAML")
     parser.add_argument("--env-config", metavar="FILE", help="without --run: env config YAML (configs/env/*.yaml)")
     parser.add_argument("--env-id", choices=("fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0"), help="without --run: the env (default fufgym/FinCrawl-v0)")
@@ -216,7 +217,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
             env_id = run_config.env_id
             env_config = load_config(run_env_config(args.run), **env_over)
             model, norm = run_model_paths(args.run, args.model)
-            policies.append(AgentPolicy(model, norm, name=f"ppo ({Path(args.run).name}, {args.model})"))
+            policies.append(AgentPolicy(model, norm, name="ppo"))
             out = Path(args.out) if args.out else Path(args.run) / "evaluation"
             max_steps = run_config.max_episode_steps
         else:
@@ -238,6 +239,11 @@ def run_evaluate(args: argparse.Namespace) -> int:
     except (AgentConfigError, ConfigError, UsageError, FileNotFoundError) as exc:
         print(f"fufgym evaluate: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    if args.max_episode_steps is not None:
+        if args.max_episode_steps < 1:
+            print(f"fufgym evaluate: error: --max-episode-steps must be >= 1, got {args.max_episode_steps}", file=sys.stderr)
+            return EXIT_USAGE
+        max_steps = args.max_episode_steps
     policies += list(dict.fromkeys(args.policy))
     grid = Grid(tuple(args.grid_amplitude), tuple(args.grid_lag), tuple(args.grid_frequency))
     n_workers = args.n_workers or cpu_count()

@@ -219,7 +219,7 @@ def _append_csv(path: Path, columns, rows) -> None:
 
 def _fmt(v):
     if isinstance(v, float):
-        return "" if not math.isfinite(v) else f"{v:.6g}"
+        return "" if not math.isfinite(v) else repr(v)
     return v
 
 
@@ -285,7 +285,7 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
             from tqdm import tqdm
 
             if config.progress_bar:
-                self.bar = tqdm(total=config.total_timesteps, initial=self.num_timesteps, desc="train", unit="step", file=sys.stderr, dynamic_ncols=True, smoothing=0.1)
+                self.bar = tqdm(total=config.total_timesteps, initial=self.num_timesteps, desc="train", unit="step", file=sys.stderr, dynamic_ncols=True, smoothing=0.1, mininterval=0.5 if sys.stderr.isatty() else 10.0)
             previous = _read_best(run_dir)
             if previous is not None:
                 self.best, self.best_steps = previous["mean_reward"], previous["timesteps"]
@@ -301,9 +301,6 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
                     self.episodes.append(info["episode_metrics"])
             if self.bar is not None:
                 self.bar.update(self.model.n_envs)
-            if self.next_ckpt is not None and self.num_timesteps >= self.next_ckpt:
-                self.checkpoint()
-                self.next_ckpt += config.checkpoint.save_freq
             return True
 
         def _on_rollout_end(self) -> None:
@@ -314,15 +311,21 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
                 self.logger.record("rollout/ep_thrust_mean", m["thrust"])
                 self.logger.record("rollout/ep_positive_work_mean", m["positive_work"])
                 self.episodes = []
-            # Evaluate between rollouts (never inside one: the rollout's envs wait for it).
+
+        def _on_rollout_start(self) -> None:
+            # Evaluate here, after the update that followed the previous rollout, so that the
+            # policy evaluated (and checkpointed) at step N is the one trained on the first N steps.
+            if self.next_ckpt is not None and self.num_timesteps >= self.next_ckpt:
+                self.checkpoint()
+                while self.next_ckpt <= self.num_timesteps:
+                    self.next_ckpt += config.checkpoint.save_freq
             if self.next_eval is not None and self.num_timesteps >= self.next_eval:
                 self.evaluate()
                 while self.next_eval <= self.num_timesteps:
                     self.next_eval += config.eval.eval_freq
 
         def _on_training_end(self) -> None:
-            if self.last_eval.get("timesteps") != self.num_timesteps:
-                self.evaluate()
+            self.evaluate()  # the policy after the last update
             if self.bar is not None:
                 self.bar.close()
 

@@ -1,0 +1,101 @@
+"""The evaluation's outputs: table columns, Markdown, CSV and JSON schema, the plot, recordings,
+and the `fufgym evaluate` / `fufgym train` command lines."""
+
+import csv
+import json
+
+import pytest
+
+from agents.cli import main
+
+STEPS = 3  # control steps per episode: the schema does not need long episodes
+
+
+@pytest.fixture(scope="module")
+def evaluated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("eval")
+    code = main(["evaluate", "--policy", "traveling-wave", "random", "grid-search", "--friction", "0.6", "1.0", "--episodes", "1", "--max-episode-steps", str(STEPS), "--grid-amplitude", "30", "--grid-lag", "90", "--grid-frequency", "1.0", "1.5", "--n-workers", "1", "--out", str(out), "--rrd", "0.6", "--env.fidelity", "fast"])
+    return code, out
+
+
+ROW_KEYS = {"policy", "friction", "episodes", "thrust", "thrust_std", "positive_work", "mean_positive_power", "thrust_per_power", "reward", "reward_std", "reward_thrust", "reward_energy", "reward_smoothness", "physics_errors", "gait"}
+
+
+def test_exit_code_and_files(evaluated):
+    code, out = evaluated
+    assert code == 0
+    for name in ("results.md", "results.csv", "results.json", "grid.csv", "thrust_vs_mu.png"):
+        assert (out / name).is_file(), name
+    assert (out / "thrust_vs_mu.png").stat().st_size > 1000
+    assert (out / "recordings" / "traveling-wave_mu0.6.rrd").stat().st_size > 1000
+
+
+def test_json_schema(evaluated):
+    _, out = evaluated
+    data = json.loads((out / "results.json").read_text())
+    assert {"env_id", "friction", "episodes", "seed", "grid", "env_config", "columns", "rows", "grid_rows", "seconds"} <= set(data)
+    assert data["friction"] == [0.6, 1.0] and data["episodes"] == 1
+    assert data["grid"] == {"amplitude_deg": [30.0], "phase_lag_deg": [90.0], "frequency_hz": [1.0, 1.5]}
+    assert [(r["policy"], r["friction"]) for r in data["rows"]] == [(p, m) for p in ("traveling-wave", "random", "grid-search") for m in (0.6, 1.0)]
+    for row in data["rows"]:
+        assert set(row) == ROW_KEYS
+        # The terms sum to the reward (reference: the env's reward is the sum of its terms; tolerance 1e-9 relative).
+        assert row["reward"] == pytest.approx(row["reward_thrust"] + row["reward_energy"] + row["reward_smoothness"], rel=1e-9, abs=1e-12)
+        assert row["positive_work"] >= 0.0
+    assert len(data["grid_rows"]) == 4 and all({"amplitude_deg", "phase_lag_deg", "frequency_hz"} <= set(r) for r in data["grid_rows"])
+
+
+def test_csv_and_markdown_match_the_json(evaluated):
+    _, out = evaluated
+    data = json.loads((out / "results.json").read_text())
+    with (out / "results.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == data["columns"]
+    assert [float(r["reward"]) for r in rows] == pytest.approx([r["reward"] for r in data["rows"]], rel=1e-12)
+    md = (out / "results.md").read_text().splitlines()
+    header = next(line for line in md if line.startswith("| policy"))
+    for column in ("mu", "thrust [N]", "positive work [J]", "thrust/power [N/W]", "reward", "r.thrust", "r.energy", "gait"):
+        assert f" {column} |" in header
+    assert sum(line.startswith("| ") for line in md) == 1 + 6
+
+
+def test_evaluate_usage_errors(capsys):
+    assert main(["evaluate"]) == 2
+    assert "--run" in capsys.readouterr().err
+    assert main(["evaluate", "--policy", "no-such-gait"]) == 2
+    assert main(["evaluate", "--policy", "random", "--env.reward.energy_wieght", "1"]) == 2
+    assert "energy_weight" in capsys.readouterr().err  # fufgym's config names the allowed keys
+
+
+def test_train_usage_errors(capsys, tmp_path):
+    assert main(["train", "--ppo.n_steps", "0", "--run-dir", str(tmp_path / "r")]) == 2
+    assert "ppo.n_steps" in capsys.readouterr().err
+    assert main(["train", "--env.fidelity", "fastest", "--run-dir", str(tmp_path / "r")]) == 2
+    assert "'balanced'" in capsys.readouterr().err
+    assert main(["train", "--bogus", "1"]) == 2
+    assert not (tmp_path / "r").exists()  # nothing is started for a bad command line
+
+
+def test_the_console_script_reuses_fufgyms_subcommands():
+    from agents import cli as agents_cli
+    from fufgym import cli as fufgym_cli
+
+    ours = {s.name: s for s in agents_cli.SUBCOMMANDS}
+    for sub in fufgym_cli.SUBCOMMANDS:
+        assert ours[sub.name].run is sub.run and ours[sub.name].configure is sub.configure
+    assert {"train", "evaluate"} <= set(ours)
+
+
+def test_fufgym_never_imports_agents():
+    from pathlib import Path
+    import re
+
+    root = Path(__file__).resolve().parents[2] / "fufgym"
+    offenders = [str(p) for p in root.rglob("*.py") if re.search(r"^\s*(import agents|from agents)", p.read_text(), re.M)]
+    assert not offenders
+
+
+@pytest.mark.parametrize("command", ["train", "evaluate"])
+def test_help(command, capsys):
+    assert main([command, "--help"]) == 0
+    assert "usage: fufgym " + command in capsys.readouterr().out
