@@ -5,7 +5,7 @@
 fidelity:
   preset: balanced
   name:              balanced      # preset name (a changed knob makes it 'custom')
-  n_radial:          4             # plate elements across the fin width
+  n_radial:          5             # plate elements across the fin width
   n_per_bay:         4             # plate elements along the base between two rays (even)
   quadrature:        gauss6        # force quadrature rule: gauss3 | gauss6 | radon7 | duffy16 | duffy25
   h_max:             0.005         # largest time step [s]

@@ -5,10 +5,10 @@
 fidelity:
   preset: fast
   name:              fast          # preset name (a changed knob makes it 'custom')
-  n_radial:          3             # plate elements across the fin width
+  n_radial:          5             # plate elements across the fin width
   n_per_bay:         2             # plate elements along the base between two rays (even)
   quadrature:        gauss3        # force quadrature rule: gauss3 | gauss6 | radon7 | duffy16 | duffy25
-  h_max:             0.01          # largest time step [s]
+  h_max:             0.005         # largest time step [s]
   h_min:             1e-06         # smallest time step before a ConvergenceError [s]
   rtol:              0.001         # Newton tolerance relative to the force terms
   atol:              1e-08         # Newton absolute tolerance [N]

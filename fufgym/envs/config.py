@@ -71,8 +71,9 @@ class Fidelity:
 
     Attributes:
         name: preset name ("custom" once a knob is overridden).
-        n_radial: plate elements across the fin width; n_per_bay: along the base between two
-            rays (even, so marker M and the mid-bay edge points are mesh nodes).
+        n_radial: plate elements across the fin width (a multiple of 5, so that the 0.06 m ray
+            chuck ends on a node line); n_per_bay: along the base between two rays (even, so
+            marker M and the mid-bay edge points are mesh nodes).
         quadrature: force quadrature rule of the plate (physics.QUADRATURE_RULES).
         h_max, h_min: largest and smallest time step of the adaptive stepper [s].
         rtol, atol: Newton tolerance, relative to the force terms and absolute [N].
@@ -84,10 +85,10 @@ class Fidelity:
     """
 
     name: str = "fast"
-    n_radial: int = 3
+    n_radial: int = 5
     n_per_bay: int = 2
     quadrature: str = "gauss3"
-    h_max: float = 0.01
+    h_max: float = 0.005
     h_min: float = 1e-6
     rtol: float = 1e-3
     atol: float = 1e-8
@@ -117,7 +118,7 @@ class Fidelity:
 
 FIDELITY_PRESETS: dict[str, Fidelity] = {
     "fast": Fidelity(),
-    "balanced": Fidelity(name="balanced", n_radial=4, n_per_bay=4, quadrature="gauss6", h_max=0.005, rtol=1e-5, contact_stiffness=3e6, coupling_interval=0.005),
+    "balanced": Fidelity(name="balanced", n_radial=5, n_per_bay=4, quadrature="gauss6", h_max=0.005, rtol=1e-5, contact_stiffness=3e6, coupling_interval=0.005),
     "accurate": Fidelity(name="accurate", n_radial=5, n_per_bay=4, quadrature="gauss6", h_max=0.0025, rtol=1e-6, contact_stiffness=1e7, coupling_interval=0.0025),
 }
 

@@ -23,7 +23,7 @@ import numpy as np
 from physics.errors import PhysicsError
 
 from fufgym.envs.config import EnvConfig, load_config
-from fufgym.envs.simulation import FinModel, Simulation
+from fufgym.envs.simulation import FinModel, Simulation, check_chuck_resolved, fin_spec
 from fufgym.envs.task import ActionMapping, ObservationLayout, reward_terms, total_reward
 
 
@@ -59,6 +59,7 @@ class FinCrawlEnv(gym.Env):
             raise ValueError("the tethered FinCrawl env takes no rail config (rail: null); use fufgym/FinCrawlRail-v0")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        check_chuck_resolved(fin_spec(cfg, cfg.scene.base_height, cfg.scene.shear_modulus))
         self.config: EnvConfig = cfg
         self.render_mode = render_mode
         self.metadata = dict(self.metadata, render_fps=cfg.control_frequency)
@@ -175,17 +176,18 @@ class FinCrawlEnv(gym.Env):
             self._recording().log_step(self, meas, info, reward)
         return obs.copy(), reward, False, False, info
 
-    def runtime_threads(self) -> dict:
-        """Threads this process's physics runs on: numba's count and the BLAS/OpenMP variables
-        (vector-env workers should report 1 everywhere)."""
+    def runtime_info(self) -> dict:
+        """The process this env runs in: numba's thread count, the BLAS/OpenMP thread variables
+        (vector-env workers should report 1 everywhere) and the process CPU time [s]."""
         import os
+        import time
 
         import numba
 
-        threads = {"numba": int(numba.get_num_threads())}
+        info = {"numba": int(numba.get_num_threads()), "cpu_seconds": time.process_time(), "pid": os.getpid()}
         for var in ("NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS"):
-            threads[var] = os.environ.get(var)
-        return threads
+            info[var] = os.environ.get(var)
+        return info
 
     def render(self):
         """render_mode "rerun" logs during reset and step; render() itself returns None."""

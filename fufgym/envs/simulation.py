@@ -34,7 +34,7 @@ from physics.fin import Fin, FinSpec, carriage_motion
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 from physics.rays import RayKinematics
 
-from fufgym.envs.config import EnvConfig, Fidelity
+from fufgym.envs.config import ConfigError, EnvConfig, Fidelity
 
 CONTACT_NAME = "ground"
 HISTORY_KEY = f"contact/{CONTACT_NAME}"
@@ -65,6 +65,21 @@ def fin_spec(config: EnvConfig, base_height: float, shear_modulus: float) -> Fin
     )
 
 
+def check_chuck_resolved(spec: FinSpec) -> None:
+    """The Fin ties each ray's chuck to the plate nodes within chuck_length of the inner edge: a
+    radial mesh whose node spacing does not divide chuck_length ties a shorter chuck, a different
+    fin (measured: n_radial = 3 ties 0.033 m instead of 0.06 m and loses half the thrust). Raise
+    ConfigError naming the radial divisions that resolve it."""
+    step = spec.width / spec.n_radial
+    k = spec.chuck_length / step
+    if abs(k - round(k)) > 1e-9:
+        ok = [n for n in range(1, 41) if abs(spec.chuck_length * n / spec.width - round(spec.chuck_length * n / spec.width)) < 1e-9]
+        raise ConfigError(
+            f"fidelity.n_radial = {spec.n_radial} does not resolve the {spec.chuck_length} m ray chuck of the {spec.width} m wide fin "
+            f"(it would tie {np.floor(k + 1e-9) * step:.4g} m); allowed values: {', '.join(map(str, ok[:8]))}, ..."
+        )
+
+
 def integrator_settings(fidelity: Fidelity) -> IntegratorSettings:
     return IntegratorSettings(
         rho_inf=fidelity.rho_inf,
@@ -85,6 +100,7 @@ class FinModel:
         self.config = config
         self.spec = spec = fin_spec(config, base_height, shear_modulus)
         fid, scene = config.fidelity, config.scene
+        check_chuck_resolved(spec)
         effects = [
             lambda fin: GroundContact(
                 Plane(),

@@ -115,3 +115,10 @@ def test_import_fufgym_does_not_import_gymnasium():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=Path(__file__).resolve().parents[2])
     assert out.returncode == 0, out.stderr
     assert "['fufgym/FinCrawl-v0', 'fufgym/FinCrawlRail-v0']" in out.stdout
+
+
+def test_radial_mesh_must_resolve_the_ray_chuck():
+    """The chuck (0.06 m of the 0.1 m width) is tied node by node: n_radial = 3 would tie only
+    0.033 m, a different fin; the env refuses it and names the divisions that work."""
+    with pytest.raises(ConfigError, match=r"n_radial = 3 .*allowed values: 5, 10"):
+        gym.make("fufgym/FinCrawl-v0", fidelity={"n_radial": 3})

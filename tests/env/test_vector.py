@@ -15,7 +15,7 @@ def test_sb3_subproc_vec_env_one_thread_per_worker():
         obs, rewards, dones, infos = venv.step(np.zeros((2, 11), np.float32))
         assert np.all(np.isfinite(obs)) and rewards.shape == (2,)
         assert infos[0]["friction"] != infos[1]["friction"]  # seeds 0 and 1 draw different mu
-        for threads in venv.env_method("runtime_threads"):
+        for threads in venv.env_method("runtime_info"):
             assert threads["numba"] == 1 and threads["OPENBLAS_NUM_THREADS"] == "1"
     finally:
         venv.close()
@@ -28,6 +28,6 @@ def test_gymnasium_async_vector_env():
         assert obs.shape == (2, 26)
         obs, rewards, term, trunc, info = venv.step(np.zeros((2, 11), np.float32))
         assert np.all(np.isfinite(obs)) and not term.any() and not trunc.any()
-        assert list(venv.call("runtime_threads"))[0]["numba"] == 1
+        assert list(venv.call("runtime_info"))[0]["numba"] == 1
     finally:
         venv.close()

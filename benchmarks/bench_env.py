@@ -1,0 +1,275 @@
+"""Env benchmark: speed of the fin envs per fidelity preset, and their accuracy against a converged
+reference, measured side by side in one run.
+
+    fufgym bench env [--quick] [--markdown FILE]
+    PYTHONPATH=. python benchmarks/bench_env.py [--quick] [--speed-only | --accuracy-only] [--markdown FILE]
+
+Speed: env steps per second at 10 Hz control (one env step = 0.1 s simulated) of
+FinCrawl-v0 for each preset, (a) a single env in this process, (b) 2 SubprocVecEnv workers.
+Rates are given per wall second and per CPU second of the processes that ran the physics
+("per core": the machine is shared, so wall time includes waiting for a core). The actions
+are the nominal travelling wave (what a trained gait looks like) over an episode that starts
+with the ramp; rejected = physics steps the adaptive stepper cut.
+
+Accuracy: the nominal gait (30 deg, 90 deg lag, 1 Hz, ramp 0.5 s) at mu = 0.6 for T seconds
+on each preset and on a converged reference (finer mesh and step, tight Newton, the DESIGN
+penalty 1e7 N/m^3); errors of the mean thrust over [t_a, T] and of marker M's trajectory
+(sampled every 0.1 s) against the reference, and the CPU time per simulated second. A second
+reference (half its step) shows how converged the reference is. Rail: the staggered carriage
+coupling at the fast preset against a 4x smaller coupling interval (distance after T).
+
+The measuring process runs with NUMBA_NUM_THREADS=1 and OPENBLAS_NUM_THREADS=1 (it re-executes
+itself with them set if needed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+THREAD_VARS = {"NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+
+PRESETS = ("fast", "balanced", "accurate")
+SPEED_STEPS = 40  # env steps per speed run (4 s simulated)
+QUICK_SPEED_STEPS = 15
+ACCURACY_SECONDS = 4.0
+THRUST_WINDOW = (1.0, 4.0)  # mean thrust over this window [s] (after ramp and start-up transient)
+MU = 0.6
+# The converged reference: a finer mesh than `accurate`, half its step, tight Newton, full penalty.
+REFERENCE = {"preset": "accurate", "name": "reference", "n_radial": 6, "n_per_bay": 6, "h_max": 0.001, "rtol": 1e-8, "atol": 1e-10, "contact_stiffness": 1e7}
+REFERENCE_CHECK = dict(REFERENCE, name="reference/2", h_max=0.0005)
+
+
+def _machine_line() -> str:
+    import numba
+    import numpy
+    import scipy
+
+    cpu = "unknown CPU"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        cpu = platform.processor() or cpu
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    return (
+        f"machine: {cpu}, {os.cpu_count()} logical cores, load average {load:.1f} at start; python {platform.python_version()}, "
+        f"numpy {numpy.__version__}, scipy {scipy.__version__}, numba {numba.__version__}; " + ", ".join(f"{k}={os.environ.get(k)}" for k in THREAD_VARS)
+    )
+
+
+def run_nominal(fidelity, seconds: float, env_id: str = "fufgym/FinCrawl-v0", **overrides):
+    """One nominal-gait episode at mu = MU: per-step thrust [N], marker M (n, 3) [m], carriage
+    positions, wall and CPU seconds of the steps, physics and rejected step counts."""
+    import gymnasium as gym
+    import numpy as np
+
+    import fufgym  # noqa: F401
+
+    env = gym.make(env_id, fidelity=fidelity, max_episode_steps=None, **overrides)
+    obs, info = env.reset(seed=0, options={"friction": MU})
+    a = env.unwrapped.action_mapping.nominal_action()
+    n = int(round(seconds * env.unwrapped.config.control_frequency))
+    thrust, marker, carriage, work = [], [info["marker_M"]], [0.0], []
+    steps = rejected = 0
+    error = None
+    w0, c0 = time.perf_counter(), time.process_time()
+    for _ in range(n):
+        obs, r, term, trunc, info = env.step(a)
+        if "physics_error" in info:
+            error = info["physics_error"]
+            break
+        thrust.append(info["thrust"])
+        work.append(info["positive_work"])
+        marker.append(info["marker_M"])
+        carriage.append(info.get("carriage_position", 0.0))
+        steps += info["physics_steps"]
+        rejected += info["rejected_steps"]
+    wall, cpu = time.perf_counter() - w0, time.process_time() - c0
+    env.close()
+    return {
+        "thrust": np.array(thrust),
+        "work": np.array(work),
+        "marker": np.array(marker),
+        "carriage": np.array(carriage),
+        "wall": wall,
+        "cpu": cpu,
+        "env_steps": len(thrust),
+        "physics_steps": steps,
+        "rejected": rejected,
+        "error": error,
+    }
+
+
+def speed_table(quick: bool) -> list[str]:
+    import numpy as np
+
+    from fufgym.envs.config import FIDELITY_PRESETS
+
+    n = QUICK_SPEED_STEPS if quick else SPEED_STEPS
+    lines = [f"single env, nominal gait, {n} env steps of 0.1 s from reset (ramp included), mu = {MU}", ""]
+    head = f"{'preset':9s} {'DOF':>5s} {'env st/s wall':>13s} {'env st/s CPU':>12s} {'RTF(CPU)':>8s} {'phys st/env st':>14s} {'rejected':>8s}  target (fast: >= 50 env st/s per core, aim 200)"
+    lines += [head, "-" * len(head)]
+    for name in PRESETS:
+        from fufgym.envs.simulation import FinModel
+        from fufgym.envs.config import load_config
+
+        dof = FinModel(load_config(fidelity=name), 0.045, 5e5).fin.scene.n_unknowns
+        r = run_nominal(name, n / 10.0)
+        if r["error"]:
+            lines.append(f"{name:9s} {dof:5d} physics error after {r['env_steps']} steps: {r['error'][:80]}")
+            continue
+        rate_w, rate_c = r["env_steps"] / r["wall"], r["env_steps"] / r["cpu"]
+        target = ""
+        if name == "fast":
+            target = f"{'met' if rate_c >= 50 else 'missed'} (x{rate_c / 50:.2f} of 50)"
+        lines.append(f"{name:9s} {dof:5d} {rate_w:13.2f} {rate_c:12.2f} {rate_c / 10:8.3f} {r['physics_steps'] / r['env_steps']:14.1f} {r['rejected']:8d}  {target}")
+    lines.append("")
+    lines.append("2 SubprocVecEnv workers (one thread each), the same nominal gait, after a warm-up step:")
+    head = f"{'preset':9s} {'env st/s wall (total)':>21s} {'env st/s per worker-CPU s':>26s}"
+    lines += [head, "-" * len(head)]
+    for name in PRESETS if not quick else ("fast",):
+        lines.append(_vec_line(name, n))
+    return lines
+
+
+def _vec_line(name: str, n: int) -> str:
+    import numpy as np
+
+    from fufgym.envs.vector import make_vec_env
+
+    venv = make_vec_env("fufgym/FinCrawl-v0", n_envs=2, kind="sb3", seed=0, fidelity=name, randomization={"friction": [MU, MU]}, max_episode_steps=None)
+    try:
+        venv.reset()
+        from fufgym.envs.config import load_config
+        from fufgym.envs.task import ActionMapping
+
+        cfg = load_config(fidelity=name)
+        a = np.stack([ActionMapping(cfg.scene.n_rays, cfg.action, cfg.gait).nominal_action()] * 2)
+        venv.step(a)  # warm-up: first factorisations
+        cpu0 = sum(i["cpu_seconds"] for i in venv.env_method("runtime_info"))
+        w0 = time.perf_counter()
+        steps = 0
+        for _ in range(n - 1):
+            _, _, dones, infos = venv.step(a)
+            steps += 2
+            if any("physics_error" in i for i in infos):
+                return f"{name:9s} physics error in a worker"
+        wall = time.perf_counter() - w0
+        cpu = sum(i["cpu_seconds"] for i in venv.env_method("runtime_info")) - cpu0
+    finally:
+        venv.close()
+    return f"{name:9s} {steps / wall:21.2f} {steps / cpu:26.2f}"
+
+
+def accuracy_table(quick: bool) -> list[str]:
+    import numpy as np
+
+    seconds = ACCURACY_SECONDS
+    runs = {}
+    names = list(PRESETS) + ["reference", "reference/2"]
+    for name in names:
+        fid = REFERENCE if name == "reference" else REFERENCE_CHECK if name == "reference/2" else name
+        runs[name] = run_nominal(fid, seconds)
+    ref = runs["reference"]
+    t = np.arange(1, ref["env_steps"] + 1) / 10.0
+    win = (t > THRUST_WINDOW[0] + 1e-9) & (t <= THRUST_WINDOW[1] + 1e-9)
+    ref_thrust = float(ref["thrust"][win].mean())
+    excursion = float(np.max(np.linalg.norm(ref["marker"] - ref["marker"][0], axis=1)))
+    lines = [
+        f"nominal gait (30 deg, lag 90 deg, 1 Hz, ramp 0.5 s), tethered, mu = {MU}, {seconds:g} s; mean thrust over t in ({THRUST_WINDOW[0]:g}, {THRUST_WINDOW[1]:g}] s;",
+        f"marker M sampled every 0.1 s (max excursion from its start in the reference: {excursion * 1e3:.1f} mm); reference: " + ", ".join(f"{k}={v}" for k, v in REFERENCE.items() if k not in ("preset", "name")) + " (other knobs as accurate)",
+        "",
+    ]
+    head = f"{'fidelity':12s} {'DOF':>5s} {'thrust[N]':>9s} {'err[N]':>8s} {'err[%]':>7s} {'work[J]':>8s} {'work err%':>9s} {'M max err[mm]':>13s} {'M rms err[mm]':>13s} {'CPU s/sim s':>11s} {'wall s/sim s':>12s} {'rej':>5s}"
+    lines += [head, "-" * len(head)]
+    from fufgym.envs.config import fidelity_preset, load_config
+    from fufgym.envs.simulation import FinModel
+
+    ref_work = float(ref["work"][win].sum())
+    for name in names:
+        r = runs[name]
+        fid = fidelity_preset(REFERENCE if name == "reference" else REFERENCE_CHECK if name == "reference/2" else name)
+        dof = FinModel(load_config(fidelity=fid), 0.045, 5e5).fin.scene.n_unknowns
+        if r["error"]:
+            lines.append(f"{name:12s} {dof:5d} physics error after {r['env_steps']} steps: {r['error'][:80]}")
+            continue
+        th = float(r["thrust"][win].mean())
+        wk = float(r["work"][win].sum())
+        dm = np.linalg.norm(r["marker"] - ref["marker"], axis=1)
+        lines.append(
+            f"{name:12s} {dof:5d} {th:9.4f} {th - ref_thrust:+8.4f} {100 * (th - ref_thrust) / abs(ref_thrust):+7.1f} {wk:8.4f} {100 * (wk - ref_work) / ref_work:+9.1f} "
+            f"{1e3 * dm.max():13.2f} {1e3 * np.sqrt(np.mean(dm**2)):13.2f} {r['cpu'] / seconds:11.2f} {r['wall'] / seconds:12.2f} {r['rejected']:5d}"
+        )
+    lines.append("work = positive actuator work over the thrust window; rej = physics steps rejected and cut by the adaptive stepper.")
+    # Rail: staggered coupling error at the fast preset (everything else equal).
+    lines += ["", f"rail (FinCrawlRail-v0, carriage 1 kg, fast preset), nominal gait, mu = {MU}, {seconds:g} s: coupling interval against a 4x smaller one"]
+    head = f"{'coupling[s]':>11s} {'distance[mm]':>12s} {'err[mm]':>8s} {'final v[mm/s]':>13s} {'CPU s/sim s':>11s}"
+    lines += [head, "-" * len(head)]
+    from fufgym.envs.config import FIDELITY_PRESETS
+
+    dc = FIDELITY_PRESETS["fast"].coupling_interval
+    rail = {}
+    for c in (dc, dc / 2, dc / 4):
+        rail[c] = run_nominal({"preset": "fast", "coupling_interval": c}, seconds, env_id="fufgym/FinCrawlRail-v0")
+    ref_d = rail[dc / 4]["carriage"][-1]
+    for c, r in rail.items():
+        if r["error"]:
+            lines.append(f"{c:11.4f} physics error: {r['error'][:80]}")
+            continue
+        d = r["carriage"][-1]
+        v = (r["carriage"][-1] - r["carriage"][-2]) / 0.1
+        lines.append(f"{c:11.4f} {1e3 * d:12.2f} {1e3 * (d - ref_d):+8.2f} {1e3 * v:13.2f} {r['cpu'] / seconds:11.2f}")
+    return lines
+
+
+def measure(quick: bool, speed: bool = True, accuracy: bool = True) -> list[str]:
+    from fufgym.envs.vector import warm_up
+
+    warm_up()
+    lines = [f"fufgym env benchmark ({'quick' if quick else 'full'}), {time.strftime('%Y-%m-%d %H:%M')}", _machine_line(), ""]
+    if speed:
+        lines += speed_table(quick)
+    if accuracy and not quick:
+        lines += [""] + accuracy_table(quick)
+    return lines
+
+
+def run(quick: bool = False, markdown: str | None = None, speed: bool = True, accuracy: bool = True) -> int:
+    if any(os.environ.get(k) != v for k, v in THREAD_VARS.items()):
+        env = dict(os.environ, **THREAD_VARS)
+        env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
+        cmd = [sys.executable, str(Path(__file__).resolve())] + (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else [])
+        cmd += [] if speed else ["--accuracy-only"]
+        cmd += [] if accuracy else ["--speed-only"]
+        return subprocess.run(cmd, env=env, cwd=os.getcwd()).returncode
+    if str(REPO_ROOT) not in sys.path:
+        sys.path.insert(0, str(REPO_ROOT))
+    lines = measure(quick, speed, accuracy)
+    text = "\n".join(lines)
+    print(text)
+    if markdown:
+        Path(markdown).write_text("```\n" + text + "\n```\n")
+    return 0
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="shorter speed runs, vec env for fast only, no accuracy table")
+    p.add_argument("--speed-only", action="store_true", help="only the speed tables")
+    p.add_argument("--accuracy-only", action="store_true", help="only the accuracy tables")
+    p.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
+    a = p.parse_args(argv)
+    return run(quick=a.quick, markdown=a.markdown, speed=not a.accuracy_only, accuracy=not a.speed_only)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
