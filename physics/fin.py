@@ -176,6 +176,15 @@ class Fin:
             self.rays.append(node)
             line = self.mesh.node_set(f"radial_line_{i * spec.n_per_bay}")
             chuck = line[radius[line] <= r_in + spec.chuck_length + 1e-9 * spec.width]
+            held = float(radius[chuck].max() - r_in)
+            if abs(held - spec.chuck_length) > 1e-9 * spec.width:
+                # A chuck ending between radial nodes would silently clamp a shorter length
+                # (measured: 0.033 m instead of 0.06 m with n_radial = 3 halves the thrust).
+                raise ValueError(
+                    f"chuck_length = {spec.chuck_length} m does not end on a radial node of the mesh "
+                    f"(n_radial = {spec.n_radial} gives nodes every {spec.width / spec.n_radial:.4g} m; the chuck would "
+                    f"hold {held:.4g} m): choose n_radial so that chuck_length / width * n_radial is a whole number"
+                )
             ang = i * self.phi / (N - 1)
             u = np.zeros((chuck.size, 3))
             u[:, 0] = radius[chuck] - r_in

@@ -1,4 +1,4 @@
-"""Behaviour of the ground experiments (issue 4, section 4), on the coarse mesh (3 x 8 elements),
+"""Behaviour of the ground experiments (issue 4, section 4), on the coarse mesh (5 x 8 cells),
 the paper-like gait at 0.25 Hz, one steady period after the ramp.
 
 The checks are physical statements, not pixels:

@@ -65,8 +65,8 @@ def _build(cls, values: dict, where: str):
 
 
 # The reduced runs of `run_experiment(..., quick=True)` and of the behaviour tests: the coarse mesh
-# (3 x 8 elements) and one steady period after the ramp.
-QUICK_FIN = {"n_radial": 3, "n_per_bay": 2}
+# (5 x 8 cells, the chuck on a node) and one steady period after the ramp.
+QUICK_FIN = {"n_radial": 5, "n_per_bay": 2}
 QUICK_PERIODS = 2.0
 
 

@@ -27,7 +27,7 @@ from physics.materials import NeoHookean
 from physics.mesh import rectangle_mesh
 from physics.scene import Scene
 
-COARSE = dict(n_per_bay=2, n_radial=3)
+COARSE = dict(n_per_bay=2, n_radial=5)  # the 0.06 m chuck ends on a node
 
 
 def _crawl(t_end, mu=0.6, penalty=1e7, base_drop=0.0, amplitude=30.0, frequency=1.0, h=5e-3):

@@ -81,3 +81,13 @@ def test_with_commands_does_not_mutate():
     k.with_commands(x, 1.0, RayCommands.traveling_wave(5, 10 * DEG, 1.0, 45 * DEG))
     for key in x:
         np.testing.assert_array_equal(x[key], copy[key])
+
+
+def test_fin_refuses_a_mesh_that_cuts_the_chuck_short():
+    """n_radial = 3 puts radial nodes at 0, 0.033, 0.067 m: the 0.06 m chuck would hold only
+    0.033 m of the fin; the builder refuses and says how to choose n_radial."""
+    from physics.fin import Fin, FinSpec
+
+    with pytest.raises(ValueError, match="n_radial"):
+        Fin(FinSpec(n_radial=3, n_per_bay=2))
+    Fin(FinSpec(n_radial=5, n_per_bay=2))  # nodes every 0.02 m: the chuck ends on one
