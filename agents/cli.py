@@ -159,9 +159,9 @@ def run_train(args: argparse.Namespace) -> int:
 
 
 def configure_evaluate(parser: argparse.ArgumentParser) -> None:
-    from agents.evaluation import DEFAULT_FRICTION, Grid
+    from agents.evaluation import DEFAULT_FRICTION, GRIDS
 
-    g = Grid()
+    g = GRIDS["default"]
     parser.add_argument("--run", metavar="RUN_DIR", help="a training run to evaluate (its model and VecNormalize statistics; its env config)")
     parser.add_argument("--model", choices=("best", "final", "last-checkpoint"), default="best", help="which model of the run: best on the held-out friction coefficients during training (default), final, or the last checkpoint")
     parser.add_argument("--policy", nargs="+", choices=POLICY_CHOICES, default=[], metavar="POLICY", help="baselines to evaluate (traveling-wave, random, grid-search), after the run's agent if --run is given")
@@ -172,9 +172,11 @@ def configure_evaluate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="FILE", help="without --run: take the env (env_id, env_config, env) from this agent config YAML")
     parser.add_argument("--env-config", metavar="FILE", help="without --run: env config YAML (configs/env/*.yaml)")
     parser.add_argument("--env-id", choices=("fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0"), help="without --run: the env (default fufgym/FinCrawl-v0)")
-    parser.add_argument("--grid-amplitude", nargs="+", type=float, default=list(g.amplitude_deg), metavar="DEG", help=f"grid-search amplitudes [deg] (default {' '.join(f'{x:g}' for x in g.amplitude_deg)})")
-    parser.add_argument("--grid-lag", nargs="+", type=float, default=list(g.phase_lag_deg), metavar="DEG", help=f"grid-search phase lags [deg] (default {' '.join(f'{x:g}' for x in g.phase_lag_deg)})")
-    parser.add_argument("--grid-frequency", nargs="+", type=float, default=list(g.frequency_hz), metavar="HZ", help=f"grid-search frequencies [Hz] (default {' '.join(f'{x:g}' for x in g.frequency_hz)})")
+    grids = "; ".join(f"{name}: A {' '.join(f'{x:g}' for x in v.amplitude_deg)} deg x lag {' '.join(f'{x:g}' for x in v.phase_lag_deg)} deg x f {' '.join(f'{x:g}' for x in v.frequency_hz)} Hz" for name, v in GRIDS.items())
+    parser.add_argument("--grid", choices=tuple(GRIDS), default="default", help=f"grid-search's grid of fixed travelling waves ({grids}); the --grid-* options replace one axis")
+    parser.add_argument("--grid-amplitude", nargs="+", type=float, metavar="DEG", help=f"grid-search amplitudes [deg] (default {' '.join(f'{x:g}' for x in g.amplitude_deg)})")
+    parser.add_argument("--grid-lag", nargs="+", type=float, metavar="DEG", help=f"grid-search phase lags [deg] (default {' '.join(f'{x:g}' for x in g.phase_lag_deg)})")
+    parser.add_argument("--grid-frequency", nargs="+", type=float, metavar="HZ", help=f"grid-search frequencies [Hz] (default {' '.join(f'{x:g}' for x in g.frequency_hz)})")
     parser.add_argument("--n-workers", type=int, metavar="N", help="worker processes (default: the number of CPUs)")
     parser.add_argument("--out", metavar="DIR", help="output folder (default: RUN_DIR/evaluation with --run, else results/evaluate)")
     parser.add_argument("--rrd", nargs="*", type=float, metavar="MU", help="write a rerun recording of the first policy's first episode at these mu (no value: every mu) to OUT/recordings/")
@@ -203,7 +205,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from fufgym.envs.config import ConfigError, load_config
 
     from agents.baselines import AgentPolicy
-    from agents.evaluation import Grid, evaluate
+    from agents.evaluation import GRIDS, Grid, evaluate
 
     env_over = _env_mapping(getattr(args, "_env_overrides", {}))
     policies: list = []
@@ -245,7 +247,12 @@ def run_evaluate(args: argparse.Namespace) -> int:
             return EXIT_USAGE
         max_steps = args.max_episode_steps
     policies += list(dict.fromkeys(args.policy))
-    grid = Grid(tuple(args.grid_amplitude), tuple(args.grid_lag), tuple(args.grid_frequency))
+    base_grid = GRIDS[args.grid]
+    grid = Grid(
+        tuple(args.grid_amplitude or base_grid.amplitude_deg),
+        tuple(args.grid_lag or base_grid.phase_lag_deg),
+        tuple(args.grid_frequency or base_grid.frequency_hz),
+    )
     n_workers = args.n_workers or cpu_count()
     result = evaluate(policies, friction=args.friction, episodes=args.episodes, env_id=env_id, env_config=env_config, seed=args.seed, grid=grid, n_workers=n_workers, out_dir=out, record=args.rrd, max_episode_steps=max_steps)
     from agents.evaluation import format_text

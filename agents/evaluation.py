@@ -34,11 +34,15 @@ DEFAULT_FRICTION = (0.1, 0.3, 0.5, 0.7, 1.0)
 
 @dataclass(frozen=True)
 class Grid:
-    """The grid of fixed travelling waves for grid-search (degrees, degrees, hertz)."""
+    """The grid of fixed travelling waves for grid-search (degrees, degrees, hertz).
 
-    amplitude_deg: tuple = (20.0, 30.0, 40.0, 45.0)
-    phase_lag_deg: tuple = (45.0, 67.5, 90.0, 112.5)
-    frequency_hz: tuple = (0.75, 1.0, 1.25, 1.5)
+    The default (27 waves) brackets the paper's gait (30 deg, 90 deg lag, 1 Hz, which it
+    contains) on every axis, so grid-search is never below traveling-wave.
+    """
+
+    amplitude_deg: tuple = (25.0, 30.0, 35.0)
+    phase_lag_deg: tuple = (60.0, 90.0, 120.0)
+    frequency_hz: tuple = (0.5, 1.0, 1.5)
 
     def waves(self) -> list[Wave]:
         return wave_grid(self.amplitude_deg, self.phase_lag_deg, self.frequency_hz)
@@ -47,8 +51,15 @@ class Grid:
         return {"amplitude_deg": list(self.amplitude_deg), "phase_lag_deg": list(self.phase_lag_deg), "frequency_hz": list(self.frequency_hz)}
 
 
+GRIDS = {
+    "default": Grid(),
+    # 8 waves around the paper's gait (the quickstart's: a few minutes on 2 cores).
+    "coarse": Grid(amplitude_deg=(25.0, 30.0), phase_lag_deg=(60.0, 90.0), frequency_hz=(0.5, 1.0)),
+}
+
+
 def default_grid() -> Grid:
-    return Grid()
+    return GRIDS["default"]
 
 
 # ---- jobs (run in worker processes) -------------------------------------------------------------
