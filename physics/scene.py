@@ -11,6 +11,7 @@ parameterised.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -125,6 +126,18 @@ class Scene:
         mass_positions = [next(pos) for _ in mass_blocks]
         self._effect_positions = [(eff, k, next(pos)) for eff, k, _ in self._effect_couplings]
         self._constraint_positions = [next(pos) for _ in self.constraints]
+        # Per constraint: are its coordinates distinct (then C_q^T lam adds by plain indexing), and
+        # the constant Newton-matrix block of a linear one (its Hessian is zero).
+        self._constraint_unique_dofs = [np.unique(c.dofs).size == c.dofs.size for c in self.constraints]
+        self._constraint_blocks = []
+        for c in self.constraints:
+            blk = None
+            if type(c) is LinearConstraint:
+                k, n = c.dofs.size, c.n_equations
+                blk = np.zeros((1, k + n, k + n))
+                blk[0, :k, k:] = c.A.T
+                blk[0, k:, :k] = c.A
+            self._constraint_blocks.append(blk)
 
         # Constant mass: global CSR (inertial forces on every coordinate, reactions included) and
         # its values on the unknowns' pattern (the Newton matrix).
@@ -229,6 +242,9 @@ class Scene:
 
     def prescribed_motion(self, t: float, extras: dict | None):
         """(q, v, a) of the prescribed coordinates (ordered as `self.prescribed`) at time t."""
+        if not self._driven_nodes:
+            motion = self._support_motion[:, self._prescribed_order]  # constant: supports only
+            return motion[0], motion[1], motion[2]
         extras = extras or {}
         motion = np.empty((3, self._prescribed_order.size))
         motion[:, : self._support_motion.shape[1]] = self._support_motion
@@ -268,7 +284,8 @@ class Scene:
     # ---- evaluation -----------------------------------------------------------------------
     def evaluate(self, ctx: EvaluationContext, want_tangent: bool) -> ForceEvaluation:
         """Elastic forces of the bodies plus the listed effects at ctx (see ForceEvaluation)."""
-        if not np.all(np.isfinite(ctx.q)):
+        # q . q is finite when every q is (one pass); only if not, look closer (it may overflow).
+        if not math.isfinite(ctx.q.dot(ctx.q)) and not np.all(np.isfinite(ctx.q)):
             raise NonFiniteStateError(f"coordinates contain NaN or Inf (first at index {int(np.flatnonzero(~np.isfinite(ctx.q))[0])})")
         residual = np.zeros(self.n_coordinates)
         stiffness = self.pattern.new_data() if want_tangent else None
@@ -280,11 +297,12 @@ class Scene:
             if want_tangent:
                 scatter_blocks(Ke, pos, stiffness)
             energy += float(en.sum())
-        applied = np.zeros(self.n_coordinates)
-        for eff in self.effects:
-            eff.add_force(ctx, applied)
-        residual -= applied
-        if want_tangent:
+        if self.effects:
+            applied = np.zeros(self.n_coordinates)
+            for eff in self.effects:
+                eff.add_force(ctx, applied)
+            residual -= applied
+        if want_tangent and self._effect_positions:
             blocks = {}
             for eff, k, pos in self._effect_positions:
                 if k == 0:
@@ -312,23 +330,38 @@ class Scene:
         """
         g = np.zeros(self.n_multipliers)
         force = np.zeros(self.n_coordinates)
-        hm = lam if hessian_multipliers is None else hessian_multipliers
         row = 0
-        for c, pos in zip(self.constraints, self._constraint_positions):
+        for c, unique in zip(self.constraints, self._constraint_unique_dofs):
             n = c.n_equations
             sl = slice(row, row + n)
             g[sl] = c.evaluate(q, t)
             J = c.jacobian(q)
-            np.add.at(force, c.dofs, J.T @ lam[sl])
-            if data is not None:
+            if unique:
+                force[c.dofs] += J.T @ lam[sl]
+            else:
+                np.add.at(force, c.dofs, J.T @ lam[sl])
+            row += n
+        if data is not None:
+            self.constraint_matrix(q, lam if hessian_multipliers is None else hessian_multipliers, data)
+        return g, force
+
+    def constraint_matrix(self, q: np.ndarray, multipliers: np.ndarray, data: np.ndarray) -> None:
+        """Add the constraints' Newton-matrix blocks [H C_q^T; C_q 0] to `data` (pattern.nnz,), H the
+        multiplier Hessian d(C_q^T multipliers)/dq (what constraint_terms adds when given data)."""
+        row = 0
+        for c, pos, const in zip(self.constraints, self._constraint_positions, self._constraint_blocks):
+            n = c.n_equations
+            if const is not None:  # linear: constant C_q, zero Hessian
+                scatter_blocks(const, pos, data)
+            else:
                 k = c.dofs.size
+                J = c.jacobian(q)
                 blk = np.zeros((1, k + n, k + n))
-                blk[0, :k, :k] = c.multiplier_hessian(q, hm[sl])
+                blk[0, :k, :k] = c.multiplier_hessian(q, multipliers[row : row + n])
                 blk[0, :k, k:] = J.T
                 blk[0, k:, :k] = J
                 scatter_blocks(blk, pos, data)
             row += n
-        return g, force
 
     def constraint_gamma(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """(n_multipliers,) (C_q v)_q v, for consistent initial accelerations."""

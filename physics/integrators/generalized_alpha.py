@@ -214,7 +214,7 @@ class GeneralizedAlpha:
             _csr_matvec(mass_u.indptr, mass_u.indices, mass_u.data, qdd, inertia)  # (M qdd)[u]
             lam = lam_s / scale_rows
             if constrained:
-                g, cforce = sc.constraint_terms(q, lam, t1, None, hessian_multipliers=lam_s)
+                g, cforce = sc.constraint_terms(q, lam, t1, None)
                 cforce_u = cforce[u]
             self.stats.assembly_seconds += _time.perf_counter() - t0
             residual_u = ev.residual[u]
@@ -242,7 +242,7 @@ class GeneralizedAlpha:
                     ev = sc.evaluate(ctx, want_tangent=True)
                 data = self._iteration_matrix(ev, h, gamma, beta, am, af)
                 if constrained:
-                    sc.constraint_terms(q, lam, t1, data, hessian_multipliers=lam_s)
+                    sc.constraint_matrix(q, lam_s, data)
                 self.stats.assembly_seconds += _time.perf_counter() - t0
                 t0 = _time.perf_counter()
                 fact = Factorization(sc.pattern.matrix(data), "the generalised-alpha iteration matrix", sc.n_multipliers)
