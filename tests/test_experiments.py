@@ -33,5 +33,7 @@ def test_experiment_writes_csv_and_png(tmp_path, name):
             with open(p) as fh:
                 rows = list(csv.reader(fh))
             assert len(rows) > 2
-            values = np.array(rows[1:], dtype=float)
-            assert np.all(np.isfinite(values))
+            # An empty cell means "none" (e.g. no contact extent at a height without contact);
+            # every written number must be finite.
+            values = np.array([float(c) for r in rows[1:] for c in r if c != ""])
+            assert values.size and np.all(np.isfinite(values))

@@ -372,7 +372,8 @@ def static_contact(out: Path, quick: bool = False) -> list[Path]:
             rows.append((H, xa, ya, za, xg, yg, zg))
         dz = s["ground"][:, 2] - s["air"][:, 2]
         above = s["air"][:, 2] > H
-        extent = (float(s["contact_x"].min()), float(s["contact_x"].max())) if s["contact_x"].size else (np.nan, np.nan)
+        # No contact at this height: the extent is left empty (not NaN) in the CSV.
+        extent = (float(s["contact_x"].min()), float(s["contact_x"].max())) if s["contact_x"].size else ("", "")
         summary.append((H, float(np.max(np.abs(dz[above]))) if above.any() else 0.0, float(np.max(np.abs(dz[~above]))) if (~above).any() else 0.0, s["contact_x"].size, *extent))
     paths = [
         write_csv(out / "static_contact_edges.csv", ["base_height_m", "air_x_m", "air_y_m", "air_z_m", "ground_x_m", "ground_y_m", "ground_z_m"], rows),
@@ -397,5 +398,6 @@ def static_contact(out: Path, quick: bool = False) -> list[Path]:
     fig.savefig(png, dpi=120)
     plt.close(fig)
     for H, above, below, n, x0, x1 in summary:
-        print(f"H = {1000 * H:.0f} mm: waveform change above the base line {1000 * above:.2f} mm, below {1000 * below:.2f} mm, {n} nodes in contact over X {x0:.3f}..{x1:.3f} m")
+        where = f" over X {x0:.3f}..{x1:.3f} m" if n else ""
+        print(f"H = {1000 * H:.0f} mm: waveform change above the base line {1000 * above:.2f} mm, below {1000 * below:.2f} mm, {n} nodes in contact{where}")
     return paths + [png]
