@@ -38,8 +38,8 @@ WINDOW = 1.0  # simulated time [s]
 STEPS = (8e-3, 4e-3, 2e-3, 1e-3, 5e-4)
 H_REF = 2.5e-4
 TOLERANCES = (1e-3, 1e-4, 1e-5)  # marker error [m]
-MESHES = (("coarse", 5, 1), ("medium", 7, 4), ("fine", 14, 10))
-QUICK = dict(meshes=(("coarse", 5, 1), ("medium", 7, 4)), window=0.5, steps=(8e-3, 4e-3, 2e-3, 1e-3), h_ref=5e-4)
+MESHES = (("coarse", 5, 1), ("medium", 5, 6), ("fine", 15, 10))
+QUICK = dict(meshes=(("coarse", 5, 1), ("medium", 5, 6)), window=0.5, steps=(8e-3, 4e-3, 2e-3, 1e-3), h_ref=5e-4)
 
 
 def _fin(nr: int, nb: int):

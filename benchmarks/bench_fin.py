@@ -50,8 +50,8 @@ from benchmarks._common import REPO_ROOT, THREAD_VARS, interleaved_min, machine_
 
 H = 1e-3  # fixed step [s]
 # (label, n_radial, n_per_bay, simulated window [s], rounds)
-MESHES = (("coarse", 5, 1, 0.1, 5), ("medium", 7, 4, 0.1, 3), ("fine", 14, 10, 0.02, 1))
-QUICK_MESHES = (("coarse", 5, 1, 0.05, 3), ("medium", 7, 4, 0.02, 1))
+MESHES = (("coarse", 5, 1, 0.1, 5), ("medium", 5, 6, 0.1, 3), ("fine", 15, 10, 0.02, 1))
+QUICK_MESHES = (("coarse", 5, 1, 0.05, 3), ("medium", 5, 6, 0.02, 1))
 TARGETS = {"coarse": 1000.0, "fine": 20.0}  # steps/s
 COMPARE_ROUNDS = 3
 
@@ -237,7 +237,7 @@ def _compare(rev: str) -> list[str]:
     import numpy as np
 
     old_root = _extract(rev)
-    cases = [("coarse", 5, 1, 0.1), ("medium", 7, 4, 0.05)]
+    cases = [("coarse", 5, 1, 0.1), ("medium", 5, 6, 0.05)]
     rows = []
     tmp = Path(tempfile.mkdtemp(prefix="fufgym_bench_fin_"))
     for label, nr, nb, window in cases:
