@@ -14,8 +14,9 @@ with the ramp; rejected = physics steps the adaptive stepper cut.
 Accuracy: the nominal gait (30 deg, 90 deg lag, 1 Hz, ramp 0.5 s) at mu = 0.6 for T seconds
 on each preset and on a converged reference (finer mesh and step, tight Newton, the DESIGN
 penalty 1e7 N/m^3); errors of the mean thrust over [t_a, T] and of marker M's trajectory
-(sampled every 0.1 s) against the reference, and the CPU time per simulated second. A second
-reference (half its step) shows how converged the reference is. Rail: the staggered carriage
+(sampled every 0.1 s) against the reference, and the CPU time per simulated second. A coarser
+reference (ref-mesh: the balanced mesh at the reference's step and tolerances) shows how much
+mesh error the reference may still hold. Rail: the staggered carriage
 coupling at the fast preset against a 4x smaller coupling interval (distance after T).
 
 The measuring process runs with NUMBA_NUM_THREADS=1 and OPENBLAS_NUM_THREADS=1 (it re-executes
@@ -41,9 +42,11 @@ QUICK_SPEED_STEPS = 15
 ACCURACY_SECONDS = 4.0
 THRUST_WINDOW = (1.0, 4.0)  # mean thrust over this window [s] (after ramp and start-up transient)
 MU = 0.6
-# The converged reference: a finer mesh than `accurate`, half its step, tight Newton, full penalty.
-REFERENCE = {"preset": "accurate", "name": "reference", "n_radial": 6, "n_per_bay": 6, "h_max": 0.001, "rtol": 1e-8, "atol": 1e-10, "contact_stiffness": 1e7}
-REFERENCE_CHECK = dict(REFERENCE, name="reference/2", h_max=0.0005)
+# The converged reference: twice `accurate`'s radial mesh, 1 ms steps, tight Newton, the DESIGN
+# penalty. REFERENCE_CHECK, the `balanced` mesh at the reference's step and tolerances, shows
+# how far the mesh (the dominant error) is from converged.
+REFERENCE = {"preset": "accurate", "name": "reference", "n_radial": 10, "n_per_bay": 6, "h_max": 0.001, "rtol": 1e-8, "atol": 1e-10, "contact_stiffness": 1e7}
+REFERENCE_CHECK = dict(REFERENCE, name="ref-mesh", n_radial=5, n_per_bay=4)
 
 
 def _machine_line() -> str:
@@ -74,7 +77,7 @@ def run_nominal(fidelity, seconds: float, env_id: str = "fufgym/FinCrawl-v0", **
 
     import fufgym  # noqa: F401
 
-    env = gym.make(env_id, fidelity=fidelity, max_episode_steps=None, **overrides)
+    env = gym.make(env_id, fidelity=fidelity, **overrides).unwrapped  # no TimeLimit: any length
     obs, info = env.reset(seed=0, options={"friction": MU})
     a = env.unwrapped.action_mapping.nominal_action()
     n = int(round(seconds * env.unwrapped.config.control_frequency))
@@ -146,7 +149,7 @@ def _vec_line(name: str, n: int) -> str:
 
     from fufgym.envs.vector import make_vec_env
 
-    venv = make_vec_env("fufgym/FinCrawl-v0", n_envs=2, kind="sb3", seed=0, fidelity=name, randomization={"friction": [MU, MU]}, max_episode_steps=None)
+    venv = make_vec_env("fufgym/FinCrawl-v0", n_envs=2, kind="sb3", seed=0, fidelity=name, randomization={"friction": [MU, MU]}, max_episode_steps=10 * n)
     try:
         venv.reset()
         from fufgym.envs.config import load_config
@@ -175,9 +178,9 @@ def accuracy_table(quick: bool) -> list[str]:
 
     seconds = ACCURACY_SECONDS
     runs = {}
-    names = list(PRESETS) + ["reference", "reference/2"]
+    names = list(PRESETS) + ["ref-mesh", "reference"]
     for name in names:
-        fid = REFERENCE if name == "reference" else REFERENCE_CHECK if name == "reference/2" else name
+        fid = REFERENCE if name == "reference" else REFERENCE_CHECK if name == "ref-mesh" else name
         runs[name] = run_nominal(fid, seconds)
     ref = runs["reference"]
     t = np.arange(1, ref["env_steps"] + 1) / 10.0
@@ -197,7 +200,7 @@ def accuracy_table(quick: bool) -> list[str]:
     ref_work = float(ref["work"][win].sum())
     for name in names:
         r = runs[name]
-        fid = fidelity_preset(REFERENCE if name == "reference" else REFERENCE_CHECK if name == "reference/2" else name)
+        fid = fidelity_preset(REFERENCE if name == "reference" else REFERENCE_CHECK if name == "ref-mesh" else name)
         dof = FinModel(load_config(fidelity=fid), 0.045, 5e5).fin.scene.n_unknowns
         if r["error"]:
             lines.append(f"{name:12s} {dof:5d} physics error after {r['env_steps']} steps: {r['error'][:80]}")

@@ -6,7 +6,7 @@ fidelity:
   preset: accurate
   name:              accurate      # preset name (a changed knob makes it 'custom')
   n_radial:          5             # plate elements across the fin width
-  n_per_bay:         4             # plate elements along the base between two rays (even)
+  n_per_bay:         6             # plate elements along the base between two rays (even)
   quadrature:        gauss6        # force quadrature rule: gauss3 | gauss6 | radon7 | duffy16 | duffy25
   h_max:             0.0025        # largest time step [s]
   h_min:             1e-06         # smallest time step before a ConvergenceError [s]

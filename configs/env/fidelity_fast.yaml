@@ -15,5 +15,5 @@ fidelity:
   newton:            modified      # modified (reuse factorisations) | full
   rho_inf:           0.8           # generalised-alpha spectral radius at infinity
   max_iterations:    15            # Newton iterations per step attempt
-  contact_stiffness: 1000000.0     # ground penalty per unit area [N/m^3]
+  contact_stiffness: 300000.0      # ground penalty per unit area [N/m^3]
   coupling_interval: 0.01          # rail env: staggered carriage coupling interval [s]

@@ -95,7 +95,7 @@ class Fidelity:
     newton: str = "modified"
     rho_inf: float = 0.8
     max_iterations: int = 15
-    contact_stiffness: float = 1e6
+    contact_stiffness: float = 3e5
     coupling_interval: float = 0.01
 
     def __post_init__(self) -> None:
@@ -119,7 +119,7 @@ class Fidelity:
 FIDELITY_PRESETS: dict[str, Fidelity] = {
     "fast": Fidelity(),
     "balanced": Fidelity(name="balanced", n_radial=5, n_per_bay=4, quadrature="gauss6", h_max=0.005, rtol=1e-5, contact_stiffness=3e6, coupling_interval=0.005),
-    "accurate": Fidelity(name="accurate", n_radial=5, n_per_bay=4, quadrature="gauss6", h_max=0.0025, rtol=1e-6, contact_stiffness=1e7, coupling_interval=0.0025),
+    "accurate": Fidelity(name="accurate", n_radial=5, n_per_bay=6, quadrature="gauss6", h_max=0.0025, rtol=1e-6, contact_stiffness=1e7, coupling_interval=0.0025),
 }
 
 
