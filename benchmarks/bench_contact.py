@@ -29,7 +29,7 @@ if __package__ in (None, ""):
 from benchmarks._common import interleaved_min, machine_line, reexec_single_core, table  # noqa: E402
 
 # (label, n_radial, n_per_bay)
-MESHES = (("coarse", 3, 2), ("medium", 5, 4), ("fine", 7, 8))
+MESHES = (("coarse", 5, 2), ("medium", 5, 4), ("fine", 10, 8))  # n_radial: the 0.06 m chuck ends on a node
 QUICK_MESHES = MESHES[:2]
 STEPS = (1e-2, 5e-3, 2.5e-3)
 QUICK_STEPS = (1e-2, 5e-3)
@@ -75,6 +75,7 @@ def overhead(mesh, rounds):
     the fin in air (no contact effect), with the contact effect listed but the ground 1 m below
     (evaluated, never active: the pure cost of the effect), and crawling (contact active)."""
     from physics.effects.contact import GroundContact, Plane, plate_nodes
+    from physics.effects.material_damping import KelvinVoigtDamping
     from physics.fin import Fin
 
     label, nr, nb = mesh
@@ -83,7 +84,11 @@ def overhead(mesh, rounds):
     _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, OVERHEAD_START, 5e-3)
     air, _ = _fin(nr, nb, with_contact=False)
     c = _config().contact
-    far = Fin(air.spec, extra_effects=[lambda f: GroundContact(Plane(point=(0.0, 0.0, -1.0)), plate_nodes(f.plate), c.normal_stiffness, c.tangential_stiffness, mu_s=c.mu_s, mu_k=c.mu_k, name="ground"), air.scene.effects[-1]])
+    tau = _config().dynamics.retardation_time
+    far = Fin(air.spec, extra_effects=[
+        lambda f: GroundContact(Plane(point=(0.0, 0.0, -1.0)), plate_nodes(f.plate), c.normal_stiffness, c.tangential_stiffness, mu_s=c.mu_s, mu_k=c.mu_k, name="ground"),
+        lambda f: KelvinVoigtDamping(f.plate, tau),
+    ])
     extras_air = {k: v for k, v in state.extras.items() if not k.startswith("contact/")}
     h = 2.5e-3
     n_active = int((state.extras[contact.history_key].state != 0).sum())
