@@ -215,7 +215,7 @@ class FinCrawlEnv(gym.Env):
             "ray_rate": dtheta,
             "gait_phase": (math.sin(psi), math.cos(psi)),
             "amplitude_command": cmd.amplitude,
-            "phase_command": cmd.phase,
+            "phase_command": np.mod(cmd.phase + np.pi, 2 * np.pi) - np.pi,
             "frequency_command": cmd.frequency,
             "contact_fraction": meas["ground/contact_fraction"],
             "thrust": self._last_thrust,

@@ -209,9 +209,18 @@ class Simulation:
         return float(self.state.t)
 
     def apply(self, commands) -> None:
-        """Head the rays for `commands` (RayCommands) from now, through the rate limiter."""
+        """Head the rays for `commands` (RayCommands) from now, through the rate limiter.
+
+        Phases are angles: each target phase is moved by a multiple of 2 pi to the one nearest
+        the ray's current phase, so that e.g. +179 deg after -179 deg is a 2 deg change, not a
+        358 deg sweep through every other wave shape (the ray law depends on the phase modulo
+        2 pi only)."""
         st = self.state
-        rays = self.model.fin.kinematics.with_commands(st.extras["rays"], st.t, commands)
+        kin = self.model.fin.kinematics
+        current = kin.current_commands(st.extras["rays"], st.t).phase
+        phase = commands.phase + 2 * np.pi * np.round((current - commands.phase) / (2 * np.pi))
+        commands = dataclasses.replace(commands, phase=phase)
+        rays = kin.with_commands(st.extras["rays"], st.t, commands)
         self.state = dataclasses.replace(st, extras={**st.extras, "rays": rays})
 
     def advance(self, t_end: float) -> IntervalSummary:

@@ -27,6 +27,8 @@ class ActionMapping:
     around the nominal travelling wave, then A and f clipped to their ranges (phase is free).
 
     A NaN or Inf action raises ValueError; components outside [-1, 1] are clipped to it.
+    Phases are angles: the env moves each target phase by a multiple of 2 pi to the one nearest
+    the ray's current phase before the rate limiter (fufgym.envs.simulation.Simulation.apply).
     The ray offsets b_i stay at the gait's offset. The commands are applied through the
     kinematics' rate limiter by the env, so the rays move smoothly whatever the action.
     """
@@ -101,8 +103,8 @@ class ObservationLayout:
     """name -> (slice, units) of the flat float32 observation vector.
 
     Entries (N rays): ray_angle (N) rad, ray_rate (N) rad/s, gait_phase (2) [sin psi, cos psi],
-    amplitude_command (N) rad, phase_command (N) rad, frequency_command (1) Hz (the current,
-    rate-limited commands), contact_fraction (1) - (share of contact points touching),
+    amplitude_command (N) rad, phase_command (N) rad in [-pi, pi), frequency_command (1) Hz (the
+    current, rate-limited commands), contact_fraction (1) - (share of contact points touching),
     thrust (1) N (mean X friction force over the last control step; 0 after reset), then
     optionally edge_height (2N - 1) m (outer edge at every ray and mid-bay) and, in the rail env,
     carriage_velocity (1) m/s.
@@ -115,7 +117,7 @@ class ObservationLayout:
             ("ray_rate", n, "rad/s", "ray angular rates"),
             ("gait_phase", 2, "-", "sin and cos of the gait phase psi"),
             ("amplitude_command", n, "rad", "current (rate-limited) amplitude commands A_i"),
-            ("phase_command", n, "rad", "current (rate-limited) phase offsets phi_i"),
+            ("phase_command", n, "rad", "current (rate-limited) phase offsets phi_i, wrapped to [-pi, pi)"),
             ("frequency_command", 1, "Hz", "current (rate-limited) frequency f"),
             ("contact_fraction", 1, "-", "fraction of the fin's contact points touching the ground"),
             ("thrust", 1, "N", "mean X friction force on the fin over the last control step"),

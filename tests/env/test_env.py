@@ -183,3 +183,69 @@ def test_physics_error_raise():
     with pytest.raises(ConvergenceError):
         env.step(env.action_space.sample())
     env.close()
+
+
+def test_edge_heights_observation():
+    """observation.edge_heights adds the outer edge's height at every ray and mid-bay (2N - 1
+    values): at reset they are the formed fin's outer-edge node heights (exact copies, float32)."""
+    env = gym.make("fufgym/FinCrawl-v0", observation={"edge_heights": True})
+    obs, _ = env.reset(seed=0)
+    base = env.unwrapped
+    lay = base.observation_layout
+    assert obs.shape == (34,) and lay["edge_height"] == slice(25, 34)
+    edge = base.sim.model.fin.outer_edge(base.sim.state.q)[:, 2]
+    assert np.array_equal(obs[lay["edge_height"]], edge[:: base.config.fidelity.n_per_bay // 2].astype(np.float32))
+    env.close()
+
+
+def test_residual_mode_zero_action_keeps_the_nominal_wave():
+    """In residual mode a = 0 is the nominal travelling wave: the current commands stay at it
+    (float32 observation, 1e-6 relative)."""
+    env = gym.make("fufgym/FinCrawl-v0", action={"mode": "residual"})
+    env.reset(seed=0, options={"friction": 0.6})
+    obs, *_ = env.step(np.zeros(env.action_space.shape, np.float32))
+    lay = env.unwrapped.observation_layout
+    nom = env.unwrapped.action_mapping.nominal
+    assert np.allclose(obs[lay["amplitude_command"]], nom.amplitude, rtol=1e-6)
+    wrapped = np.mod(nom.phase + np.pi, 2 * np.pi) - np.pi  # observed phases lie in [-pi, pi)
+    assert np.allclose(obs[lay["phase_command"]], wrapped, rtol=1e-6, atol=1e-6)
+    assert np.isclose(obs[lay["frequency_command"]][0], nom.frequency, rtol=1e-6)
+    env.close()
+
+
+def test_actions_pass_through_the_rate_limiter():
+    """An abrupt amplitude command (30 -> 45 deg on every ray) becomes a smooth transition of
+    max(0.2 s, 1.5 x 15 deg / 60 deg/s) = 0.375 s: after one 0.1 s step the current amplitude
+    is the cubic Hermite value 30 + 15 (3 s^2 - 2 s^3), s = 0.1 / 0.375 (float32, 1e-5 deg)."""
+    env = gym.make("fufgym/FinCrawl-v0")
+    env.reset(seed=0, options={"friction": 0.6})
+    a = env.unwrapped.action_mapping.nominal_action().copy()
+    a[:5] = 1.0  # 45 deg
+    obs, *_ = env.step(a)
+    s = 0.1 / 0.375
+    expected = 30.0 + 15.0 * (3 * s**2 - 2 * s**3)
+    amp = np.rad2deg(obs[env.unwrapped.observation_layout["amplitude_command"]].astype(float))
+    assert np.allclose(amp, expected, atol=1e-5)
+    env.close()
+
+
+def test_phase_commands_take_the_short_way_round():
+    """The nominal action's phases are wrapped into [-pi, pi] (ray 4: +90 deg for the wave's
+    -270 deg): applying it must not start a transition on any phase (the same wave, modulo
+    2 pi), and +179 deg after -179 deg must be a 2 deg change (filter targets; float32 actions, 1e-6 rad)."""
+    env = gym.make("fufgym/FinCrawl-v0")
+    env.reset(seed=0, options={"friction": 0.6})
+    base = env.unwrapped
+    env.step(base.action_mapping.nominal_action())
+    kin = base.sim.model.fin.kinematics
+    target = kin.target_commands(base.sim.state.extras["rays"])
+    assert np.allclose(target.phase, base.action_mapping.nominal.phase, atol=1e-6)
+    a = base.action_mapping.nominal_action().copy()
+    a[5:10] = -179.0 / 180.0
+    env.step(a)
+    first = kin.target_commands(base.sim.state.extras["rays"]).phase
+    a[5:10] = 179.0 / 180.0
+    env.step(a)
+    second = kin.target_commands(base.sim.state.extras["rays"]).phase
+    assert np.allclose(second - first, np.deg2rad(-2.0), atol=1e-6)  # +358 deg = -2 deg
+    env.close()
