@@ -258,7 +258,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from agents.evaluation import format_text
 
     print(format_text(result.rows, result.rail))
-    print(f"evaluated in {result.seconds:.0f} s; wrote:")
+    print(f"evaluated in {result.seconds:.0f} s ({result.cpu_seconds:.0f} CPU s in the episodes); wrote:")
     for label, path in result.files.items():
         print(f"  {label:18s} {path}")
     return EXIT_OK

@@ -36,12 +36,14 @@ DEFAULT_FRICTION = (0.1, 0.3, 0.5, 0.7, 1.0)
 class Grid:
     """The grid of fixed travelling waves for grid-search (degrees, degrees, hertz).
 
-    The default (27 waves) brackets the paper's gait (30 deg, 90 deg lag, 1 Hz, which it
-    contains) on every axis, so grid-search is never below traveling-wave.
+    The default (48 waves) contains the paper's gait (30 deg, 90 deg lag, 1 Hz), so grid-search
+    is never below traveling-wave, and reaches towards smaller amplitudes and lags, where a scan
+    of the fast preset found the best fixed waves (25 deg, 60 deg lag beat the paper's gait at
+    every mu; docs/agents.md).
     """
 
-    amplitude_deg: tuple = (25.0, 30.0, 35.0)
-    phase_lag_deg: tuple = (60.0, 90.0, 120.0)
+    amplitude_deg: tuple = (15.0, 20.0, 25.0, 30.0)
+    phase_lag_deg: tuple = (30.0, 45.0, 60.0, 90.0)
     frequency_hz: tuple = (0.5, 1.0, 1.5)
 
     def waves(self) -> list[Wave]:
@@ -103,7 +105,7 @@ def run_episode(job: Job) -> dict:
 
     from agents.episodes import EpisodeAccumulator
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     config = load_config(job.env_config, **job.policy.env_overrides(job.env_config))
     env = _env_for(job.env_id, config, job.max_episode_steps)
     base = env.unwrapped
@@ -132,6 +134,7 @@ def run_episode(job: Job) -> dict:
             recorder.close()
     out = acc.result()
     out["seconds"] = time.perf_counter() - start
+    out["cpu_seconds"] = time.process_time() - cpu
     return out
 
 
@@ -183,6 +186,7 @@ class EvaluationResult:
     files: dict = field(default_factory=dict)
     rail: bool = False
     seconds: float = 0.0
+    cpu_seconds: float = 0.0  # summed over the episodes (in whichever process ran them)
 
 
 def make_policy(name: str):
@@ -292,6 +296,7 @@ def evaluate(
                 m = mean_metrics([results[i] for i in plan[(name, mu)]])
                 rows.append(_row(name, mu, m, policy.describe(env_config), rail))
     result = EvaluationResult(rows, grid_rows, rail=rail, seconds=time.perf_counter() - start)
+    result.cpu_seconds = sum(r["cpu_seconds"] for r in results)
     if out is not None:
         result.files = write_outputs(result, out, meta={
             "env_id": env_id,
@@ -301,6 +306,7 @@ def evaluate(
             "grid": grid.as_dict() if grid_plan else None,
             "env_config": env_config.to_dict(),
             "seconds": result.seconds,
+            "episode_cpu_seconds": result.cpu_seconds,
         })
         result.files.update({f"recording mu={j.friction:g}": Path(j.rrd) for j in jobs if j.rrd})
     return result

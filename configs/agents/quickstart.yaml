@@ -39,6 +39,6 @@ ppo:
 
 eval:
   friction: [0.15, 0.45, 0.85]   # held out: not among the coefficients `fufgym evaluate` reports
-  eval_freq: 1024
+  eval_freq: 2048
 checkpoint:
-  save_freq: 1024
+  save_freq: 2048
