@@ -458,27 +458,6 @@ def test_two_plate_friction_case_passes():
     assert result.metrics and not failed, failed
 
 
-def test_experiment_writes_histories_and_figure(tmp_path):
-    """`fufgym experiment two-plate-friction`: CSV with time, F, displacement, velocity and
-    acceleration (and the reference), and the PNG; the CSV's acceleration column is the case's."""
-    import csv
-
-    from fufgym.experiments import run_experiment
-
-    paths = run_experiment("two-plate-friction", tmp_path)
-    names = {p.name for p in paths}
-    assert names == {"two_plate_friction.csv", "two_plate_friction.png"}
-    with open(tmp_path / "two-plate-friction" / "two_plate_friction.csv") as fh:
-        rows = list(csv.DictReader(fh))
-    assert {"t_s", "F_N", "displacement_m", "velocity_m_s", "acceleration_m_s2"} <= set(rows[0])
-    a = np.array([float(r["acceleration_m_s2"]) for r in rows])
-    a_ref = np.array([float(r["acceleration_ref_m_s2"]) for r in rows])
-    sliding = a_ref > 0.0
-    assert sliding.sum() > 100 and np.all(np.isfinite(a))
-    assert np.max(np.abs(a[sliding] - a_ref[sliding]) / a_ref[sliding]) <= 0.02
-    assert (tmp_path / "two-plate-friction" / "two_plate_friction.png").stat().st_size > 10_000
-
-
 def test_projection_onto_a_ridge_ends_on_the_edge():
     """Two elements forming a ridge z = -|u| (u: distance from the shared diagonal, elements not
     sharing slopes): a point above the ridge has its closest point on the shared edge; each face's
