@@ -39,8 +39,9 @@ H = 1e-3
 RHO_INF = 0.8
 MESHES = (2, 4, 8, 16)  # n x n cells
 QUICK_MESHES = (2, 8)
-STEPS = {2: 100, 4: 60, 8: 30, 16: 10}
-ROUNDS, QUICK_ROUNDS = 7, 3
+STEPS = {2: 50, 4: 30, 8: 15, 16: 8}  # short runs: the gravity scene's plate must not sag far (modified Newton then stalls)
+ROUNDS = {2: 30, 4: 20, 8: 15, 16: 15}  # interleaved rounds per mesh (more where a round is long and noise bursts hit)
+QUICK_ROUNDS = 3
 INITIAL_SPEED = 0.05  # peak transverse speed of the initial velocity field [m/s]
 
 
@@ -122,6 +123,7 @@ class MinimalPlateLoop:
                     _, Ke, _ = plate.elastic_forces(q, dofs, True)
                 stiffness = self.pattern.new_data()
                 scatter_blocks(Ke, self.k_positions, stiffness)
+                Ke = None  # as in Scene.evaluate, the element blocks are not kept beyond the scatter
                 data = (1.0 - am) / (1.0 - af) * self.mass_data + beta * h * h * stiffness
                 fact = Factorization(self.pattern.matrix(data))
                 if s.newton == "modified":
@@ -173,14 +175,15 @@ def _case(n: int):
 def measure(quick: bool) -> list[str]:
     import numpy as np
 
+    from physics.errors import PhysicsError
     from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 
     lines = [f"fufgym scene-overhead benchmark ({'quick' if quick else 'full'}), {time.strftime('%Y-%m-%d %H:%M')}", machine_line(), ""]
-    rounds = QUICK_ROUNDS if quick else ROUNDS
     rows = []
     for n in QUICK_MESHES if quick else MESHES:
         plate, scene, gscene, q0, v0 = _case(n)
-        steps = STEPS[n] // (2 if quick else 1)
+        steps = STEPS[n]
+        rounds = QUICK_ROUNDS if quick else ROUNDS[n]
         for newton in ("full", "modified"):
             settings = IntegratorSettings(rho_inf=RHO_INF, h_max=H, h_min=H, newton=newton)
 
@@ -203,8 +206,12 @@ def measure(quick: bool) -> list[str]:
                     iterations += it
                 return time.perf_counter() - t0, iterations, q
 
-            run_minimal(), run_scene(), run_scene(gscene)  # warm-up (numba cache, memory)
-            best = interleaved_min({"minimal": run_minimal, "scene": run_scene, "gravity": lambda: run_scene(gscene)}, rounds)
+            try:
+                run_minimal(), run_scene(), run_scene(gscene)  # warm-up (numba cache, memory)
+                best = interleaved_min({"minimal": run_minimal, "scene": run_scene, "gravity": lambda: run_scene(gscene)}, rounds)
+            except (PhysicsError, RuntimeError) as exc:
+                rows.append([f"{n}x{n}", scene.n_unknowns, plate.n_elements, newton, steps, f"failed: {type(exc).__name__}: {str(exc)[:60]}"] + [""] * 8)
+                continue
             t_min, it_min, q_min = best["minimal"]
             t_sc, it_sc, q_sc = best["scene"]
             t_g, it_g, _ = best["gravity"]
@@ -226,7 +233,8 @@ def measure(quick: bool) -> list[str]:
         f"one generalised-alpha step, h = {H:g} s, rho_inf = {RHO_INF:g}; clamped plate, flat, smooth transverse initial velocity (peak {INITIAL_SPEED:g} m/s);",
         "minimal = hand-written loop (Plate.elastic_forces + scatter + Factorization + solve, no Scene/GeneralizedAlpha);",
         "scene = Scene([plate], effects=[], supports=[Clamp]); gravity = the same with effects=[Gravity]; it/step: Newton",
-        f"corrections per step (equal for minimal and scene). Times: fastest of {rounds} interleaved rounds per variant.",
+        "corrections per step (equal for minimal and scene). Times: fastest of "
+        + ("3" if quick else ", ".join(f"{r} ({n}x{n})" for n, r in ROUNDS.items())) + " interleaved rounds per variant.",
     ]
     return lines
 
