@@ -70,12 +70,17 @@ QUICK_FIN = {"n_radial": 5, "n_per_bay": 2}
 QUICK_PERIODS = 2.0
 
 
-def quick_config(config: CrawlConfig) -> CrawlConfig:
-    """config on the coarse mesh with one period after the ramp, two base heights, two mus."""
+# `fufgym experiment NAME --quick` only shows the files: a quarter period after the ramp.
+SMOKE_PERIODS = 1.25
+
+
+def quick_config(config: CrawlConfig, periods: float = QUICK_PERIODS) -> CrawlConfig:
+    """config on the coarse mesh with `periods` gait periods (default: one after the ramp), two
+    base heights, two mus."""
     return dataclasses.replace(
         config,
         fin={**config.fin, **QUICK_FIN},
-        periods=min(config.periods, QUICK_PERIODS),
+        periods=min(config.periods, periods),
         base_heights=config.base_heights[1::3] if config.base_heights else (),
         frictions=(config.frictions[0], config.frictions[-1]) if config.frictions else (),
     )
@@ -231,7 +236,7 @@ def _write_summary(out: Path, name: str, summary: dict) -> Path:
 @experiment("crawl", "tethered fin crawling on the ground: marker M histories and XZ path, friction forces, mean thrust vs the paper")
 def crawl(out: Path, quick: bool = False) -> list[Path]:
     config = load_config("crawl")
-    config = quick_config(config) if quick else config
+    config = quick_config(config, SMOKE_PERIODS) if quick else config
     run = simulate_crawl(config)
     summary = crawl_summary(run)
     summary.update({"paper_model_thrust_N": PAPER_THRUST_MODEL, "paper_experiment_thrust_N": PAPER_THRUST_EXPERIMENT})
@@ -308,7 +313,7 @@ def friction_sweep_runs(config: CrawlConfig, progress: bool = True) -> list[dict
 @experiment("friction-sweep", "mean thrust and contact area of the crawling fin for mu from 0.2 to 1.0")
 def friction_sweep(out: Path, quick: bool = False) -> list[Path]:
     config = load_config("friction-sweep")
-    config = quick_config(config) if quick else config
+    config = quick_config(config, SMOKE_PERIODS) if quick else config
     rows = friction_sweep_runs(config)
     keys = ["mu", "mean_thrust_N", "mean_lateral_N", "mean_normal_N", "mean_contact_area_m2", "M_contact_fraction", "real_time_factor"]
     csv_path = write_csv(out / "friction_sweep.csv", keys, [[r[k] for k in keys] for r in rows])
