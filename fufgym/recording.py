@@ -38,7 +38,7 @@ SLIP_COLOR = (240, 140, 30)
 TIMELINE = "physics_time"
 
 
-def blueprint(reward_terms=("thrust", "energy", "smoothness")):
+def blueprint():
     """The default layout: the 3D view (2/3 of the width) beside a column of time series."""
     import rerun.blueprint as rrb
 
