@@ -5,7 +5,7 @@ import numba
 import pytest
 
 
-@pytest.fixture(autouse=True, scope="session")
+@pytest.fixture(autouse=True, scope="module")
 def _one_numba_thread():
     before = numba.get_num_threads()
     numba.set_num_threads(1)
