@@ -36,15 +36,15 @@ DEFAULT_FRICTION = (0.1, 0.3, 0.5, 0.7, 1.0)
 class Grid:
     """The grid of fixed travelling waves for grid-search (degrees, degrees, hertz).
 
-    The default (48 waves) contains the paper's gait (30 deg, 90 deg lag, 1 Hz), so grid-search
-    is never below traveling-wave, and reaches towards smaller amplitudes and lags, where a scan
-    of the fast preset found the best fixed waves (25 deg, 60 deg lag beat the paper's gait at
-    every mu; docs/agents.md).
+    The default (60 waves) contains the paper's gait (30 deg, 90 deg lag, 1 Hz), so grid-search
+    is never below traveling-wave, and reaches towards smaller lags and lower frequencies, where
+    the quickstart's coarse grid found the best fixed waves of the fast preset (30 deg, 60 deg
+    lag, 0.5 Hz at every mu; docs/agents.md).
     """
 
-    amplitude_deg: tuple = (15.0, 20.0, 25.0, 30.0)
+    amplitude_deg: tuple = (20.0, 25.0, 30.0, 35.0, 40.0)
     phase_lag_deg: tuple = (30.0, 45.0, 60.0, 90.0)
-    frequency_hz: tuple = (0.5, 1.0, 1.5)
+    frequency_hz: tuple = (0.25, 0.5, 1.0)
 
     def waves(self) -> list[Wave]:
         return wave_grid(self.amplitude_deg, self.phase_lag_deg, self.frequency_hz)

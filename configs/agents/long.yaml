@@ -11,8 +11,9 @@
 # starts exactly at it (zero_init_action_mean), so every improvement is measured against the
 # traveling-wave baseline from step 0. Differences from the quickstart: 10x the steps, longer
 # rollouts (better advantage estimates), a linearly decaying learning rate, a wider network, a
-# wider residual phase range (the best fixed waves of the grid lag less than 90 deg) with less
-# exploration noise, and five held-out friction coefficients for choosing the best policy.
+# wider residual phase and frequency range (the best fixed waves of the grid lag less than 90 deg
+# and run slower than 1 Hz) with less exploration noise, and five held-out friction coefficients
+# for choosing the best policy.
 
 env_id: fufgym/FinCrawl-v0
 env_config: configs/env/fin_crawl.yaml
@@ -21,6 +22,7 @@ env:
   action:
     mode: residual
     residual_phase_deg: 180.0     # per-ray phase deviation up to +-180 deg: waves down to 45 deg of lag are reachable
+    residual_frequency_hz: 0.75   # 0.25-1.75 Hz
 name: long
 total_timesteps: 40000
 n_envs: null
@@ -38,7 +40,7 @@ ppo:
   ent_coef: 0.0
   policy_kwargs:
     net_arch: {pi: [128, 128], vf: [128, 128]}
-    log_std_init: -1.75           # std 0.17 of the residual scales: 2.6 deg amplitude, 31 deg phase, 0.09 Hz
+    log_std_init: -1.75           # std 0.17 of the residual scales: 2.6 deg amplitude, 31 deg phase, 0.13 Hz
 
 eval:
   friction: [0.15, 0.4, 0.65, 0.85, 0.95]   # held out from the reported 0.1 0.3 0.5 0.7 1.0
