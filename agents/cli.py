@@ -159,7 +159,7 @@ def run_train(args: argparse.Namespace) -> int:
 
 
 def configure_evaluate(parser: argparse.ArgumentParser) -> None:
-    from agents.evaluation import DEFAULT_FRICTION, GRIDS
+    from agents.config import DEFAULT_FRICTION, GRIDS
 
     g = GRIDS["default"]
     parser.add_argument("--run", metavar="RUN_DIR", help="a training run to evaluate (its model and VecNormalize statistics; its env config)")
@@ -330,6 +330,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("fufgym: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:  # e.g. `fufgym validate --list | head`
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_OK
 
 
 if __name__ == "__main__":

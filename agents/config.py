@@ -509,6 +509,41 @@ def load_agent_config(config=None, overrides: Mapping | None = None) -> AgentCon
     return cfg
 
 
+# ---- evaluation ---------------------------------------------------------------------------------
+DEFAULT_FRICTION = (0.1, 0.3, 0.5, 0.7, 1.0)
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The grid of fixed travelling waves for grid-search (degrees, degrees, hertz).
+
+    The default (60 waves) contains the paper's gait (30 deg, 90 deg lag, 1 Hz), so grid-search
+    is never below traveling-wave, and reaches towards smaller lags and lower frequencies, where
+    the quickstart's coarse grid found the best fixed waves of the fast preset (30 deg, 60 deg
+    lag, 0.5 Hz at every mu; docs/agents.md).
+    """
+
+    amplitude_deg: tuple = (20.0, 25.0, 30.0, 35.0, 40.0)
+    phase_lag_deg: tuple = (30.0, 45.0, 60.0, 90.0)
+    frequency_hz: tuple = (0.25, 0.5, 1.0)
+
+    def waves(self) -> list:
+        """The grid's agents.baselines.Wave objects (amplitude slowest, frequency fastest)."""
+        from agents.baselines import wave_grid
+
+        return wave_grid(self.amplitude_deg, self.phase_lag_deg, self.frequency_hz)
+
+    def as_dict(self) -> dict:
+        return {"amplitude_deg": list(self.amplitude_deg), "phase_lag_deg": list(self.phase_lag_deg), "frequency_hz": list(self.frequency_hz)}
+
+
+GRIDS = {
+    "default": Grid(),
+    # 8 waves around the paper's gait (the quickstart's: a few minutes on 2 cores).
+    "coarse": Grid(amplitude_deg=(25.0, 30.0), phase_lag_deg=(60.0, 90.0), frequency_hz=(0.5, 1.0)),
+}
+
+
 # ---- the command line ---------------------------------------------------------------------------
 @dataclass(frozen=True)
 class FlatField:

@@ -99,3 +99,31 @@ def test_fufgym_never_imports_agents():
 def test_help(command, capsys):
     assert main([command, "--help"]) == 0
     assert "usage: fufgym " + command in capsys.readouterr().out
+
+
+def test_rail_rows_report_speed(tmp_path):
+    from agents.evaluation import evaluate, format_markdown
+
+    result = evaluate(["traveling-wave"], friction=[0.6], env_id="fufgym/FinCrawlRail-v0", env_config={"rail": {}}, max_episode_steps=2, out_dir=tmp_path, progress=False)
+    row = result.rows[0]
+    assert {"speed", "speed_std", "speed_per_power", "reward_speed"} <= set(row) and "reward_thrust" not in row
+    assert "speed [m/s]" in format_markdown(result.rows, rail=True)
+    assert (tmp_path / "speed_vs_mu.png").is_file()
+
+
+def test_console_script_help_imports_nothing_heavy():
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = (
+        "import sys, contextlib, io\n"
+        "from agents.cli import main\n"
+        "with contextlib.redirect_stdout(io.StringIO()):\n"
+        "    assert main(['--help']) == 0 and main(['train', '--help']) == 0 and main(['evaluate', '--help']) == 0\n"
+        "heavy = sorted({m.split('.')[0] for m in sys.modules} & {'numpy', 'torch', 'gymnasium', 'stable_baselines3', 'physics', 'numba', 'yaml'})\n"
+        "print(heavy)\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[2], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "[]"
