@@ -7,9 +7,11 @@ import math
 import numpy as np
 
 from physics.effects.base import Effect, EvaluationContext
+from physics.elements.kernels import plate_material_tangents
 from physics.elements.viscous import plate_viscous_forces
 from physics.errors import PhysicsError
 from physics.materials import bending_matrix, membrane_matrix
+from physics.solvers.sparse import scatter_vectors
 
 
 class KelvinVoigtDamping(Effect):
@@ -30,42 +32,51 @@ class KelvinVoigtDamping(Effect):
                 raise ValueError(f"{pname} must be a finite number >= 0, got {value!r}")
         self.body = plate
         self.bodies = [plate]
-        self.D6 = np.zeros((6, 6))
-        self.D6[:3, :3] = retardation_time * membrane_matrix(plate.material, plate.thickness)
-        self.D6[3:, 3:] = tau_b * bending_matrix(plate.material, plate.thickness)
+        self._Dm = retardation_time * membrane_matrix(plate.material, plate.thickness)  # [N s/m]
+        self._Db = tau_b * bending_matrix(plate.material, plate.thickness)  # [N m s]
 
-    def _evaluate(self, ctx: EvaluationContext, want_tangent: bool):
+    def _forces(self, ctx: EvaluationContext):
+        """(dofs (E, 27), viscous element forces fe (E, 27) [N, N m], dissipated power (E,) [W])."""
         plate = self.body
         dofs = plate.element_coordinates + ctx.scene.offset(plate)
         E = plate.n_elements
         fe = np.empty((E, 27))
-        Ce = np.empty((E, 27, 27)) if want_tangent else np.empty((1, 27, 27))
+        power = np.empty(E)
         status = np.zeros(E, dtype=np.int64)
-        plate_viscous_forces(ctx.q, ctx.v, dofs, plate._phi, plate._weights, self.D6, fe, Ce, want_tangent, status)
+        plate_viscous_forces(ctx.q, ctx.v, dofs, plate._phi, plate._weights, self._Dm, self._Db, fe, power, status)
+        self._check(status)
+        return dofs, fe, power
+
+    def _check(self, status: np.ndarray) -> None:
         if status.any():
-            raise PhysicsError(f"Kelvin-Voigt damping: element {int(np.flatnonzero(status)[0])} of {plate.name!r} folded")
-        return dofs, fe, Ce
+            raise PhysicsError(f"Kelvin-Voigt damping: element {int(np.flatnonzero(status)[0])} of {self.body.name!r} folded")
 
     def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
         if ctx.v is None:
             return
-        dofs, fe, _ = self._evaluate(ctx, False)
-        np.add.at(f, dofs, -fe)
+        dofs, fe, _ = self._forces(ctx)
+        fe *= -1.0
+        scatter_vectors(fe, dofs, f)
 
     def coupling(self, scene):
         return self.body.element_coordinates + scene.offset(self.body)
 
     def tangent_blocks(self, ctx: EvaluationContext):
+        """(None, C (E, 27, 27) [N s/m]): the viscous force's velocity tangent, per element."""
         if ctx.v is None:
             return None, None
-        _, _, Ce = self._evaluate(ctx, True)
+        plate = self.body
+        dofs = plate.element_coordinates + ctx.scene.offset(plate)
+        Ce = np.empty((plate.n_elements, 27, 27))
+        status = np.zeros(plate.n_elements, dtype=np.int64)
+        plate_material_tangents(ctx.q, dofs, plate._phi, plate._weights, self._Dm, self._Db, Ce, status)
+        self._check(status)
         return None, Ce
 
     def measurements(self, ctx: EvaluationContext) -> dict:
         if ctx.v is None:
             return {"power": 0.0}
-        dofs, fe, _ = self._evaluate(ctx, False)
-        return {"power": float(np.sum(fe * ctx.v[dofs]))}
+        return {"power": float(self._forces(ctx)[2].sum())}
 
 
 class RayleighDamping(Effect):

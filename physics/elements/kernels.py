@@ -248,8 +248,12 @@ def _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, st
 
 
 @njit(**_OPTIONS)
-def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, e_begin, e_end):
+def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, e_begin, e_end, material_only):
     """plate_forces_tangents on the elements e_begin <= e < e_end (serial; buffers allocated once).
+
+    material_only: only the material part w B^T diag(D, D_kap) B (the stresses are taken as zero, so
+    every geometric term vanishes; fe and energy are then zero): the velocity tangent of
+    Kelvin-Voigt damping (physics/elements/viscous.py), with kind 0 and its viscous moduli.
 
     Per point, with B(a) = sum_l phi_l(a) V_l the (6, 3) strain gradient of shape function a
     (V_0 = U1, V_1 = U2: membrane rows and the normal's part of the curvature rows; V_{2+c}: the
@@ -305,8 +309,19 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
             if st != 0:
                 break
             w = weights[e, p]
-            u_e += w * u_p
-            pe0, pe1, pe2 = _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f)
+            if material_only:
+                S[0] = 0.0
+                S[1] = 0.0
+                S[2] = 0.0
+                M0 = 0.0
+                M1 = 0.0
+                M2 = 0.0
+                pe0 = 0.0
+                pe1 = 0.0
+                pe2 = 0.0
+            else:
+                u_e += w * u_p
+                pe0, pe1, pe2 = _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f)
             nh[0] = nh0
             nh[1] = nh1
             nh[2] = nh2
@@ -542,7 +557,26 @@ def plate_forces_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke
     E = dofs.shape[0]
     n = _n_chunks(E)
     if n <= 1:
-        _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, 0, E)
+        _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, 0, E, False)
     else:
         for c in prange(n):
-            _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, (c * E) // n, ((c + 1) * E) // n)
+            _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, (c * E) // n, ((c + 1) * E) // n, False)
+
+
+@njit(cache=True, parallel=True)
+def plate_material_tangents(q, dofs, phi, weights, Dm, Db, Ke, status):
+    """Material part of the tangent, Int B^T diag(Dm, Db) B dA, of every element (no stress terms).
+
+    Args as `plate_forces`, Dm (3, 3) and Db (3, 3) constant moduli (for Kelvin-Voigt damping the
+    viscous ones, tau D [N s/m] and tau D_kap [N m s]). Outputs: Ke (E, 27, 27) (symmetric), status.
+    """
+    E = dofs.shape[0]
+    n = _n_chunks(E)
+    fe = np.empty((E, 27))
+    energy = np.empty(E)
+    params = np.zeros(2)
+    if n <= 1:
+        _tangents_range(q, dofs, phi, weights, 0, params, 0.0, Dm, Db, fe, Ke, energy, status, 0, E, True)
+    else:
+        for c in prange(n):
+            _tangents_range(q, dofs, phi, weights, 0, params, 0.0, Dm, Db, fe, Ke, energy, status, (c * E) // n, ((c + 1) * E) // n, True)

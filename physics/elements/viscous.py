@@ -1,4 +1,4 @@
-"""Numba kernel of Kelvin-Voigt material damping for the ANCF thin-plate triangle.
+"""Numba kernels of Kelvin-Voigt material damping for the ANCF thin-plate triangle.
 
 Viscous resultants proportional to the strain rates: sigma_v = tau D eps_dot (membrane, with the
 small-strain modulus D of the law) and m_v = tau D_kap kappa_dot (bending), tau the retardation
@@ -8,6 +8,16 @@ C = tau Int B^T D6 B dA (D6 = diag(D, D_kap)). Rigid motion has zero strain rate
 rotations are not damped (unlike stiffness-proportional damping with a fixed reference K).
 The configuration derivative of f is left out of the iteration matrix (an inexact Newton term
 that vanishes with the strain rate).
+
+Both products with B reuse the elastic kernels' factorisation (physics/elements/kernels.py):
+the force is the elastic force expression with the viscous resultants in place of the elastic
+ones (`_point_force`), and the tangent is the elastic tangent's material part with the viscous
+moduli (`plate_material_tangents`). The strain rates need only the velocity gradients
+v_x, v_y, v_xx, v_yy, v_xy of the point:
+    eps_dot   = [r_x.v_x, r_y.v_y, r_x.v_y + r_y.v_x]
+    kappa_dot = n^.w_c + (p_c x r_x).v_y - (p_c x r_y).v_x,   w_c = (v_xx, v_yy, 2 v_xy),
+                p_c = P (r_xx, r_yy, 2 r_xy)_c / m
+(the rate of kappa_c = n^.r_cc: d n^/dt . r_cc written with the same p_c as the bending rows of B).
 """
 
 from __future__ import annotations
@@ -15,95 +25,113 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from physics.elements.kernels import _OPTIONS, STATUS_DEGENERATE_NORMAL, _n_chunks, _point_force
 
-@njit(cache=True, parallel=True)
-def plate_viscous_forces(q, v, dofs, phi, weights, D6, fe, Ce, want_tangent, status):
-    """Viscous forces (E, 27) [N, N m] and velocity tangents (E, 27, 27) [N s/m] of every element.
 
-    Args:
-        q, v: (n_global,) coordinates and velocities.
-        dofs: (E, 27) element coordinate indices; phi: (E, P, 5, 9) shape derivatives;
-        weights: (E, P) [m^2]; D6: (6, 6) tau * diag(D_membrane, D_bending) [N s/m, N m s].
-    Outputs: fe, Ce (written only if want_tangent), status (1 where the normal vanished).
-    """
-    E = dofs.shape[0]
+@njit(**_OPTIONS)
+def _viscous_range(q, v, dofs, phi, weights, Dm, Db, fe, power, status, e_begin, e_end):
+    """plate_viscous_forces on the elements e_begin <= e < e_end (serial; buffers allocated once)."""
     P = weights.shape[1]
-    for e in prange(E):
-        ex = np.empty((9, 3))
-        vx = np.empty((9, 3))
+    ex = np.empty((9, 3))
+    vx = np.empty((9, 3))
+    g = np.empty((5, 3))
+    gv = np.empty((5, 3))
+    S = np.empty(3)
+    f = np.empty((9, 3))
+    for e in range(e_begin, e_end):
         for a in range(9):
             for d in range(3):
-                ex[a, d] = q[dofs[e, 3 * a + d]]
-                vx[a, d] = v[dofs[e, 3 * a + d]]
-        f = np.zeros((9, 3))
-        C = np.zeros((27, 27))
-        B = np.zeros((9, 6, 3))
+                i = dofs[e, 3 * a + d]
+                ex[a, d] = q[i]
+                vx[a, d] = v[i]
+                f[a, d] = 0.0
         st = 0
+        pw = 0.0
         for p in range(P):
             ph = phi[e, p]
-            g = np.zeros((5, 3))
             for k in range(5):
-                for a in range(9):
-                    for d in range(3):
-                        g[k, d] += ph[k, a] * ex[a, d]
-            rx = g[0]
-            ry = g[1]
-            n = np.array([rx[1] * ry[2] - rx[2] * ry[1], rx[2] * ry[0] - rx[0] * ry[2], rx[0] * ry[1] - rx[1] * ry[0]])
-            m = np.sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2])
+                for d in range(3):
+                    s = 0.0
+                    t = 0.0
+                    for a in range(9):
+                        c = ph[k, a]
+                        s += c * ex[a, d]
+                        t += c * vx[a, d]
+                    g[k, d] = s
+                    gv[k, d] = t
+            rx0 = g[0, 0]
+            rx1 = g[0, 1]
+            rx2 = g[0, 2]
+            ry0 = g[1, 0]
+            ry1 = g[1, 1]
+            ry2 = g[1, 2]
+            n0 = rx1 * ry2 - rx2 * ry1
+            n1 = rx2 * ry0 - rx0 * ry2
+            n2 = rx0 * ry1 - rx1 * ry0
+            m = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
             if not (m > 1e-12):
-                st = 1
+                st = STATUS_DEGENERATE_NORMAL
                 break
-            nh = n / m
-            pcx = np.zeros((3, 3))
-            pcy = np.zeros((3, 3))
+            nh0 = n0 / m
+            nh1 = n1 / m
+            nh2 = n2 / m
+            e0 = rx0 * gv[0, 0] + rx1 * gv[0, 1] + rx2 * gv[0, 2]
+            e1 = ry0 * gv[1, 0] + ry1 * gv[1, 1] + ry2 * gv[1, 2]
+            e2 = rx0 * gv[1, 0] + rx1 * gv[1, 1] + rx2 * gv[1, 2] + ry0 * gv[0, 0] + ry1 * gv[0, 1] + ry2 * gv[0, 2]
+            k0 = 0.0
+            k1 = 0.0
+            k2 = 0.0
             for c in range(3):
-                vc = g[2 + c] * (2.0 if c == 2 else 1.0)
-                dot = nh[0] * vc[0] + nh[1] * vc[1] + nh[2] * vc[2]
-                pc = (vc - dot * nh) / m
-                pcx[c] = np.array([pc[1] * rx[2] - pc[2] * rx[1], pc[2] * rx[0] - pc[0] * rx[2], pc[0] * rx[1] - pc[1] * rx[0]])
-                pcy[c] = np.array([pc[1] * ry[2] - pc[2] * ry[1], pc[2] * ry[0] - pc[0] * ry[2], pc[0] * ry[1] - pc[1] * ry[0]])
-            for a in range(9):
-                nx, ny = ph[0, a], ph[1, a]
-                ncc = (ph[2, a], ph[3, a], 2.0 * ph[4, a])
-                for d in range(3):
-                    B[a, 0, d] = nx * rx[d]
-                    B[a, 1, d] = ny * ry[d]
-                    B[a, 2, d] = nx * ry[d] + ny * rx[d]
-                    for c in range(3):
-                        B[a, 3 + c, d] = ncc[c] * nh[d] + ny * pcx[c, d] - nx * pcy[c, d]
-            rate = np.zeros(6)
-            for c in range(6):
-                for a in range(9):
-                    for d in range(3):
-                        rate[c] += B[a, c, d] * vx[a, d]
+                fac = 2.0 if c == 2 else 1.0
+                u0 = fac * g[2 + c, 0]
+                u1 = fac * g[2 + c, 1]
+                u2 = fac * g[2 + c, 2]
+                udn = nh0 * u0 + nh1 * u1 + nh2 * u2
+                p0 = (u0 - udn * nh0) / m
+                p1 = (u1 - udn * nh1) / m
+                p2 = (u2 - udn * nh2) / m
+                # (p x r_x).v_y - (p x r_y).v_x
+                rate = fac * (nh0 * gv[2 + c, 0] + nh1 * gv[2 + c, 1] + nh2 * gv[2 + c, 2])
+                rate += (p1 * rx2 - p2 * rx1) * gv[1, 0] + (p2 * rx0 - p0 * rx2) * gv[1, 1] + (p0 * rx1 - p1 * rx0) * gv[1, 2]
+                rate -= (p1 * ry2 - p2 * ry1) * gv[0, 0] + (p2 * ry0 - p0 * ry2) * gv[0, 1] + (p0 * ry1 - p1 * ry0) * gv[0, 2]
+                if c == 0:
+                    k0 = rate
+                elif c == 1:
+                    k1 = rate
+                else:
+                    k2 = rate
+            S[0] = Dm[0, 0] * e0 + Dm[0, 1] * e1 + Dm[0, 2] * e2
+            S[1] = Dm[1, 0] * e0 + Dm[1, 1] * e1 + Dm[1, 2] * e2
+            S[2] = Dm[2, 0] * e0 + Dm[2, 1] * e1 + Dm[2, 2] * e2
+            M0 = Db[0, 0] * k0 + Db[0, 1] * k1 + Db[0, 2] * k2
+            M1 = Db[1, 0] * k0 + Db[1, 1] * k1 + Db[1, 2] * k2
+            M2 = Db[2, 0] * k0 + Db[2, 1] * k1 + Db[2, 2] * k2
             w = weights[e, p]
-            sigma = w * (D6 @ rate)
-            for a in range(9):
-                for d in range(3):
-                    acc = 0.0
-                    for c in range(6):
-                        acc += B[a, c, d] * sigma[c]
-                    f[a, d] += acc
-            if want_tangent:
-                DB = np.zeros((9, 6, 3))
-                for b in range(9):
-                    for c in range(6):
-                        for k in range(6):
-                            for d in range(3):
-                                DB[b, c, d] += w * D6[c, k] * B[b, k, d]
-                for a in range(9):
-                    for b in range(9):
-                        for i in range(3):
-                            for j in range(3):
-                                acc = 0.0
-                                for c in range(6):
-                                    acc += B[a, c, i] * DB[b, c, j]
-                                C[3 * a + i, 3 * b + j] += acc
+            pw += w * (S[0] * e0 + S[1] * e1 + S[2] * e2 + M0 * k0 + M1 * k1 + M2 * k2)
+            _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f)
         status[e] = st
+        power[e] = pw
         for a in range(9):
             for d in range(3):
                 fe[e, 3 * a + d] = f[a, d]
-        if want_tangent:
-            for i in range(27):
-                for j in range(27):
-                    Ce[e, i, j] = C[i, j]
+
+
+@njit(cache=True, parallel=True)
+def plate_viscous_forces(q, v, dofs, phi, weights, Dm, Db, fe, power, status):
+    """Viscous forces f = Int B^T [tau D eps_dot; tau D_kap kappa_dot] dA of every element.
+
+    Args:
+        q, v: (n_global,) coordinates [m, -] and velocities [m/s, 1/s].
+        dofs: (E, 27) element coordinate indices; phi: (E, P, 5, 9) shape derivatives;
+        weights: (E, P) [m^2]; Dm: (3, 3) tau D [N s/m]; Db: (3, 3) tau D_kap [N m s].
+    Outputs:
+        fe: (E, 27) viscous force [N, N m] (it opposes the strain rates: the applied force is -fe);
+        power: (E,) dissipated power f.v >= 0 [W]; status: (E,) 1 where the normal vanished.
+    """
+    E = dofs.shape[0]
+    n = _n_chunks(E)
+    if n <= 1:
+        _viscous_range(q, v, dofs, phi, weights, Dm, Db, fe, power, status, 0, E)
+    else:
+        for c in prange(n):
+            _viscous_range(q, v, dofs, phi, weights, Dm, Db, fe, power, status, (c * E) // n, ((c + 1) * E) // n)

@@ -205,7 +205,10 @@ class GeneralizedAlpha:
         g, cforce_u = np.zeros(0), np.zeros(u.size)
         # --- Newton on the unknowns and the scaled multipliers ---
         for it in range(s.max_iterations + 1):
-            reuse = s.newton == "modified" and self._factor is not None and self._factor[0] == h
+            # A factorisation made for a step size within 1e-6 of h is reused: the last step of an
+            # advance() lands on t_end with h plus round-off, and refactorising for that costs more
+            # than the 1e-6 relative change of the matrix could.
+            reuse = s.newton == "modified" and self._factor is not None and abs(self._factor[0] - h) <= 1e-6 * h
             t0 = _time.perf_counter()
             ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
             # The first iteration always needs the tangent; later ones first test convergence on
