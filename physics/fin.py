@@ -343,11 +343,19 @@ class Fin:
     def initial_extras(self, t: float = 0.0) -> dict:
         return {"rays": self.kinematics.initial_extras(t)}
 
-    def ray_reactions(self, q, v, qdd, t, extras) -> np.ndarray:
-        """(N, 9) generalised forces the plate exerts back on each ray's coordinates (T^T R) [N, N m]."""
+    def ray_reactions(self, q, v, qdd, t, extras, forces=None):
+        """(N, 9) generalised forces the plate exerts back on each ray's coordinates (T^T R) [N, N m],
+        and the force evaluation (None if `forces` was given).
+
+        forces: optional (n_global,) Scene.evaluate residual at (q, v, t) already at hand (the
+        integrator's last_residual of a state it just returned), which saves the evaluation.
+        """
         sc = self.scene
-        ev = sc.evaluate(EvaluationContext(sc, q, v, t, 1.0, extras), want_tangent=False)
-        residual = (ev.residual + sc.mass_matrix @ qdd)[sc.prescribed]
+        ev = None
+        if forces is None:
+            ev = sc.evaluate(EvaluationContext(sc, q, v, t, 1.0, extras), want_tangent=False)
+            forces = ev.residual
+        residual = (forces + sc.mass_matrix @ qdd)[sc.prescribed]
         out = np.zeros((len(self.ties), 9))
         for k, (tie, rows) in enumerate(zip(self.ties, self._tie_rows)):
             R = residual[rows].reshape(tie.nodes.size, -1)

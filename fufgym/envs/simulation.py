@@ -10,7 +10,8 @@ already stores, and the ray torques):
 - thrust: the time mean of the X friction force on the fin (trapezoid rule over the physics
   steps) [N];
 - positive work: Int sum_i max(tau_i theta_i', 0) dt of the ray actuators (trapezoid rule over
-  the physics steps; the torque needs one force evaluation per step: fin.ray_reactions) [J].
+  the physics steps; the torque comes from the forces of each step's converged Newton iterate:
+  fin.ray_reactions with the integrator's last_residual) [J].
 
 The rail carriage (FinCrawlRail-v0) is coupled explicitly (staggered): each control interval is
 split into coupling intervals of fidelity.coupling_interval; over one, the carriage moves with the
@@ -144,10 +145,11 @@ class FinModel:
         """X component of the total friction force on the fin at a converged state [N]."""
         return float(state.extras[HISTORY_KEY].friction_force[:, 0].sum())
 
-    def ray_power(self, state) -> np.ndarray:
-        """(N,) actuator power tau_i theta_i' of each ray [W] (one force evaluation)."""
+    def ray_power(self, state, forces=None) -> np.ndarray:
+        """(N,) actuator power tau_i theta_i' of each ray [W] (one force evaluation unless `forces`,
+        the scene's force residual at the state, is given: see Fin.ray_reactions)."""
         fin = self.fin
-        reactions, _ = fin.ray_reactions(state.q, state.v, state.qdd, state.t, state.extras)
+        reactions, _ = fin.ray_reactions(state.q, state.v, state.qdd, state.t, state.extras, forces)
         theta, dtheta, _, _ = fin.kinematics.angles(state.extras["rays"], state.t)
         torque = reactions[:, 4] * -np.sin(theta) + reactions[:, 5] * np.cos(theta)
         return torque * dtheta
@@ -233,7 +235,7 @@ class Simulation:
         def on_step(state):
             dt = state.t - acc["t"]
             fx = model.friction_x(state)
-            p = model.ray_power(state)
+            p = model.ray_power(state, self.integ.last_residual)  # the step's own converged forces
             acc["fx"] += 0.5 * dt * (fx + acc["fx_prev"])
             acc["work"] += 0.5 * dt * float(np.sum(np.maximum(p, 0.0) + np.maximum(acc["p_prev"], 0.0)))
             acc["fx_prev"], acc["p_prev"], acc["t"] = fx, p, state.t

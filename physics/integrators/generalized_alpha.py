@@ -30,6 +30,11 @@ def _csr_matvec(indptr, indices, data, x, out):
         out[i] = acc
 
 
+# Modified Newton refactorises when an iteration with a reused factorisation reduces the residual
+# norm by less than this factor.
+REFACTOR_CONTRACTION = 0.5
+
+
 @dataclass(frozen=True)
 class State:
     """A dynamic state: plain arrays.
@@ -127,6 +132,9 @@ class GeneralizedAlpha:
         self.settings = settings or IntegratorSettings()
         self.stats = StepStatistics()
         self._factor = None  # modified Newton: (h, Factorization)
+        # (n_global,) elastic + effect forces (Q_int - f_applied, no inertia) at the state step()
+        # returned last: its converged evaluation, for reactions without another evaluation.
+        self.last_residual: np.ndarray | None = None
         # The mass matrix's rows of the unknowns (the constant M of the residual's inertia term).
         self._mass_unknown_rows = scene.mass_matrix[scene.unknowns].tocsr()
 
@@ -222,7 +230,10 @@ class GeneralizedAlpha:
             self.stats.assembly_seconds += _time.perf_counter() - t0
             residual_u = ev.residual[u]
             r = inertia + residual_u + cforce_u
-            rnorm = math.sqrt(r.dot(r))
+            # A diverging iterate can make r.r overflow to inf: that is caught just below (the step
+            # is then cut), so numpy's overflow warning would only be noise.
+            with np.errstate(over="ignore"):
+                rnorm = math.sqrt(r.dot(r))
             gnorm = float(np.max(np.abs(g))) if g.size else 0.0
             history.append(rnorm)
             if not (math.isfinite(rnorm) and math.isfinite(gnorm)):
@@ -263,10 +274,11 @@ class GeneralizedAlpha:
             v[u] -= gamma_p * dq
             qdd[u] -= beta_p * dq
             lam_s = lam_s - dx[u.size :]
-            if reuse and len(history) >= 2 and rnorm > 0.5 * history[-2]:
+            if reuse and len(history) >= 2 and rnorm > REFACTOR_CONTRACTION * history[-2]:
                 self._factor = None  # convergence slowed: refactorise at the next iteration
         self.stats.iterations += it
         self.stats.steps += 1
+        self.last_residual = ev.residual
         a1 = a_tilde + c_qdd * qdd
         if sc.history_effects:
             extras = sc.commit_history(EvaluationContext(sc, q, v, t1, 1.0, extras))

@@ -249,3 +249,18 @@ def test_phase_commands_take_the_short_way_round():
     second = kin.target_commands(base.sim.state.extras["rays"]).phase
     assert np.allclose(second - first, np.deg2rad(-2.0), atol=1e-6)  # +358 deg = -2 deg
     env.close()
+
+
+def test_ray_power_from_the_step_forces_equals_a_fresh_evaluation():
+    """The reward's actuator power uses the integrator's converged forces (last_residual) instead of
+    evaluating the scene again; both must give the same power. They evaluate the same forces (the
+    committed contact anchors reproduce the converged friction forces; measured: bitwise equal); the
+    tolerance, 1e-12 of the largest ray power, leaves room for round-off only."""
+    env = gym.make("fufgym/FinCrawl-v0")
+    nominal_steps(env, 8)
+    sim = env.unwrapped.sim
+    state = sim.state
+    fresh = sim.model.ray_power(state)
+    reused = sim.model.ray_power(state, sim.integ.last_residual)
+    assert np.max(np.abs(fresh)) > 1e-4  # the rays do work at this state
+    assert np.allclose(reused, fresh, rtol=0.0, atol=1e-12 * np.max(np.abs(fresh)))
