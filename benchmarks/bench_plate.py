@@ -293,7 +293,8 @@ def _worker_linear(options: dict) -> dict:
     from physics.solvers import sparse
 
     repeats, min_sample = options["repeats"], options["min_sample"]
-    dense_limit = sparse.DENSE_LIMIT
+    dense_limit, banded_limit = sparse.DENSE_LIMIT, sparse.BANDED_LIMIT
+    sparse.BANDED_LIMIT = -1  # this table compares dense LU with SuperLU (banded LU: bench_env)
     rows = []
     try:
         for target in options["sizes"]:
@@ -322,7 +323,7 @@ def _worker_linear(options: dict) -> dict:
             )
             rows.append(row)
     finally:
-        sparse.DENSE_LIMIT = dense_limit
+        sparse.DENSE_LIMIT, sparse.BANDED_LIMIT = dense_limit, banded_limit
     return dict(rows=rows)
 
 

@@ -12,7 +12,7 @@ fidelity:
   h_min:             1e-06         # smallest time step before a ConvergenceError [s]
   rtol:              1e-06         # Newton tolerance relative to the force terms
   atol:              1e-08         # Newton absolute tolerance [N]
-  newton:            modified      # modified (reuse factorisations) | full
+  newton:            modified      # per-step (factorise once per step) | modified (reuse across steps) | full
   rho_inf:           0.8           # generalised-alpha spectral radius at infinity
   max_iterations:    15            # Newton iterations per step attempt
   contact_stiffness: 10000000.0    # ground penalty per unit area [N/m^3]

@@ -60,6 +60,9 @@ def _check_range(owner: str, name: str, value, low=None, high=None, low_open=Fal
 
 # ---- fidelity -----------------------------------------------------------------------------------
 QUADRATURE_RULES = ("gauss3", "gauss6", "radon7", "duffy16", "duffy25")
+# physics.integrators.generalized_alpha.NEWTON_MODES, spelled out so that reading a config imports
+# no numerics (tests/env/test_config.py checks both lists agree).
+NEWTON_MODES = ("full", "modified", "per-step")
 
 
 @dataclass(frozen=True)
@@ -77,7 +80,8 @@ class Fidelity:
         quadrature: force quadrature rule of the plate (physics.QUADRATURE_RULES).
         h_max, h_min: largest and smallest time step of the adaptive stepper [s].
         rtol, atol: Newton tolerance, relative to the force terms and absolute [N].
-        newton: "modified" (reuse factorisations) or "full".
+        newton: "per-step" (one factorisation per step, reused in its iterations), "modified"
+            (reuse factorisations across steps) or "full" (physics IntegratorSettings).
         rho_inf: spectral radius at infinity of generalised-alpha (numerical damping).
         max_iterations: Newton iterations per step attempt.
         contact_stiffness: ground penalty per unit area, normal and tangential [N/m^3].
@@ -92,7 +96,7 @@ class Fidelity:
     h_min: float = 1e-6
     rtol: float = 1e-3
     atol: float = 1e-8
-    newton: str = "modified"
+    newton: str = "per-step"
     rho_inf: float = 0.8
     max_iterations: int = 15
     contact_stiffness: float = 3e5
@@ -105,7 +109,7 @@ class Fidelity:
         if self.n_per_bay % 2:
             raise ConfigError(f"fidelity.n_per_bay = {self.n_per_bay!r} is invalid; allowed values: an even integer >= 2 (marker M lies mid-bay)")
         _check_choice(o, "quadrature", self.quadrature, QUADRATURE_RULES)
-        _check_choice(o, "newton", self.newton, ("modified", "full"))
+        _check_choice(o, "newton", self.newton, NEWTON_MODES)
         _check_number(o, "h_max", self.h_max, 0.0, low_open=True)
         _check_number(o, "h_min", self.h_min, 0.0, self.h_max, low_open=True)
         _check_number(o, "rtol", self.rtol, 0.0)
@@ -118,8 +122,8 @@ class Fidelity:
 
 FIDELITY_PRESETS: dict[str, Fidelity] = {
     "fast": Fidelity(),
-    "balanced": Fidelity(name="balanced", n_radial=5, n_per_bay=4, quadrature="gauss6", h_max=0.005, rtol=1e-5, contact_stiffness=3e6, coupling_interval=0.005),
-    "accurate": Fidelity(name="accurate", n_radial=5, n_per_bay=6, quadrature="gauss6", h_max=0.0025, rtol=1e-6, contact_stiffness=1e7, coupling_interval=0.0025),
+    "balanced": Fidelity(name="balanced", n_radial=5, n_per_bay=4, quadrature="gauss6", h_max=0.005, rtol=1e-5, newton="modified", contact_stiffness=3e6, coupling_interval=0.005),
+    "accurate": Fidelity(name="accurate", n_radial=5, n_per_bay=6, quadrature="gauss6", h_max=0.0025, rtol=1e-6, newton="modified", contact_stiffness=1e7, coupling_interval=0.0025),
 }
 
 

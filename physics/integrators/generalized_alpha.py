@@ -34,6 +34,8 @@ def _csr_matvec(indptr, indices, data, x, out):
 # norm by less than this factor.
 REFACTOR_CONTRACTION = 0.5
 
+NEWTON_MODES = ("full", "modified", "per-step")
+
 
 @dataclass(frozen=True)
 class State:
@@ -66,8 +68,13 @@ class IntegratorSettings:
 
     Attributes:
         rho_inf: spectral radius at infinite frequency in [0, 1] (1: no numerical dissipation).
-        newton: "full" (exact tangent every iteration) or "modified" (reuse a factorisation
-            across iterations and steps of equal size; refactorise when convergence slows).
+        newton: "full" (exact tangent every iteration), "modified" (reuse a factorisation
+            across iterations and steps of equal size; refactorise when convergence slows) or
+            "per-step" (factorise once per step, at the predicted state, and reuse it in that
+            step's iterations; refactorise when convergence slows). "per-step" suits scenes whose
+            tangent moves between steps (contact, material damping of a driven fin: a factorisation
+            from an earlier step, often made at a far-off iterate, then needs ~6 iterations per
+            step against ~3.6, docs/performance.md); "modified" suits smooth ones (a fin in air).
         rtol, atol: |r| <= rtol * (sum of the norms of the force terms) + atol [N].
         constraint_tol: |C| <= constraint_tol (constraint units: m, or 1 for rigidity).
         max_iterations: Newton iterations per attempt.
@@ -88,8 +95,8 @@ class IntegratorSettings:
     def __post_init__(self) -> None:
         if not (0.0 <= self.rho_inf <= 1.0):
             raise ValueError(f"rho_inf must lie in [0, 1], got {self.rho_inf!r}")
-        if self.newton not in ("full", "modified"):
-            raise ValueError(f"newton must be 'full' or 'modified', got {self.newton!r}")
+        if self.newton not in NEWTON_MODES:
+            raise ValueError(f"newton must be one of {', '.join(NEWTON_MODES)}, got {self.newton!r}")
         if not (0.0 < self.h_min <= self.h_max):
             raise ValueError(f"need 0 < h_min <= h_max, got h_min={self.h_min!r}, h_max={self.h_max!r}")
         if self.max_iterations < 1 or self.grow_after < 1:
@@ -216,7 +223,12 @@ class GeneralizedAlpha:
             # A factorisation made for a step size within 1e-6 of h is reused: the last step of an
             # advance() lands on t_end with h plus round-off, and refactorising for that costs more
             # than the 1e-6 relative change of the matrix could.
-            reuse = s.newton == "modified" and self._factor is not None and abs(self._factor[0] - h) <= 1e-6 * h
+            reuse = (
+                s.newton != "full"
+                and self._factor is not None
+                and abs(self._factor[0] - h) <= 1e-6 * h
+                and not (it == 0 and s.newton == "per-step")
+            )
             t0 = _time.perf_counter()
             ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
             # The first iteration always needs the tangent; later ones first test convergence on
@@ -262,7 +274,7 @@ class GeneralizedAlpha:
                 fact = Factorization(sc.pattern.matrix(data), "the generalised-alpha iteration matrix", sc.n_multipliers)
                 self.stats.factorization_seconds += _time.perf_counter() - t0
                 self.stats.factorizations += 1
-                if s.newton == "modified":
+                if s.newton != "full":
                     self._factor = (h, fact)
             else:
                 fact = self._factor[1]

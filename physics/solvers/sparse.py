@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.linalg
+import scipy.linalg.lapack
+import scipy.sparse.csgraph
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from numba import njit
@@ -18,6 +20,13 @@ from physics.errors import NonFiniteStateError, SingularSystemError
 # Systems up to this many unknowns are solved dense: below it LAPACK beats SuperLU's overhead
 # (measured in benchmarks/bench_plate.py, docs/performance.md).
 DENSE_LIMIT = 300
+
+# Larger systems whose half-bandwidth after reverse Cuthill-McKee ordering is at most this are
+# solved by banded LU (LAPACK gbtrf). The fin's iteration matrices are banded (a strip of plate
+# elements): at 306 / 738 / 1,170 unknowns (half-bandwidth 62 / 80 / 98) banded LU took 0.41 /
+# 1.9 / 2.5 ms against SuperLU's 1.1 / 4.2 / 34 ms (MMD ordering), docs/performance.md. The cost
+# grows as n b^2, so wide bands (large 2D meshes) go to SuperLU.
+BANDED_LIMIT = 128
 
 # A Jacobi-scaled pivot below this (relative to the unit diagonal) means the matrix is singular
 # to working precision: a free rigid-body mode, a coordinate nothing acts on, or conflicting ties.
@@ -98,8 +107,32 @@ class SparsePattern:
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
 
+def _band_ordering(csr: sp.csr_matrix) -> tuple[np.ndarray, int]:
+    """(reverse Cuthill-McKee order (n,), half-bandwidth of the matrix in that order).
+
+    The order depends only on the sparsity structure, which a scene keeps for its lifetime, so
+    the last few structures are cached (keyed by their index arrays' bytes).
+    """
+    key = (csr.shape[0], csr.indptr.tobytes(), csr.indices.tobytes())
+    hit = _BAND_CACHE.get(key)
+    if hit is None:
+        order = scipy.sparse.csgraph.reverse_cuthill_mckee(csr, symmetric_mode=True).astype(np.int64)
+        where = np.empty(order.size, dtype=np.int64)
+        where[order] = np.arange(order.size)
+        rows = np.repeat(np.arange(csr.shape[0]), np.diff(csr.indptr))
+        half_band = int(np.max(np.abs(where[rows] - where[csr.indices]), initial=0))
+        if len(_BAND_CACHE) >= 8:
+            _BAND_CACHE.pop(next(iter(_BAND_CACHE)))
+        hit = _BAND_CACHE[key] = (order, half_band)
+    return hit
+
+
+_BAND_CACHE: dict = {}
+
+
 class Factorization:
-    """A factorised Newton matrix, Jacobi-scaled, dense or sparse by size.
+    """A factorised Newton matrix, Jacobi-scaled: dense LU up to DENSE_LIMIT unknowns, banded LU
+    (in reverse Cuthill-McKee order) for narrow bands, SuperLU otherwise. `method` names the path.
 
     Raises SingularSystemError if the matrix is singular to working precision, with `what`
     describing the likely cause in the message.
@@ -131,12 +164,34 @@ class Factorization:
         # ~0.4 ms, most of a small dense solve: docs/performance.md).
         csr = matrix.tocsr()
         rows = np.repeat(np.arange(n), np.diff(csr.indptr))
-        scaled = sp.csr_matrix((csr.data * self.scale[rows] * self.scale[csr.indices], csr.indices, csr.indptr), shape=csr.shape)
-        self.dense = n <= DENSE_LIMIT
+        values = csr.data * self.scale[rows] * self.scale[csr.indices]
+        self.method = "dense" if n <= DENSE_LIMIT else "sparse"
+        if self.method == "sparse":
+            order, half_band = _band_ordering(csr)
+            if half_band <= BANDED_LIMIT:
+                self.method = "banded"
+        self.dense = self.method == "dense"
         if self.dense:
+            scaled = sp.csr_matrix((values, csr.indices, csr.indptr), shape=csr.shape)
             self._lu = scipy.linalg.lu_factor(scaled.toarray(), check_finite=False)
             pivots = np.abs(np.diag(self._lu[0]))
+        elif self.method == "banded":
+            # LAPACK band storage with room for the pivoting fill: row kl + ku + i - j holds A[i, j]
+            # (i, j in the reordered numbering).
+            self._order = order
+            where = np.empty(n, dtype=np.int64)
+            where[order] = np.arange(n)
+            pi, pj = where[rows], where[csr.indices]
+            kl = ku = half_band
+            ab = np.zeros((2 * kl + ku + 1, n))
+            ab[kl + ku + pi - pj, pj] = values
+            lub, piv, info = scipy.linalg.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
+            if info > 0:
+                raise SingularSystemError(f"{what} is singular (zero pivot {info} in banded LU): free rigid-body modes or conflicting constraints")
+            self._lu = (lub, piv, kl, ku)
+            pivots = np.abs(lub[kl + ku])
         else:
+            scaled = sp.csr_matrix((values, csr.indices, csr.indptr), shape=csr.shape)
             try:
                 self._lu = spla.splu(scaled.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.1)
             except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
@@ -151,7 +206,15 @@ class Factorization:
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
         b = rhs * self.scale
-        y = scipy.linalg.lu_solve(self._lu, b, check_finite=False) if self.dense else self._lu.solve(b)
+        if self.dense:
+            y = scipy.linalg.lu_solve(self._lu, b, check_finite=False)
+        elif self.method == "banded":
+            lub, piv, kl, ku = self._lu
+            yp, _ = scipy.linalg.lapack.dgbtrs(lub, kl, ku, b[self._order], piv)
+            y = np.empty_like(yp)
+            y[self._order] = yp
+        else:
+            y = self._lu.solve(b)
         x = y * self.scale
         if not np.all(np.isfinite(x)):
             raise NonFiniteStateError("the linear solve of a Newton step produced NaN or Inf")

@@ -122,3 +122,10 @@ def test_radial_mesh_must_resolve_the_ray_chuck():
     0.033 m, a different fin; the env refuses it and names the divisions that work."""
     with pytest.raises(ConfigError, match=r"n_radial = 3 .*allowed values: 5, 10"):
         gym.make("fufgym/FinCrawl-v0", fidelity={"n_radial": 3})
+
+
+def test_newton_modes_match_the_integrator():
+    from fufgym.envs import config
+    from physics.integrators import generalized_alpha
+
+    assert config.NEWTON_MODES == generalized_alpha.NEWTON_MODES

@@ -179,23 +179,32 @@ def spring_pendulum():
 
 
 @pytest.mark.parametrize("problem", ["oscillator", "spring-pendulum"])
-def test_modified_newton_matches_full_newton(problem):
+def test_modified_and_per_step_newton_match_full_newton(problem):
     if problem == "oscillator":
         scene, _ = oscillator_scene()
         v0 = None
     else:
         scene, v0 = spring_pendulum()
     traj, stats = {}, {}
-    for mode in ("full", "modified"):
+    for mode in ("full", "modified", "per-step"):
         ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, newton=mode, rtol=1e-12, atol=1e-14, h_min=1e-6, h_max=5e-3))
         rows = []
         ga.advance(ga.initial_state(v=v0, h=5e-3), 1.0, on_step=lambda s: rows.append(s.q.copy()))
         traj[mode], stats[mode] = np.array(rows), ga.stats
-    # Both solve the same step equations to rtol 1e-12: trajectories agree within 1e-8 relative.
-    err = np.abs(traj["modified"] - traj["full"]).max() / np.abs(traj["full"]).max()
-    assert err <= 1e-8
-    # And modified Newton did reuse its factorisation.
-    assert stats["modified"].factorizations < stats["full"].factorizations
+    # All solve the same step equations to rtol 1e-12: trajectories agree within 1e-8 relative.
+    for mode in ("modified", "per-step"):
+        err = np.abs(traj[mode] - traj["full"]).max() / np.abs(traj["full"]).max()
+        assert err <= 1e-8, mode
+    # Modified Newton reused its factorisation across steps; per-step factorised at least once per
+    # step (the first iteration's tangent at the predicted state) and at most as often as full Newton
+    # (as often on the linear oscillator, which converges in one iteration).
+    assert stats["modified"].factorizations < stats["per-step"].factorizations <= stats["full"].factorizations
+    assert stats["per-step"].factorizations >= stats["per-step"].steps
+
+
+def test_unknown_newton_mode_is_rejected():
+    with pytest.raises(ValueError, match="per-step"):
+        IntegratorSettings(newton="quasi")
 
 
 def stiff_spring():

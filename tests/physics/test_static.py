@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 
 import physics.solvers.sparse as sparse_module
 import physics.solvers.static as static_module
@@ -231,9 +232,10 @@ def test_stretched_strip_reactions_equal_and_opposite_and_analytic():
 # ---------------------------------------------------------------------------------------------
 
 
-def test_dense_and_sparse_paths_agree(monkeypatch):
-    # 12x2 cantilever: 39 nodes, 324 unknowns > DENSE_LIMIT (300): the solver goes sparse by
-    # default; raising DENSE_LIMIT forces the dense path on the same problem.
+def test_dense_banded_and_sparse_paths_agree(monkeypatch):
+    # 12x2 cantilever: 39 nodes, 324 unknowns > DENSE_LIMIT (300), a narrow band: the solver takes
+    # banded LU by default; BANDED_LIMIT = 0 forces SuperLU and a large DENSE_LIMIT dense LU on the
+    # same problem.
     scene, plate, tip = cantilever(P=0.5 * EI, nx=12, ny=2)
     assert scene.n_unknowns > sparse_module.DENSE_LIMIT
     used = []
@@ -241,18 +243,32 @@ def test_dense_and_sparse_paths_agree(monkeypatch):
     class Recording(sparse_module.Factorization):
         def __init__(self, *args, **kwargs):
             super().__init__(*args, **kwargs)
-            used.append(self.dense)
+            used.append(self.method)
 
     monkeypatch.setattr(static_module, "Factorization", Recording)
-    sparse_solution = solve_static(scene, load_steps=1)
-    assert used and not any(used)
-    used.clear()
-    monkeypatch.setattr(sparse_module, "DENSE_LIMIT", 10**6)
-    dense_solution = solve_static(scene, load_steps=1)
-    assert used and all(used)
-    assert_finite_states(sparse_solution)
-    assert_finite_states(dense_solution)
-    # Both converge to the residual tolerance (~1e-12 N here) on a well-conditioned (Jacobi-scaled)
+    solutions = {}
+    for method, patch in (("banded", {}), ("sparse", {"BANDED_LIMIT": 0}), ("dense", {"DENSE_LIMIT": 10**6})):
+        for name, value in patch.items():
+            monkeypatch.setattr(sparse_module, name, value)
+        used.clear()
+        solutions[method] = solve_static(scene, load_steps=1)
+        assert used and set(used) == {method}
+        assert_finite_states(solutions[method])
+    # All converge to the residual tolerance (~1e-12 N here) on a well-conditioned (Jacobi-scaled)
     # system: the states agree to 1e-9 (m and dimensionless slopes; observed ~1e-13).
-    np.testing.assert_allclose(sparse_solution.final.q, dense_solution.final.q, rtol=0, atol=1e-9)
-    np.testing.assert_allclose(sparse_solution.final.reactions, dense_solution.final.reactions, rtol=1e-7, atol=1e-9)
+    for method in ("banded", "sparse"):
+        np.testing.assert_allclose(solutions[method].final.q, solutions["dense"].final.q, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(solutions[method].final.reactions, solutions["dense"].final.reactions, rtol=1e-7, atol=1e-9)
+
+
+def test_banded_path_reports_a_singular_matrix():
+    # A free rigid mode in a banded system: a chain of 400 unit springs between neighbours with no
+    # support is singular (the constant vector is a null vector); the banded path must say so.
+    n = 400
+    main = np.full(n, 2.0)
+    main[[0, -1]] = 1.0
+    A = sp.diags([-np.ones(n - 1), main, -np.ones(n - 1)], [-1, 0, 1]).tocsr()
+    supported = A + sp.csr_matrix(([1.0], ([0], [0])), shape=(n, n))  # one end held by a spring
+    assert sparse_module.Factorization(supported).method == "banded"
+    with pytest.raises(SingularSystemError, match="singular"):
+        sparse_module.Factorization(A)
