@@ -11,6 +11,10 @@ Rates are given per wall second and per CPU second of the processes that ran the
 are the nominal travelling wave (what a trained gait looks like) over an episode that starts
 with the ramp; rejected = physics steps the adaptive stepper cut.
 
+Newton modes and linear solvers: each preset with newton = modified and per-step (iterations and
+factorisations per physics step), and the factorisation time of each preset's iteration matrix
+through the dense, banded and SuperLU paths.
+
 Accuracy: the nominal gait (30 deg, 90 deg lag, 1 Hz, ramp 0.5 s) at mu = 0.6 for T seconds
 on each preset and on a converged reference (finer mesh and step, tight Newton, the DESIGN
 penalty 1e7 N/m^3); errors of the mean thrust over [t_a, T] and of marker M's trajectory
@@ -144,6 +148,79 @@ def speed_table(quick: bool) -> list[str]:
     return lines
 
 
+def newton_table(quick: bool) -> list[str]:
+    """Newton modes per preset (the same nominal episode, side by side), then the linear-solver
+    paths on each preset's generalised-alpha iteration matrix."""
+    import gymnasium as gym
+    import numpy as np
+
+    import fufgym  # noqa: F401
+    from physics import EvaluationContext
+    from physics.solvers import sparse
+
+    n = QUICK_SPEED_STEPS if quick else SPEED_STEPS
+    lines = [f"Newton modes: the nominal gait, {n} env steps from reset, mu = {MU}, one env; per-step = one factorisation per physics step", ""]
+    head = f"{'preset':9s} {'newton':9s} {'env st/s CPU':>12s} {'it/step':>7s} {'fact/step':>9s} {'rejected':>8s} {'mean thrust N':>13s}"
+    lines += [head, "-" * len(head)]
+    for name in PRESETS if not quick else ("fast",):
+        for newton in ("modified", "per-step"):
+            env = gym.make("fufgym/FinCrawl-v0", fidelity={"preset": name, "newton": newton}).unwrapped
+            env.reset(seed=0, options={"friction": MU})
+            a = env.action_mapping.nominal_action()
+            stats = env.sim.integ.stats
+            c0 = time.process_time()
+            thrust = [env.step(a)[4]["thrust"] for _ in range(n)]
+            cpu = time.process_time() - c0
+            lines.append(
+                f"{name:9s} {newton:9s} {n / cpu:12.2f} {stats.iterations / stats.steps:7.2f} {stats.factorizations / stats.steps:9.2f} {stats.rejected:8d} {np.mean(thrust):13.5f}"
+            )
+            env.close()
+    lines += ["", "linear solver paths (physics.solvers.sparse.Factorization) on the iteration matrix after 0.3 s of the nominal gait, fastest of 7 x 10 calls", ""]
+    head = f"{'preset':9s} {'unknowns':>8s} {'half-band':>9s} {'dense ms':>8s} {'banded ms':>9s} {'SuperLU ms':>10s} {'solve ms (b/S)':>14s}  default path"
+    lines += [head, "-" * len(head)]
+    limits = (sparse.DENSE_LIMIT, sparse.BANDED_LIMIT)
+
+    def best(f, k=10):
+        out = float("inf")
+        for _ in range(7):
+            t0 = time.perf_counter()
+            for _ in range(k):
+                f()
+            out = min(out, (time.perf_counter() - t0) / k)
+        return out
+
+    try:
+        for name in PRESETS if not quick else ("fast",):
+            env = gym.make("fufgym/FinCrawl-v0", fidelity=name).unwrapped
+            env.reset(seed=0, options={"friction": MU})
+            for _ in range(3):
+                env.step(env.action_mapping.nominal_action())
+            integ, st = env.sim.integ, env.sim.state
+            sc = integ.scene
+            am, af, gamma, beta = integ.settings.coefficients
+            ev = sc.evaluate(EvaluationContext(sc, st.q, st.v, st.t, 1.0, st.extras), want_tangent=True)
+            A = sc.pattern.matrix(integ._iteration_matrix(ev, integ.settings.h_max, gamma, beta, am, af))
+            rhs = np.ones(A.shape[0])
+            default = sparse.Factorization(A).method
+            times = {}
+            for method, (dl, bl) in (("dense", (1 << 62, limits[1])), ("banded", (-1, 1 << 62)), ("sparse", (-1, -1))):
+                sparse.DENSE_LIMIT, sparse.BANDED_LIMIT = dl, bl
+                f = sparse.Factorization(A)
+                assert f.method == method
+                times[method] = (best(lambda: sparse.Factorization(A)), best(lambda: f.solve(rhs), 100))
+            sparse.DENSE_LIMIT, sparse.BANDED_LIMIT = limits
+            half = sparse._band_ordering(A.tocsr())[1]
+            solve = f"{1e3 * times['banded'][1]:.3f}/{1e3 * times['sparse'][1]:.3f}"
+            lines.append(
+                f"{name:9s} {A.shape[0]:8d} {half:9d} {1e3 * times['dense'][0]:8.2f} {1e3 * times['banded'][0]:9.2f} {1e3 * times['sparse'][0]:10.2f} {solve:>14s}  {default}"
+            )
+            env.close()
+    finally:
+        sparse.DENSE_LIMIT, sparse.BANDED_LIMIT = limits
+    lines.append(f"DENSE_LIMIT = {limits[0]} unknowns, BANDED_LIMIT = half-bandwidth {limits[1]} (reverse Cuthill-McKee order); SuperLU with MMD_AT_PLUS_A ordering")
+    return lines
+
+
 def _vec_line(name: str, n: int) -> str:
     import numpy as np
 
@@ -241,6 +318,7 @@ def measure(quick: bool, speed: bool = True, accuracy: bool = True) -> list[str]
     lines = [f"fufgym env benchmark ({'quick' if quick else 'full'}), {time.strftime('%Y-%m-%d %H:%M')}", _machine_line(), ""]
     if speed:
         lines += speed_table(quick)
+        lines += [""] + newton_table(quick)
     if accuracy and not quick:
         lines += [""] + accuracy_table(quick)
     return lines

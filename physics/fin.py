@@ -167,6 +167,7 @@ class Fin:
         # filter state, t, poses of all rays) is kept so they are computed once (extras are
         # immutable values).
         self._angle_memo = (None, None, None, None)
+        self._kinematics_memo = (None, None, None, None)
         self.ray_x = np.linspace(0.0, spec.base_length, N)
         self.rays = []
         ties = []
@@ -236,12 +237,23 @@ class Fin:
             if memo[0] is kin and memo[1] is rays and memo[2] == t:
                 e, ed, edd = memo[3]
             else:
-                th, dth, ddth, _ = kin.angles(rays, t)
+                th, dth, ddth, _ = self.ray_angles(rays, t)
                 e, ed, edd = _ray_poses(self.ray_x, spec.base_height, th, dth, ddth)
                 self._angle_memo = (kin, rays, t, (e, ed, edd))
             return e[i].copy(), ed[i].copy(), edd[i].copy()
 
         return pose
+
+    def ray_angles(self, rays: dict, t: float):
+        """self.kinematics.angles(rays, t): (theta, theta_dot, theta_ddot), each (N,) [rad, rad/s,
+        rad/s^2], and psi [rad], memoised for the last (kinematics, filter state, t): a physics
+        step's prescribed motion and its measurements ask for the same time. Read-only arrays."""
+        kin, memo = self.kinematics, self._kinematics_memo
+        if memo[0] is kin and memo[1] is rays and memo[2] == t:
+            return memo[3]
+        out = kin.angles(rays, t)
+        self._kinematics_memo = (kin, rays, t, out)
+        return out
 
     # ---- formation --------------------------------------------------------------------------
     def wave_angles(self, amplitude_deg: float, psi: float = 0.0) -> np.ndarray:
@@ -370,7 +382,7 @@ class Fin:
             theta = np.asarray(state.extras["ray_angles"], float)
             dtheta = np.zeros_like(theta)
         else:
-            theta, dtheta, _, psi = self.kinematics.angles(state.extras["rays"], state.t)
+            theta, dtheta, _, psi = self.ray_angles(state.extras["rays"], state.t)
         ddir = np.stack([np.zeros_like(theta), -np.sin(theta), np.cos(theta)], axis=1)
         torque = np.einsum("ij,ij->i", reactions[:, 3:6], ddir)
         ctx = EvaluationContext(sc, state.q, state.v, state.t, 1.0, state.extras)

@@ -150,7 +150,7 @@ class FinModel:
         the scene's force residual at the state, is given: see Fin.ray_reactions)."""
         fin = self.fin
         reactions, _ = fin.ray_reactions(state.q, state.v, state.qdd, state.t, state.extras, forces)
-        theta, dtheta, _, _ = fin.kinematics.angles(state.extras["rays"], state.t)
+        theta, dtheta, _, _ = fin.ray_angles(state.extras["rays"], state.t)
         torque = reactions[:, 4] * -np.sin(theta) + reactions[:, 5] * np.cos(theta)
         return torque * dtheta
 
