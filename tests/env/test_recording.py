@@ -86,3 +86,40 @@ def test_recording_is_free_when_off():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env={**__import__("os").environ, "NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"})
     assert out.returncode == 0, out.stderr
     assert "RERUN False" in out.stdout
+
+
+def test_stream_reaches_a_running_rerun_process(tmp_path):
+    """Streaming (stream="connect"): a headless rerun process (`rerun --test-receive`, the rerun CLI's
+    ingestion check: it fails if nothing arrives) receives the episode and exits cleanly."""
+    import re
+    import socket
+    import time
+
+    from fufgym.recording import RecordEpisodes
+
+    with socket.socket() as s:  # a free port
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    log = tmp_path / "receive.log"
+    with open(log, "w") as out:
+        proc = subprocess.Popen([rerun_cli(), "--test-receive", "--port", str(port)], stdout=out, stderr=subprocess.STDOUT, cwd=tmp_path)
+    try:
+        deadline = time.monotonic() + 30
+        while "Listening for gRPC" not in log.read_text():
+            assert proc.poll() is None and time.monotonic() < deadline, log.read_text()
+            time.sleep(0.1)
+        env = RecordEpisodes(gym.make("fufgym/FinCrawl-v0"), stream="connect", url=f"rerun+http://127.0.0.1:{port}/proxy")
+        env.reset(seed=0, options={"friction": 0.6})
+        a = env.unwrapped.action_mapping.nominal_action()
+        for _ in range(3):
+            env.step(a)
+        env.close()
+        code = proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    text = log.read_text()
+    assert code == 0, text
+    received = re.search(r"receiving (\d+) messages", text)
+    # At least the static scene, the blueprint and one message per logged entity and step arrived.
+    assert "Received first message" in text and (received is None or int(received.group(1)) >= 3 * len(ENTITIES_PER_STEP)), text
