@@ -46,11 +46,13 @@ def _config(step=5e-3):
     return dataclasses.replace(cfg, dynamics=dataclasses.replace(cfg.dynamics, step=step))
 
 
-def _run(fin, q0, extras, t0, t1, step, on_step=None, fixed=False, v0=None):
+def _run(fin, q0, extras, t0, t1, step, on_step=None, fixed=False, v0=None, newton=None, rtol=None):
     from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 
     cfg = _config(step).dynamics
-    settings = IntegratorSettings(rho_inf=cfg.rho_inf, h_max=step, h_min=step / 64 if fixed else cfg.min_step, rtol=cfg.rtol, atol=cfg.atol, newton=cfg.newton)
+    settings = IntegratorSettings(
+        rho_inf=cfg.rho_inf, h_max=step, h_min=step / 64 if fixed else cfg.min_step, rtol=cfg.rtol if rtol is None else rtol, atol=cfg.atol, newton=newton or cfg.newton
+    )
     integ = GeneralizedAlpha(fin.scene, settings)
     state = integ.initial_state(q=q0, v=v0, extras=extras, t=t0, h=step)
     start = time.perf_counter()
@@ -114,6 +116,27 @@ def real_time(mesh):
     return label, fin.scene.unknowns.size, integ.stats.steps, integ.stats.rejected, integ.stats.steps / wall, span / wall
 
 
+def newton_modes(mesh, rounds):
+    """Real-time factor and Newton statistics of the RTF window for each Newton mode and two
+    tolerances (the config's and 1e-3), interleaved rounds, fastest kept."""
+    label, nr, nb = mesh
+    fin, _ = _fin(nr, nb)
+    q0 = fin.form(0.0)
+    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, RTF_WINDOW[0], 5e-3)
+    span = RTF_WINDOW[1] - RTF_WINDOW[0]
+
+    def window(newton, rtol):
+        def run():
+            wall, integ, _ = _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], 5e-3, v0=state.v, newton=newton, rtol=rtol)
+            S = integ.stats
+            return wall, span / wall, S.iterations / S.steps, S.factorizations / S.steps, S.rejected
+
+        return run
+
+    variants = {(n, r): window(n, r) for n in ("modified", "per-step") for r in (_config().dynamics.rtol, 1e-3)}
+    return label, fin.scene.unknowns.size, interleaved_min(variants, rounds)
+
+
 def mean_thrust(mesh, step):
     """(mean X friction over THRUST_WINDOW [N], wall seconds of the whole 0..8 s run)."""
     import numpy as np
@@ -166,6 +189,14 @@ def main(argv=None) -> int:
         rows.append([label, n, nsteps, rej, f"{sps:.0f}", f"{rtf:.2f}"])
     block = [f"Crawl real-time factor (adaptive, h_max 5 ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s)"] + table(
         ["mesh", "unknowns", "steps", "rejected", "steps/s", "real-time factor"], rows
+    )
+    print("\n".join(block), flush=True)
+    lines += block + [""]
+
+    label, n, best = newton_modes(meshes[0], rounds=1 if args.quick else 2)
+    rows = [[label, n, newton, f"{rtol:.0e}", f"{rtf:.2f}", f"{its:.2f}", f"{facts:.2f}", rej] for (newton, rtol), (_, rtf, its, facts, rej) in best.items()]
+    block = [f"Newton modes on the crawl ({label} mesh, adaptive, h_max 5 ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; the config: modified, rtol {_config().dynamics.rtol:g})"] + table(
+        ["mesh", "unknowns", "newton", "rtol", "real-time factor", "it/step", "fact/step", "rejected"], rows
     )
     print("\n".join(block), flush=True)
     lines += block + [""]

@@ -212,11 +212,11 @@ def format_table(rows: list[dict]) -> str:
 # fufgym bench
 # --------------------------------------------------------------------------------------------
 
-BENCHMARKS = ("plate", "fin", "env", "scene", "ties", "accuracy", "contact")
+BENCHMARKS = ("plate", "fin", "env", "scene", "ties", "accuracy", "contact", "viscous")
 
 
 def configure_bench(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (benchmarks/bench_<name>.py: plate, fin, env, scene (scene overhead), ties (eliminated vs constraint ties), accuracy (marker error vs step and its cost), contact (crawl: contact overhead, real-time factor, thrust accuracy vs cost))")
+    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (benchmarks/bench_<name>.py: plate, fin, env, scene (scene overhead), ties (eliminated vs constraint ties), accuracy (marker error vs step and its cost), contact (crawl: contact overhead, real-time factor, thrust accuracy vs cost), viscous (Kelvin-Voigt kernels against an older copy))")
     parser.add_argument("--quick", action="store_true", help="fewer meshes, repeats and fresh processes (about a minute)")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
 
