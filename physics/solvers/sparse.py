@@ -28,6 +28,14 @@ DENSE_LIMIT = 300
 # grows as n b^2, so wide bands (large 2D meshes) go to SuperLU.
 BANDED_LIMIT = 128
 
+# Banded matrices that are symmetric to round-off and positive definite (the generalised-alpha
+# iteration matrix of the fin while no contact point slips: mass, damping and stiffness blocks are
+# symmetric) are factorised by banded Cholesky (LAPACK pbtrf: 83 us against 0.40 ms for gbtrf at
+# 306 unknowns; the whole Factorization 0.25 against 0.46 ms, docs/performance.md); the others
+# by banded LU. False: always banded LU.
+CHOLESKY = True
+SYMMETRY_TOL = 1e-13  # max |A - A^T| relative to max |A| (Jacobi-scaled) that counts as symmetric
+
 # A Jacobi-scaled pivot below this (relative to the unit diagonal) means the matrix is singular
 # to working precision: a free rigid-body mode, a coordinate nothing acts on, or conflicting ties.
 SINGULAR_PIVOT = 1e-13
@@ -107,6 +115,48 @@ class SparsePattern:
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
 
 
+@njit(cache=True)
+def _band_fill(indptr, indices, values, where, row0, ab):
+    """ab[row0 + where[i] - where[j], where[j]] = A[i, j] for every stored entry (LAPACK band storage
+    of the reordered matrix; row0 = kl + ku for gbtrf's layout with room for the pivoting fill)."""
+    for i in range(indptr.size - 1):
+        pi = where[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            pj = where[indices[k]]
+            ab[row0 + pi - pj, pj] = values[k]
+
+
+@njit(cache=True)
+def _symmetric_band(indptr, indices, values, where, kl, tol, up):
+    """Fill `up` (kl + 1, n) with the upper band storage of the reordered matrix's symmetric part
+    (A + A^T)/2 and return True, or return False if max |A - A^T| > tol max |A|."""
+    lo = np.zeros_like(up)
+    for i in range(indptr.size - 1):
+        pi = where[i]
+        for k in range(indptr[i], indptr[i + 1]):
+            pj = where[indices[k]]
+            if pi <= pj:
+                up[kl + pi - pj, pj] = values[k]
+            if pi >= pj:
+                lo[kl + pj - pi, pi] = values[k]
+    big = 0.0
+    diff = 0.0
+    for r in range(up.shape[0]):
+        for c in range(up.shape[1]):
+            a = abs(up[r, c])
+            if a > big:
+                big = a
+            d = abs(up[r, c] - lo[r, c])
+            if d > diff:
+                diff = d
+    if not diff <= tol * big:
+        return False
+    for r in range(up.shape[0]):
+        for c in range(up.shape[1]):
+            up[r, c] = 0.5 * (up[r, c] + lo[r, c])
+    return True
+
+
 def _band_ordering(csr: sp.csr_matrix) -> tuple[np.ndarray, int]:
     """(reverse Cuthill-McKee order (n,), half-bandwidth of the matrix in that order).
 
@@ -131,14 +181,22 @@ _BAND_CACHE: dict = {}
 
 
 class Factorization:
-    """A factorised Newton matrix, Jacobi-scaled: dense LU up to DENSE_LIMIT unknowns, banded LU
-    (in reverse Cuthill-McKee order) for narrow bands, SuperLU otherwise. `method` names the path.
+    """A factorised Newton matrix, Jacobi-scaled: dense LU up to DENSE_LIMIT unknowns; for narrow
+    bands (reverse Cuthill-McKee order) banded Cholesky if symmetric positive definite, else banded
+    LU; SuperLU otherwise. `method` names the path: dense, banded-cholesky, banded or sparse.
+
+    symmetric_approximation: on the banded path, factorise the symmetric part (A + A^T)/2 by
+    Cholesky even when A is not symmetric (if it is positive definite), so solve() applies an
+    approximate inverse. For iterations that only need an approximate Newton matrix (modified and
+    per-step Newton test convergence on the true residual): the fin's iteration matrix is
+    non-symmetric only through the slipping friction points' tangent, and with the symmetric part
+    per-step Newton took 3.66 instead of 3.63 iterations per step for a 1.9x cheaper factorisation.
 
     Raises SingularSystemError if the matrix is singular to working precision, with `what`
     describing the likely cause in the message.
     """
 
-    def __init__(self, matrix: sp.csr_matrix, what: str = "the Newton matrix", n_multipliers: int = 0):
+    def __init__(self, matrix: sp.csr_matrix, what: str = "the Newton matrix", n_multipliers: int = 0, symmetric_approximation: bool = False):
         n = matrix.shape[0]
         if not np.all(np.isfinite(matrix.data)):
             raise NonFiniteStateError(f"{what} contains NaN or Inf")
@@ -181,15 +239,26 @@ class Factorization:
             self._order = order
             where = np.empty(n, dtype=np.int64)
             where[order] = np.arange(n)
-            pi, pj = where[rows], where[csr.indices]
             kl = ku = half_band
-            ab = np.zeros((2 * kl + ku + 1, n))
-            ab[kl + ku + pi - pj, pj] = values
-            lub, piv, info = scipy.linalg.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
-            if info > 0:
-                raise SingularSystemError(f"{what} is singular (zero pivot {info} in banded LU): free rigid-body modes or conflicting constraints")
-            self._lu = (lub, piv, kl, ku)
-            pivots = np.abs(lub[kl + ku])
+            cholesky = None
+            if CHOLESKY:
+                up = np.zeros((kl + 1, n))
+                tol = np.inf if symmetric_approximation else SYMMETRY_TOL
+                if _symmetric_band(csr.indptr, csr.indices, values, where, kl, tol, up):
+                    factor, info = scipy.linalg.lapack.dpbtrf(up, lower=0, overwrite_ab=True)
+                    cholesky = factor if info == 0 else None  # not positive definite: banded LU
+            if cholesky is not None:
+                self.method = "banded-cholesky"
+                self._lu = (cholesky,)
+                pivots = cholesky[kl] ** 2  # A = U^T U: LU's pivots without pivoting are U_ii^2
+            else:
+                ab = np.zeros((2 * kl + ku + 1, n))
+                _band_fill(csr.indptr, csr.indices, values, where, kl + ku, ab)
+                lub, piv, info = scipy.linalg.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
+                if info > 0:
+                    raise SingularSystemError(f"{what} is singular (zero pivot {info} in banded LU): free rigid-body modes or conflicting constraints")
+                self._lu = (lub, piv, kl, ku)
+                pivots = np.abs(lub[kl + ku])
         else:
             scaled = sp.csr_matrix((values, csr.indices, csr.indptr), shape=csr.shape)
             try:
@@ -208,6 +277,10 @@ class Factorization:
         b = rhs * self.scale
         if self.dense:
             y = scipy.linalg.lu_solve(self._lu, b, check_finite=False)
+        elif self.method == "banded-cholesky":
+            yp, _ = scipy.linalg.lapack.dpbtrs(self._lu[0], b[self._order], lower=0)
+            y = np.empty_like(yp)
+            y[self._order] = yp
         elif self.method == "banded":
             lub, piv, kl, ku = self._lu
             yp, _ = scipy.linalg.lapack.dgbtrs(lub, kl, ku, b[self._order], piv)

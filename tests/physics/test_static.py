@@ -233,9 +233,9 @@ def test_stretched_strip_reactions_equal_and_opposite_and_analytic():
 
 
 def test_dense_banded_and_sparse_paths_agree(monkeypatch):
-    # 12x2 cantilever: 39 nodes, 324 unknowns > DENSE_LIMIT (300), a narrow band: the solver takes
-    # banded LU by default; BANDED_LIMIT = 0 forces SuperLU and a large DENSE_LIMIT dense LU on the
-    # same problem.
+    # 12x2 cantilever: 39 nodes, 324 unknowns > DENSE_LIMIT (300), a narrow band and a symmetric
+    # positive definite tangent: the solver takes banded Cholesky by default; CHOLESKY = False forces
+    # banded LU, BANDED_LIMIT = 0 SuperLU and a large DENSE_LIMIT dense LU on the same problem.
     scene, plate, tip = cantilever(P=0.5 * EI, nx=12, ny=2)
     assert scene.n_unknowns > sparse_module.DENSE_LIMIT
     used = []
@@ -247,7 +247,7 @@ def test_dense_banded_and_sparse_paths_agree(monkeypatch):
 
     monkeypatch.setattr(static_module, "Factorization", Recording)
     solutions = {}
-    for method, patch in (("banded", {}), ("sparse", {"BANDED_LIMIT": 0}), ("dense", {"DENSE_LIMIT": 10**6})):
+    for method, patch in (("banded-cholesky", {}), ("banded", {"CHOLESKY": False}), ("sparse", {"BANDED_LIMIT": 0}), ("dense", {"DENSE_LIMIT": 10**6})):
         for name, value in patch.items():
             monkeypatch.setattr(sparse_module, name, value)
         used.clear()
@@ -256,19 +256,34 @@ def test_dense_banded_and_sparse_paths_agree(monkeypatch):
         assert_finite_states(solutions[method])
     # All converge to the residual tolerance (~1e-12 N here) on a well-conditioned (Jacobi-scaled)
     # system: the states agree to 1e-9 (m and dimensionless slopes; observed ~1e-13).
-    for method in ("banded", "sparse"):
+    for method in ("banded-cholesky", "banded", "sparse"):
         np.testing.assert_allclose(solutions[method].final.q, solutions["dense"].final.q, rtol=0, atol=1e-9)
         np.testing.assert_allclose(solutions[method].final.reactions, solutions["dense"].final.reactions, rtol=1e-7, atol=1e-9)
 
 
-def test_banded_path_reports_a_singular_matrix():
+def test_banded_paths_report_a_singular_matrix(monkeypatch):
     # A free rigid mode in a banded system: a chain of 400 unit springs between neighbours with no
-    # support is singular (the constant vector is a null vector); the banded path must say so.
+    # support is singular (the constant vector is a null vector); both banded paths must say so.
     n = 400
     main = np.full(n, 2.0)
     main[[0, -1]] = 1.0
     A = sp.diags([-np.ones(n - 1), main, -np.ones(n - 1)], [-1, 0, 1]).tocsr()
     supported = A + sp.csr_matrix(([1.0], ([0], [0])), shape=(n, n))  # one end held by a spring
-    assert sparse_module.Factorization(supported).method == "banded"
-    with pytest.raises(SingularSystemError, match="singular"):
-        sparse_module.Factorization(A)
+    for cholesky, method in ((True, "banded-cholesky"), (False, "banded")):
+        monkeypatch.setattr(sparse_module, "CHOLESKY", cholesky)
+        assert sparse_module.Factorization(supported).method == method
+        with pytest.raises(SingularSystemError, match="singular"):
+            sparse_module.Factorization(A)
+
+
+def test_non_symmetric_banded_matrix_takes_banded_lu():
+    # A slipping friction point makes the iteration matrix non-symmetric: banded LU, not Cholesky,
+    # and the solution is exact to round-off (tolerance 1e-10 on a well-conditioned system).
+    n = 400
+    A = sp.diags([-np.ones(n - 1), np.full(n, 4.0), -np.ones(n - 1)], [-1, 0, 1]).tolil()
+    A[10, 11] = -2.0  # the transpose entry stays -1
+    A = A.tocsr()
+    f = sparse_module.Factorization(A)
+    assert f.method == "banded"
+    b = np.linspace(-1.0, 1.0, n)
+    np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
