@@ -176,9 +176,9 @@ def newton_table(quick: bool) -> list[str]:
             )
             env.close()
     lines += ["", "linear solver paths (physics.solvers.sparse.Factorization) on the iteration matrix after 0.3 s of the nominal gait, fastest of 7 x 10 calls", ""]
-    head = f"{'preset':9s} {'unknowns':>8s} {'half-band':>9s} {'dense ms':>8s} {'banded ms':>9s} {'SuperLU ms':>10s} {'solve ms (b/S)':>14s}  default path"
+    head = f"{'preset':9s} {'unknowns':>8s} {'half-band':>9s} {'dense ms':>8s} {'chol ms':>7s} {'banded ms':>9s} {'SuperLU ms':>10s} {'solve ms (c/b/S)':>16s}  integrator's path"
     lines += [head, "-" * len(head)]
-    limits = (sparse.DENSE_LIMIT, sparse.BANDED_LIMIT)
+    limits = (sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY)
 
     def best(f, k=10):
         out = float("inf")
@@ -201,23 +201,36 @@ def newton_table(quick: bool) -> list[str]:
             ev = sc.evaluate(EvaluationContext(sc, st.q, st.v, st.t, 1.0, st.extras), want_tangent=True)
             A = sc.pattern.matrix(integ._iteration_matrix(ev, integ.settings.h_max, gamma, beta, am, af))
             rhs = np.ones(A.shape[0])
-            default = sparse.Factorization(A).method
+            approx = integ.settings.newton != "full"  # what the integrator asks for (see GeneralizedAlpha.step)
+            default = sparse.Factorization(A, symmetric_approximation=approx).method
             times = {}
-            for method, (dl, bl) in (("dense", (1 << 62, limits[1])), ("banded", (-1, 1 << 62)), ("sparse", (-1, -1))):
-                sparse.DENSE_LIMIT, sparse.BANDED_LIMIT = dl, bl
-                f = sparse.Factorization(A)
-                assert f.method == method
-                times[method] = (best(lambda: sparse.Factorization(A)), best(lambda: f.solve(rhs), 100))
-            sparse.DENSE_LIMIT, sparse.BANDED_LIMIT = limits
+            paths = (
+                ("dense", (1 << 62, limits[1], True)),
+                ("banded-cholesky", (-1, 1 << 62, True)),
+                ("banded", (-1, 1 << 62, False)),
+                ("sparse", (-1, -1, True)),
+            )
+            for method, (dl, bl, ch) in paths:
+                sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = dl, bl, ch
+                f = sparse.Factorization(A, symmetric_approximation=True)
+                if f.method != method:  # the symmetric part is not positive definite here
+                    times[method] = (float("nan"), float("nan"))
+                    continue
+                times[method] = (best(lambda: sparse.Factorization(A, symmetric_approximation=True)), best(lambda: f.solve(rhs), 100))
+            sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = limits
             half = sparse._band_ordering(A.tocsr())[1]
-            solve = f"{1e3 * times['banded'][1]:.3f}/{1e3 * times['sparse'][1]:.3f}"
+            solve = f"{1e3 * times['banded-cholesky'][1]:.3f}/{1e3 * times['banded'][1]:.3f}/{1e3 * times['sparse'][1]:.3f}"
             lines.append(
-                f"{name:9s} {A.shape[0]:8d} {half:9d} {1e3 * times['dense'][0]:8.2f} {1e3 * times['banded'][0]:9.2f} {1e3 * times['sparse'][0]:10.2f} {solve:>14s}  {default}"
+                f"{name:9s} {A.shape[0]:8d} {half:9d} {1e3 * times['dense'][0]:8.2f} {1e3 * times['banded-cholesky'][0]:7.2f} {1e3 * times['banded'][0]:9.2f} "
+                f"{1e3 * times['sparse'][0]:10.2f} {solve:>16s}  {default}"
             )
             env.close()
     finally:
-        sparse.DENSE_LIMIT, sparse.BANDED_LIMIT = limits
-    lines.append(f"DENSE_LIMIT = {limits[0]} unknowns, BANDED_LIMIT = half-bandwidth {limits[1]} (reverse Cuthill-McKee order); SuperLU with MMD_AT_PLUS_A ordering")
+        sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = limits
+    lines.append(
+        f"DENSE_LIMIT = {limits[0]} unknowns, BANDED_LIMIT = half-bandwidth {limits[1]} (reverse Cuthill-McKee order); chol = banded Cholesky of the "
+        "symmetric part (symmetric_approximation, as modified and per-step Newton use it); banded = banded LU; SuperLU with MMD_AT_PLUS_A ordering"
+    )
     return lines
 
 
