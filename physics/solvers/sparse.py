@@ -241,7 +241,7 @@ class Factorization:
             where[order] = np.arange(n)
             kl = ku = half_band
             cholesky = None
-            if CHOLESKY:
+            if CHOLESKY and not n_multipliers:  # a saddle-point matrix [H C^T; C 0] is never definite
                 up = np.zeros((kl + 1, n))
                 tol = np.inf if symmetric_approximation else SYMMETRY_TOL
                 if _symmetric_band(csr.indptr, csr.indices, values, where, kl, tol, up):
