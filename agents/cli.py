@@ -205,7 +205,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from fufgym.envs.config import ConfigError, load_config
 
     from agents.baselines import AgentPolicy
-    from agents.evaluation import GRIDS, Grid, evaluate
+    from agents.config import GRIDS, Grid
+    from agents.evaluation import evaluate
 
     env_over = _env_mapping(getattr(args, "_env_overrides", {}))
     policies: list = []

@@ -28,8 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from agents.baselines import BASELINES, AgentPolicy, RandomPolicy, TravelingWave, Wave, nominal_wave
-
-from agents.config import DEFAULT_FRICTION, GRIDS, Grid  # noqa: E402,F401  (re-exported)
+from agents.config import DEFAULT_FRICTION, GRIDS, Grid
 
 
 def default_grid() -> Grid:

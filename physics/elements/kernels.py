@@ -118,13 +118,11 @@ def _membrane_law(kind, params, h, Dm, cxx, cyy, cxy, S, D, want_tangent):
     return h * (c1 * (s + u - 3.0) + c2 * (J + s * u - 3.0))
 
 
-@njit(**_OPTIONS)
-def _point_state(kind, params, h, Dm, Db, ex, ph, g, S, D, want_tangent):
-    """Kinematics and stress resultants at one point (ph: (5, 9) derivatives there).
-
-    Fills g (5, 3) = r_x, r_y, r_xx, r_yy, r_xy, S and (want_tangent) D.
-    Returns (status, energy per area, m, n^ (3 scalars), M (3 scalars)).
-    """
+# inline="always": as a separate call the force kernel ran 1.4x slower (benchmarks/bench_kernels.py).
+@njit(inline="always", **_OPTIONS)
+def _point_kinematics(ex, ph, g):
+    """g (5, 3) = r_x, r_y, r_xx, r_yy, r_xy at one point (ph: (5, 9) derivatives there) and the
+    unit normal: returns (status, m = |r_x x r_y|, n^ (3 scalars))."""
     for k in range(5):
         g0 = 0.0
         g1 = 0.0
@@ -148,10 +146,26 @@ def _point_state(kind, params, h, Dm, Db, ex, ph, g, S, D, want_tangent):
     n2 = rx0 * ry1 - rx1 * ry0
     m = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
     if not (m > 1e-12):
-        return STATUS_DEGENERATE_NORMAL, 0.0, m, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    nh0 = n0 / m
-    nh1 = n1 / m
-    nh2 = n2 / m
+        return STATUS_DEGENERATE_NORMAL, m, 0.0, 0.0, 0.0
+    return STATUS_OK, m, n0 / m, n1 / m, n2 / m
+
+
+@njit(**_OPTIONS)
+def _point_state(kind, params, h, Dm, Db, ex, ph, g, S, D, want_tangent):
+    """Kinematics and stress resultants at one point (ph: (5, 9) derivatives there).
+
+    Fills g (5, 3) = r_x, r_y, r_xx, r_yy, r_xy, S and (want_tangent) D.
+    Returns (status, energy per area, m, n^ (3 scalars), M (3 scalars)).
+    """
+    st, m, nh0, nh1, nh2 = _point_kinematics(ex, ph, g)
+    if st != STATUS_OK:
+        return st, 0.0, m, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    rx0 = g[0, 0]
+    rx1 = g[0, 1]
+    rx2 = g[0, 2]
+    ry0 = g[1, 0]
+    ry1 = g[1, 1]
+    ry2 = g[1, 2]
     cxx = rx0 * rx0 + rx1 * rx1 + rx2 * rx2
     cyy = ry0 * ry0 + ry1 * ry1 + ry2 * ry2
     cxy = rx0 * ry0 + rx1 * ry1 + rx2 * ry2
@@ -168,6 +182,18 @@ def _point_state(kind, params, h, Dm, Db, ex, ph, g, S, D, want_tangent):
     M2 = Db[2, 0] * k0 + Db[2, 1] * k1 + Db[2, 2] * k2
     energy += 0.5 * (M0 * k0 + M1 * k1 + M2 * k2)
     return STATUS_OK, energy, m, nh0, nh1, nh2, M0, M1, M2
+
+
+@njit(**_OPTIONS)
+def _curvature_projection(g, c, nh0, nh1, nh2, m):
+    """p_c = P (r_xx, r_yy, 2 r_xy)_c / m (3 scalars): the normal's part of curvature row c's
+    gradient (d kappa_c / d r_x = -(p_c x r_y) ... , see _tangents_range) and of its rate."""
+    fac = 2.0 if c == 2 else 1.0
+    v0 = fac * g[2 + c, 0]
+    v1 = fac * g[2 + c, 1]
+    v2 = fac * g[2 + c, 2]
+    vdn = nh0 * v0 + nh1 * v1 + nh2 * v2
+    return (v0 - vdn * nh0) / m, (v1 - vdn * nh1) / m, (v2 - vdn * nh2) / m
 
 
 @njit(**_OPTIONS)
@@ -340,14 +366,7 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
                 U2[1, d] = g[1, d]
                 U2[2, d] = g[0, d]
             for c in range(3):
-                fac = 2.0 if c == 2 else 1.0
-                v0 = fac * g[2 + c, 0]
-                v1 = fac * g[2 + c, 1]
-                v2 = fac * g[2 + c, 2]
-                vdn = nh0 * v0 + nh1 * v1 + nh2 * v2
-                p0 = (v0 - vdn * nh0) / m
-                p1 = (v1 - vdn * nh1) / m
-                p2 = (v2 - vdn * nh2) / m
+                p0, p1, p2 = _curvature_projection(g, c, nh0, nh1, nh2, m)
                 U1[3 + c, 0] = -(p1 * ry2 - p2 * ry1)
                 U1[3 + c, 1] = -(p2 * ry0 - p0 * ry2)
                 U1[3 + c, 2] = -(p0 * ry1 - p1 * ry0)

@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from physics.elements.kernels import _OPTIONS, STATUS_DEGENERATE_NORMAL, _n_chunks, _point_force
+from physics.elements.kernels import _OPTIONS, _curvature_projection, _n_chunks, _point_force, _point_kinematics
 
 
 @njit(**_OPTIONS)
@@ -49,32 +49,17 @@ def _viscous_range(q, v, dofs, phi, weights, Dm, Db, fe, power, status, e_begin,
         pw = 0.0
         for p in range(P):
             ph = phi[e, p]
+            st, m, nh0, nh1, nh2 = _point_kinematics(ex, ph, g)
+            if st != 0:
+                break
             for k in range(5):
                 for d in range(3):
-                    s = 0.0
                     t = 0.0
                     for a in range(9):
-                        c = ph[k, a]
-                        s += c * ex[a, d]
-                        t += c * vx[a, d]
-                    g[k, d] = s
+                        t += ph[k, a] * vx[a, d]
                     gv[k, d] = t
-            rx0 = g[0, 0]
-            rx1 = g[0, 1]
-            rx2 = g[0, 2]
-            ry0 = g[1, 0]
-            ry1 = g[1, 1]
-            ry2 = g[1, 2]
-            n0 = rx1 * ry2 - rx2 * ry1
-            n1 = rx2 * ry0 - rx0 * ry2
-            n2 = rx0 * ry1 - rx1 * ry0
-            m = np.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
-            if not (m > 1e-12):
-                st = STATUS_DEGENERATE_NORMAL
-                break
-            nh0 = n0 / m
-            nh1 = n1 / m
-            nh2 = n2 / m
+            rx0, rx1, rx2 = g[0, 0], g[0, 1], g[0, 2]
+            ry0, ry1, ry2 = g[1, 0], g[1, 1], g[1, 2]
             e0 = rx0 * gv[0, 0] + rx1 * gv[0, 1] + rx2 * gv[0, 2]
             e1 = ry0 * gv[1, 0] + ry1 * gv[1, 1] + ry2 * gv[1, 2]
             e2 = rx0 * gv[1, 0] + rx1 * gv[1, 1] + rx2 * gv[1, 2] + ry0 * gv[0, 0] + ry1 * gv[0, 1] + ry2 * gv[0, 2]
@@ -83,14 +68,8 @@ def _viscous_range(q, v, dofs, phi, weights, Dm, Db, fe, power, status, e_begin,
             k2 = 0.0
             for c in range(3):
                 fac = 2.0 if c == 2 else 1.0
-                u0 = fac * g[2 + c, 0]
-                u1 = fac * g[2 + c, 1]
-                u2 = fac * g[2 + c, 2]
-                udn = nh0 * u0 + nh1 * u1 + nh2 * u2
-                p0 = (u0 - udn * nh0) / m
-                p1 = (u1 - udn * nh1) / m
-                p2 = (u2 - udn * nh2) / m
-                # (p x r_x).v_y - (p x r_y).v_x
+                p0, p1, p2 = _curvature_projection(g, c, nh0, nh1, nh2, m)
+                # fac n^.w_c + (p x r_x).v_y - (p x r_y).v_x
                 rate = fac * (nh0 * gv[2 + c, 0] + nh1 * gv[2 + c, 1] + nh2 * gv[2 + c, 2])
                 rate += (p1 * rx2 - p2 * rx1) * gv[1, 0] + (p2 * rx0 - p0 * rx2) * gv[1, 1] + (p0 * rx1 - p1 * rx0) * gv[1, 2]
                 rate -= (p1 * ry2 - p2 * ry1) * gv[0, 0] + (p2 * ry0 - p0 * ry2) * gv[0, 1] + (p0 * ry1 - p1 * ry0) * gv[0, 2]

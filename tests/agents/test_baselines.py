@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 from agents.baselines import RandomPolicy, TravelingWave, Wave, nominal_wave, wave_action
-from agents.evaluation import Grid, evaluate
+from agents.config import Grid
+from agents.evaluation import evaluate
 
 STEPS = 20
 
