@@ -86,3 +86,13 @@ def table(head: list[str], rows: list[list], align: str | None = None) -> list[s
         return "  ".join(c.ljust(w) if a == "l" else c.rjust(w) for c, w, a in zip(row, widths, align)).rstrip()
 
     return [fmt(head), "  ".join("-" * w for w in widths)] + [fmt(r) for r in cells]
+
+
+def publish(lines: list[str], markdown: str | None = None) -> int:
+    """Print the benchmark's tables and, if `markdown` names a file, write them there as one code
+    block (what docs/performance.md quotes). Returns the exit code 0."""
+    text = "\n".join(lines)
+    print(text)
+    if markdown:
+        Path(markdown).write_text("```\n" + text + "\n```\n")
+    return 0

@@ -347,12 +347,9 @@ def run(quick: bool = False, markdown: str | None = None, speed: bool = True, ac
         return subprocess.run(cmd, env=env, cwd=os.getcwd()).returncode
     if str(REPO_ROOT) not in sys.path:
         sys.path.insert(0, str(REPO_ROOT))
-    lines = measure(quick, speed, accuracy)
-    text = "\n".join(lines)
-    print(text)
-    if markdown:
-        Path(markdown).write_text("```\n" + text + "\n```\n")
-    return 0
+    from benchmarks._common import publish
+
+    return publish(measure(quick, speed, accuracy), markdown)
 
 
 def main(argv=None) -> int:

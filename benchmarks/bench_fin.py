@@ -46,7 +46,7 @@ if __package__ in (None, ""):
     # puts an older physics package there).
     sys.path.append(str(Path(__file__).resolve().parents[1]))
 
-from benchmarks._common import REPO_ROOT, THREAD_VARS, interleaved_min, machine_line, reexec_single_core, table
+from benchmarks._common import REPO_ROOT, THREAD_VARS, interleaved_min, machine_line, publish, reexec_single_core, table
 
 H = 1e-3  # fixed step [s]
 # (label, n_radial, n_per_bay, simulated window [s], rounds)
@@ -286,11 +286,7 @@ def run(quick: bool = False, markdown: str | None = None, compare: str | None = 
     code = reexec_single_core(__file__, argv)
     if code is not None:
         return code
-    text = "\n".join(measure(quick, compare))
-    print(text)
-    if markdown:
-        Path(markdown).write_text("```\n" + text + "\n```\n")
-    return 0
+    return publish(measure(quick, compare), markdown)
 
 
 def main(argv=None) -> int:

@@ -39,20 +39,22 @@ if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
 
-def load_baseline(path: str | None, rev: str = "HEAD"):
-    """Import the baseline kernels module from `path` or from the git revision `rev`."""
+def load_baseline(path: str | None, rev: str = "HEAD", source: str = "physics/elements/kernels.py"):
+    """Import a baseline copy of the module `source` from `path` or from the git revision `rev`
+    (as module <stem>_baseline; `source` must import only numpy/numba, as the kernels do)."""
+    name = Path(source).stem + "_baseline"
     if path is None:
-        src = subprocess.run(["git", "show", f"{rev}:physics/elements/kernels.py"], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout
+        src = subprocess.run(["git", "show", f"{rev}:{source}"], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout
         digest = hashlib.sha1(src.encode()).hexdigest()[:12]
-        folder = Path(tempfile.gettempdir()) / f"fufgym_kernels_baseline_{digest}"
+        folder = Path(tempfile.gettempdir()) / f"fufgym_{name}_{digest}"
         folder.mkdir(exist_ok=True)
-        file = folder / "kernels_baseline.py"
+        file = folder / f"{name}.py"
         if not file.exists() or file.read_text() != src:
             file.write_text(src)
         path = str(file)
-    spec = importlib.util.spec_from_file_location("kernels_baseline", path)
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
-    sys.modules["kernels_baseline"] = module  # numba's cache rebuilds environments by module name
+    sys.modules[name] = module  # numba's cache rebuilds environments by module name
     spec.loader.exec_module(module)
     return module, path
 

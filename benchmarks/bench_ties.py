@@ -31,7 +31,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks._common import interleaved_min, machine_line, reexec_single_core, table
+from benchmarks._common import interleaved_min, machine_line, publish, reexec_single_core, table
 
 H = 1e-3
 T_END = 0.1
@@ -124,11 +124,7 @@ def run(quick: bool = False, markdown: str | None = None) -> int:
     code = reexec_single_core(__file__, (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else []))
     if code is not None:
         return code
-    text = "\n".join(measure(quick))
-    print(text)
-    if markdown:
-        Path(markdown).write_text("```\n" + text + "\n```\n")
-    return 0
+    return publish(measure(quick), markdown)
 
 
 def main(argv=None) -> int:

@@ -14,10 +14,7 @@ median of repeats; agreement = max |new - old| / max |old| of the force and of t
 from __future__ import annotations
 
 import argparse
-import hashlib
-import importlib.util
 import sys
-import tempfile
 import time
 from pathlib import Path
 
@@ -25,27 +22,10 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 if str(REPO_ROOT) not in sys.path:
     sys.path.insert(0, str(REPO_ROOT))
 
-from benchmarks._common import machine_line, reexec_single_core, table  # noqa: E402
-from benchmarks.bench_kernels import build_inputs, interleaved_medians, rel_diff  # noqa: E402
+from benchmarks._common import machine_line, publish, reexec_single_core, table  # noqa: E402
+from benchmarks.bench_kernels import build_inputs, interleaved_medians, load_baseline, rel_diff  # noqa: E402
 
 BASELINE_REV = "b9887d4"
-
-
-def load_baseline(rev: str):
-    """Import physics/elements/viscous.py as of `rev` (a standalone numpy/numba module)."""
-    import subprocess
-
-    src = subprocess.run(["git", "show", f"{rev}:physics/elements/viscous.py"], cwd=REPO_ROOT, capture_output=True, text=True, check=True).stdout
-    folder = Path(tempfile.gettempdir()) / f"fufgym_viscous_baseline_{hashlib.sha1(src.encode()).hexdigest()[:12]}"
-    folder.mkdir(exist_ok=True)
-    file = folder / "viscous_baseline.py"
-    if not file.exists() or file.read_text() != src:
-        file.write_text(src)
-    spec = importlib.util.spec_from_file_location("viscous_baseline", file)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["viscous_baseline"] = module  # numba's cache rebuilds environments by module name
-    spec.loader.exec_module(module)
-    return module
 
 
 def measure(rev: str, quick: bool) -> list[str]:
@@ -56,7 +36,7 @@ def measure(rev: str, quick: bool) -> list[str]:
     from physics.elements.kernels import plate_material_tangents
     from physics.elements.viscous import plate_viscous_forces
 
-    old = load_baseline(rev)
+    old, _ = load_baseline(None, rev, "physics/elements/viscous.py")
     repeats, min_sample = (3, 0.02) if quick else (7, 0.05)
     rows = []
     for n in (2, 4) if quick else (2, 4, 8, 16):
@@ -103,11 +83,7 @@ def run(quick: bool = False, markdown: str | None = None, rev: str = BASELINE_RE
     code = reexec_single_core(__file__, (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else []) + ["--rev", rev])
     if code is not None:
         return code
-    text = "\n".join(measure(rev, quick))
-    print(text)
-    if markdown:
-        Path(markdown).write_text("```\n" + text + "\n```\n")
-    return 0
+    return publish(measure(rev, quick), markdown)
 
 
 def main(argv=None) -> int:
