@@ -138,7 +138,7 @@ class GeneralizedAlpha:
         self.scene = scene
         self.settings = settings or IntegratorSettings()
         self.stats = StepStatistics()
-        self._factor = None  # modified Newton: (h, Factorization)
+        self._factor = None  # modified and per-step Newton: (h, Factorization) in use
         # (n_global,) elastic + effect forces (Q_int - f_applied, no inertia) at the state step()
         # returned last: its converged evaluation, for reactions without another evaluation.
         self.last_residual: np.ndarray | None = None
