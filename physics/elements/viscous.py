@@ -9,10 +9,11 @@ rotations are not damped (unlike stiffness-proportional damping with a fixed ref
 The configuration derivative of f is left out of the iteration matrix (an inexact Newton term
 that vanishes with the strain rate).
 
-Both products with B reuse the elastic kernels' factorisation (physics/elements/kernels.py):
-the force is the elastic force expression with the viscous resultants in place of the elastic
-ones (`_point_force`), and the tangent is the elastic tangent's material part with the viscous
-moduli (`plate_material_tangents`). The strain rates need only the velocity gradients
+Both products with B reuse the elastic kernels (physics/elements/kernels.py): the point
+kinematics and the curvature projections p_c are theirs (`_point_kinematics`,
+`_curvature_projection`), the force is the elastic force expression with the viscous resultants
+in place of the elastic ones (`_point_force`), and the tangent is the elastic tangent's material
+part with the viscous moduli (`plate_material_tangents`). The strain rates need only the velocity gradients
 v_x, v_y, v_xx, v_yy, v_xy of the point:
     eps_dot   = [r_x.v_x, r_y.v_y, r_x.v_y + r_y.v_x]
     kappa_dot = n^.w_c + (p_c x r_x).v_y - (p_c x r_y).v_x,   w_c = (v_xx, v_yy, 2 v_xy),
