@@ -151,6 +151,9 @@ class Scene:
         self.mass_matrix = sp.csr_matrix(
             (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(self.n_coordinates,) * 2
         )
+        # A plate's mass blocks are full 27 x 27 but couple only equal components (M = M_s x I_3):
+        # two thirds of their entries are exact zeros, which every M v would multiply through.
+        self.mass_matrix.eliminate_zeros()
 
     # ---- layout ---------------------------------------------------------------------------
     def offset(self, body) -> int:
