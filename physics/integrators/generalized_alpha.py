@@ -274,8 +274,8 @@ class GeneralizedAlpha:
                 # Modified and per-step Newton reuse the factorisation for iterates it was not formed
                 # at, so an approximate one serves them as well: the symmetric part (friction's
                 # slip tangent is the only non-symmetric term) by banded Cholesky where it applies.
-                fact = Factorization(
-                    sc.pattern.matrix(data), "the generalised-alpha iteration matrix", sc.n_multipliers, symmetric_approximation=s.newton != "full"
+                fact = Factorization.of_pattern(
+                    sc.pattern, data, "the generalised-alpha iteration matrix", sc.n_multipliers, symmetric_approximation=s.newton != "full"
                 )
                 self.stats.factorization_seconds += _time.perf_counter() - t0
                 self.stats.factorizations += 1

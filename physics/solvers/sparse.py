@@ -107,9 +107,16 @@ class SparsePattern:
             pos[ok] = np.searchsorted(keys, rows[ok].astype(np.int64) * n + cols[ok])
             self.positions.append(pos)
         self.diagonal_positions = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
+        self._band_plan = None
 
     def new_data(self) -> np.ndarray:
         return np.zeros(self.nnz)
+
+    def band_plan(self) -> "_BandPlan":
+        """This pattern's banded layout (_BandPlan), built at the first call."""
+        if self._band_plan is None:
+            self._band_plan = _BandPlan(self)
+        return self._band_plan
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
         return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
@@ -155,6 +162,89 @@ def _symmetric_band(indptr, indices, values, where, kl, tol, up):
         for c in range(up.shape[1]):
             up[r, c] = 0.5 * (up[r, c] + lo[r, c])
     return True
+
+
+# Outcomes of _scaled_symmetric_band.
+_BAND_OK, _BAND_NONFINITE, _BAND_ZERO_DIAGONAL, _BAND_NOT_SYMMETRIC = 0, 1, 2, 3
+
+
+@njit(cache=True)
+def _scaled_symmetric_band(values, diagonal, rows, cols, upper, upper_slots, lower, lower_slots, tol, band, scale):
+    """The banded Cholesky path's preparation from the CSR values of a square matrix A without
+    multipliers: the finiteness and zero-diagonal checks, the Jacobi scale
+    (scale_i = |A_ii|^-1/2, into `scale` (n,)) and LAPACK's upper band storage of the scaled
+    matrix's symmetric part, 0.5 (upper + lower) as _symmetric_band gives it, into `band` (the
+    (kl + 1, n) Fortran-ordered array, flat). The entry lists are a _BandPlan's.
+
+    Returns (outcome, index): _BAND_OK; _BAND_NONFINITE; _BAND_ZERO_DIAGONAL with the first such
+    unknown; _BAND_NOT_SYMMETRIC if max |A - A^T| > tol max |A| (scaled), `band` then incomplete.
+    """
+    for i in range(diagonal.size):
+        d = abs(values[diagonal[i]])
+        if not np.isfinite(d):
+            return _BAND_NONFINITE, i
+        if d <= 1e-300:
+            return _BAND_ZERO_DIAGONAL, i
+        scale[i] = 1.0 / np.sqrt(d)
+    band[:] = 0.0
+    big = 0.0
+    for u in range(upper.size):  # the upper triangle and the diagonal
+        k = upper[u]
+        x = values[k] * scale[rows[k]] * scale[cols[k]]
+        if not np.isfinite(x):
+            return _BAND_NONFINITE, k
+        band[upper_slots[u]] = x
+        a = abs(x)
+        if a > big:
+            big = a
+    diff = 0.0
+    for u in range(lower.size):  # each lower entry meets its upper mirror
+        k = lower[u]
+        x = values[k] * scale[rows[k]] * scale[cols[k]]
+        if not np.isfinite(x):
+            return _BAND_NONFINITE, k
+        s = lower_slots[u]
+        t = band[s]
+        d = abs(t - x)
+        if d > diff:
+            diff = d
+        band[s] = 0.5 * (t + x)
+    if not diff <= tol * big:
+        return _BAND_NOT_SYMMETRIC, 0
+    return _BAND_OK, 0
+
+
+class _BandPlan:
+    """Where each stored entry of a SparsePattern goes in LAPACK's upper band storage, in reverse
+    Cuthill-McKee order; built once per pattern (its structure never changes).
+
+    Attributes:
+        order, where: (n,) the RCM order and its inverse; half_band: kl.
+        rows, cols: (nnz,) row and column of each stored entry.
+        upper, upper_slots: entries on or above the diagonal in the new order, and their flat
+            index into the (kl + 1, n) Fortran-ordered band (sorted by slot: sequential writes);
+        lower, lower_slots: the entries below it, each with the slot of its mirror.
+    """
+
+    def __init__(self, pattern: "SparsePattern"):
+        ones = pattern.matrix(np.ones(pattern.nnz))
+        self.order, self.half_band = _band_ordering(ones)
+        # Every lower entry needs a stored upper mirror, else the lower triangle would be dropped
+        # silently: SparsePattern's patterns (k x k blocks) are always structurally symmetric.
+        self.structurally_symmetric = (ones != ones.T).nnz == 0
+        n, kl = pattern.n, self.half_band
+        self.where = np.empty(n, dtype=np.int64)
+        self.where[self.order] = np.arange(n)
+        self.rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(pattern.indptr))
+        self.cols = pattern.indices.astype(np.int64)
+        pi, pj = self.where[self.rows], self.where[self.cols]
+        lo, hi = np.minimum(pi, pj), np.maximum(pi, pj)
+        slots = hi * (kl + 1) + kl + lo - hi  # band row kl + i - j of column j (i <= j)
+        for name, mask in (("upper", pi <= pj), ("lower", pi > pj)):
+            entries = np.flatnonzero(mask)
+            by_slot = np.argsort(slots[entries], kind="stable")
+            setattr(self, name, entries[by_slot])
+            setattr(self, name + "_slots", slots[entries][by_slot])
 
 
 def _band_ordering(csr: sp.csr_matrix) -> tuple[np.ndarray, int]:
@@ -247,6 +337,7 @@ class Factorization:
                 if _symmetric_band(csr.indptr, csr.indices, values, where, kl, tol, up):
                     factor, info = scipy.linalg.lapack.dpbtrf(up, lower=0, overwrite_ab=True)
                     cholesky = factor if info == 0 else None  # not positive definite: banded LU
+            self._scale_order = self.scale[order]
             if cholesky is not None:
                 self.method = "banded-cholesky"
                 self._lu = (cholesky,)
@@ -266,6 +357,51 @@ class Factorization:
             except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
                 raise SingularSystemError(f"{what} is singular ({exc}): free rigid-body modes or conflicting constraints") from None
             pivots = np.abs(self._lu.U.diagonal())
+        self._check_pivots(pivots, what)
+
+    @classmethod
+    def of_pattern(cls, pattern: SparsePattern, data: np.ndarray, what: str = "the Newton matrix", n_multipliers: int = 0, symmetric_approximation: bool = False) -> "Factorization":
+        """The Factorization of the matrix with `pattern`'s structure and values `data` (pattern.nnz,).
+
+        The same result as Factorization(pattern.matrix(data), ...), bitwise. Where banded Cholesky
+        applies (no multipliers, a narrow band, symmetric or symmetric_approximation, positive
+        definite) it works from the values directly: the pattern's cached band order, and the
+        checks, the Jacobi scaling and the band storage in one compiled pass. That path cost
+        ~0.25 ms around an 83 us pbtrf at 306 unknowns in the general constructor, most of it
+        scipy.sparse and numpy calls (docs/performance.md).
+        """
+        n = pattern.n
+        if CHOLESKY and not n_multipliers and n > DENSE_LIMIT:
+            plan = pattern.band_plan()
+            kl = plan.half_band
+            if kl <= BANDED_LIMIT and plan.structurally_symmetric:
+                flat = np.empty((kl + 1) * n)
+                scale = np.empty(n)
+                tol = np.inf if symmetric_approximation else SYMMETRY_TOL
+                outcome, _ = _scaled_symmetric_band(
+                    data, pattern.diagonal_positions, plan.rows, plan.cols, plan.upper, plan.upper_slots, plan.lower, plan.lower_slots, tol, flat, scale
+                )
+                if outcome == _BAND_NONFINITE:
+                    raise NonFiniteStateError(f"{what} contains NaN or Inf")
+                if outcome == _BAND_OK:
+                    # A Fortran-ordered view of the band: pbtrf works on it in place, no copy.
+                    factor, info = scipy.linalg.lapack.dpbtrf(flat.reshape((kl + 1, n), order="F"), lower=0, overwrite_ab=True)
+                    if info == 0:
+                        self = cls.__new__(cls)
+                        self.scale = scale
+                        self.method = "banded-cholesky"
+                        self.dense = False
+                        self._order = plan.order
+                        self._scale_order = scale[plan.order]
+                        self._lu = (factor,)
+                        self._check_pivots(factor[kl] ** 2, what)
+                        return self
+                # A zero diagonal (the general constructor words that error), not symmetric, or
+                # not positive definite: the general path.
+        return cls(pattern.matrix(data), what, n_multipliers, symmetric_approximation)
+
+    @staticmethod
+    def _check_pivots(pivots: np.ndarray, what: str) -> None:
         worst = float(pivots.min()) if pivots.size else 1.0
         if not worst > SINGULAR_PIVOT:
             raise SingularSystemError(
@@ -274,21 +410,20 @@ class Factorization:
             )
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        b = rhs * self.scale
-        if self.dense:
-            y = scipy.linalg.lu_solve(self._lu, b, check_finite=False)
-        elif self.method == "banded-cholesky":
-            yp, _ = scipy.linalg.lapack.dpbtrs(self._lu[0], b[self._order], lower=0)
-            y = np.empty_like(yp)
-            y[self._order] = yp
-        elif self.method == "banded":
-            lub, piv, kl, ku = self._lu
-            yp, _ = scipy.linalg.lapack.dgbtrs(lub, kl, ku, b[self._order], piv)
-            y = np.empty_like(yp)
-            y[self._order] = yp
+        if self.method in ("banded-cholesky", "banded"):
+            # Scaling in the band order: the same products as scaling before and after permuting.
+            b = rhs[self._order] * self._scale_order
+            if self.method == "banded-cholesky":
+                yp, _ = scipy.linalg.lapack.dpbtrs(self._lu[0], b, lower=0)
+            else:
+                lub, piv, kl, ku = self._lu
+                yp, _ = scipy.linalg.lapack.dgbtrs(lub, kl, ku, b, piv)
+            x = np.empty_like(yp)
+            x[self._order] = yp * self._scale_order
         else:
-            y = self._lu.solve(b)
-        x = y * self.scale
+            b = rhs * self.scale
+            y = scipy.linalg.lu_solve(self._lu, b, check_finite=False) if self.dense else self._lu.solve(b)
+            x = y * self.scale
         if not np.all(np.isfinite(x)):
             raise NonFiniteStateError("the linear solve of a Newton step produced NaN or Inf")
         return x

@@ -31,6 +31,8 @@ from physics import (
     rectangle_mesh,
     solve_static,
 )
+from physics.errors import NonFiniteStateError
+from physics.solvers.sparse import SparsePattern
 
 # Moderately nonlinear cantilever: L = 1 m, b = 0.2 m, t = 0.01 m, E = 1e6 Pa, nu = 0 on a 4x1
 # mesh (72 unknowns). Tip load P = 2 EI / L^2: tip rotation ~1 rad, deflection ~0.44 L.
@@ -287,3 +289,57 @@ def test_non_symmetric_banded_matrix_takes_banded_lu():
     assert f.method == "banded"
     b = np.linspace(-1.0, 1.0, n)
     np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
+
+
+def _band_test_pattern(n: int = 400) -> SparsePattern:
+    """A SparsePattern over n unknowns whose blocks are neighbouring triples (half-bandwidth 2)."""
+    blocks = np.stack([np.arange(n - 2), np.arange(1, n - 1), np.arange(2, n)], axis=1)
+    return SparsePattern(np.arange(n), [blocks])
+
+
+def _values(pattern: SparsePattern, A: sp.spmatrix) -> np.ndarray:
+    """A's entries at the pattern's stored positions (CSR order)."""
+    return np.asarray(sp.csr_matrix(A)[np.repeat(np.arange(pattern.n), np.diff(pattern.indptr)), pattern.indices]).ravel()
+
+
+def test_factorization_of_pattern_equals_the_general_constructor():
+    # of_pattern is a faster way to the same factorisation: its band, scale and solutions must be
+    # bitwise equal to Factorization(pattern.matrix(data)) (tolerance: none).
+    n = 400
+    pattern = _band_test_pattern(n)
+    rng = np.random.default_rng(3)
+    lower = sp.diags([rng.uniform(-1, 0, n - 2), rng.uniform(-1, 0, n - 1)], [-2, -1])
+    spd = lower + lower.T + sp.diags(rng.uniform(5.0, 6.0, n))
+    b = rng.standard_normal(n)
+    for approximate, A in ((False, spd), (True, spd + sp.csr_matrix(([0.3], ([10], [11])), shape=(n, n)))):
+        data = _values(pattern, A)
+        fast = sparse_module.Factorization.of_pattern(pattern, data, symmetric_approximation=approximate)
+        general = sparse_module.Factorization(pattern.matrix(data), symmetric_approximation=approximate)
+        assert fast.method == general.method == "banded-cholesky"
+        assert np.array_equal(fast.scale, general.scale) and np.array_equal(fast._lu[0], general._lu[0])
+        assert np.array_equal(fast.solve(b), general.solve(b))
+    # Not symmetric and no approximation asked: banded LU through the general path, exact solve.
+    A = (spd + sp.csr_matrix(([0.3], ([10], [11])), shape=(n, n))).tocsr()
+    f = sparse_module.Factorization.of_pattern(pattern, _values(pattern, A))
+    assert f.method == "banded"
+    np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
+
+
+def test_factorization_of_pattern_reports_bad_matrices():
+    n = 400
+    pattern = _band_test_pattern(n)
+    A = sp.diags([-np.ones(n - 1), np.full(n, 2.0), -np.ones(n - 1)], [-1, 0, 1])
+    data = _values(pattern, A)
+    data[7] = np.nan
+    with pytest.raises(NonFiniteStateError, match="NaN or Inf"):
+        sparse_module.Factorization.of_pattern(pattern, data)
+    data = _values(pattern, A)
+    data[pattern.diagonal_positions[5]] = 0.0
+    with pytest.raises(SingularSystemError, match="unknown 5 has a zero diagonal"):
+        sparse_module.Factorization.of_pattern(pattern, data)
+    # The free chain of unit springs (a rigid mode): Cholesky meets a zero pivot, LU says singular.
+    main = np.full(n, 2.0)
+    main[[0, -1]] = 1.0
+    singular = sp.diags([-np.ones(n - 1), main, -np.ones(n - 1)], [-1, 0, 1])
+    with pytest.raises(SingularSystemError, match="singular"):
+        sparse_module.Factorization.of_pattern(pattern, _values(pattern, singular))
