@@ -21,7 +21,7 @@ from physics.boundary import Support
 from physics.constraints import LinearConstraint
 from physics.effects.base import Effect, EvaluationContext
 from physics.errors import NonFiniteStateError, PhysicsError
-from physics.solvers.sparse import SparsePattern, scatter_blocks, scatter_vectors
+from physics.solvers.sparse import SparsePattern, scatter_blocks, scatter_blocks_weighted, scatter_vectors
 from physics.ties import Tie
 
 
@@ -38,12 +38,15 @@ class ForceEvaluation:
         stiffness: CSR value array (pattern.nnz,) of d(Q_int - f)/dq over the unknowns, or None.
         damping: CSR value array of -df/dv over the unknowns, or None (no velocity-dependent effect).
         strain_energy: elastic energy of all bodies [J].
+        combined: CSR value array of a K + b D for the tangent_weights (a, b) Scene.evaluate was
+            given (stiffness and damping are then None), else None.
     """
 
     residual: np.ndarray
     stiffness: np.ndarray | None
     damping: np.ndarray | None
     strain_energy: float
+    combined: np.ndarray | None = None
 
     @property
     def tangent(self) -> np.ndarray | None:
@@ -105,6 +108,21 @@ class Scene:
             if c is not None:
                 self._effect_couplings.extend((eff, k, arr) for k, arr in enumerate(c if isinstance(c, list) else [c]))
         self.history_effects = [eff for eff in self.effects if getattr(eff, "has_history", False)]
+        # Plate damping a plate's tangent kernel takes over in a weighted tangent (one pass for the
+        # elastic and the viscous tangent, Effect.body_damping_moduli): body id -> summed moduli,
+        # and the ids of the effects so folded.
+        self._body_damping: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._folded_effects: set[int] = set()
+        internal_ids = {id(b) for b, _ in self._internal}
+        for eff in self.effects:
+            folded = eff.body_damping_moduli()
+            if folded is not None and id(folded[0]) in internal_ids:
+                body, Dm, Db = folded
+                if id(body) in self._body_damping:
+                    Dm0, Db0 = self._body_damping[id(body)]
+                    Dm, Db = Dm0 + Dm, Db0 + Db
+                self._body_damping[id(body)] = (Dm, Db)
+                self._folded_effects.add(id(eff))
         mass_blocks = []
         for b in self.bodies:
             idx, vals = b.mass_blocks()
@@ -285,20 +303,33 @@ class Scene:
         return cons
 
     # ---- evaluation -----------------------------------------------------------------------
-    def evaluate(self, ctx: EvaluationContext, want_tangent: bool) -> ForceEvaluation:
-        """Elastic forces of the bodies plus the listed effects at ctx (see ForceEvaluation)."""
+    def evaluate(self, ctx: EvaluationContext, want_tangent: bool, tangent_weights: tuple[float, float] | None = None) -> ForceEvaluation:
+        """Elastic forces of the bodies plus the listed effects at ctx (see ForceEvaluation).
+
+        tangent_weights: (a > 0, b): with want_tangent, form the weighted tangent a K + b D
+        (ForceEvaluation.combined) instead of K and D apart, what an integrator's iteration matrix
+        needs; a plate's Kelvin-Voigt damping then joins its elastic tangent kernel (one pass).
+        """
         # q . q is finite when every q is (one pass); only if not, look closer (it may overflow).
         if not math.isfinite(ctx.q.dot(ctx.q)) and not np.all(np.isfinite(ctx.q)):
             raise NonFiniteStateError(f"coordinates contain NaN or Inf (first at index {int(np.flatnonzero(~np.isfinite(ctx.q))[0])})")
+        weighted = want_tangent and tangent_weights is not None
+        a, b = tangent_weights if weighted else (1.0, 0.0)
         residual = np.zeros(self.n_coordinates)
-        stiffness = self.pattern.new_data() if want_tangent else None
+        stiffness = self.pattern.new_data() if want_tangent and not weighted else None
+        combined = self.pattern.new_data() if weighted else None
         damping = None
         energy = 0.0
         for (body, dofs), pos in zip(self._internal, self._internal_positions):
-            fe, Ke, en = body.elastic_forces(ctx.q, dofs, want_tangent)
+            if weighted:
+                moduli = self._body_damping.get(id(body)) if ctx.v is not None else None
+                fe, Ke, en = body.elastic_forces(ctx.q, dofs, True, a, None if moduli is None else (b * moduli[0], b * moduli[1]))
+                scatter_blocks(Ke, pos, combined)
+            else:
+                fe, Ke, en = body.elastic_forces(ctx.q, dofs, want_tangent)
+                if want_tangent:
+                    scatter_blocks(Ke, pos, stiffness)
             scatter_vectors(fe, dofs, residual)
-            if want_tangent:
-                scatter_blocks(Ke, pos, stiffness)
             energy += float(en.sum())
         if self.effects:
             applied = np.zeros(self.n_coordinates)
@@ -308,17 +339,25 @@ class Scene:
         if want_tangent and self._effect_positions:
             blocks = {}
             for eff, k, pos in self._effect_positions:
+                if weighted and id(eff) in self._folded_effects:
+                    continue
                 if k == 0:
                     tb = eff.tangent_blocks(ctx)
                     blocks[id(eff)] = tb if isinstance(tb, list) else [tb]
                 K, D = blocks[id(eff)][k]
+                if weighted:
+                    if K is not None:
+                        scatter_blocks_weighted(K, pos, a, combined)
+                    if D is not None:
+                        scatter_blocks_weighted(D, pos, b, combined)
+                    continue
                 if K is not None:
                     scatter_blocks(K, pos, stiffness)
                 if D is not None:
                     if damping is None:
                         damping = self.pattern.new_data()
                     scatter_blocks(D, pos, damping)
-        return ForceEvaluation(residual, stiffness, damping, energy)
+        return ForceEvaluation(residual, stiffness, damping, energy, combined)
 
     def constraint_terms(self, q: np.ndarray, lam: np.ndarray, t: float, data: np.ndarray | None, hessian_multipliers: np.ndarray | None = None):
         """Constraint values and forces; adds C_q, C_q^T and the multiplier Hessian to `data`.

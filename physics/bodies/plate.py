@@ -24,6 +24,8 @@ from physics.errors import NonFiniteStateError, PhysicsError
 from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff, bending_matrix, membrane_matrix
 from physics.mesh import Mesh
 
+_NO_MODULI = np.zeros((3, 3))  # no weighted damping term in the tangent
+
 SLOT_POSITION, SLOT_SLOPE_X, SLOT_SLOPE_Y = 0, 1, 2
 
 
@@ -165,12 +167,16 @@ class Plate:
         return eps, kappa
 
     # ---- elastic forces -----------------------------------------------------------------------
-    def elastic_forces(self, q: np.ndarray, dofs: np.ndarray, want_tangent: bool):
+    def elastic_forces(self, q: np.ndarray, dofs: np.ndarray, want_tangent: bool, stiffness_weight: float = 1.0, damping_moduli=None):
         """Element elastic forces (and tangents) at global coordinates q.
 
         Args:
             q: (n_global,) global coordinates.
             dofs: (E, 27) global indices of the element coordinates (element_coordinates + offset).
+            stiffness_weight, damping_moduli: with want_tangent, Ke is the weighted tangent
+                a K + Int B^T diag(Dv, Dbv) B dA for a = stiffness_weight and damping_moduli =
+                (Dv, Dbv), two (3, 3) arrays (weighted Kelvin-Voigt moduli; kernels.plate_iteration_tangents);
+                the defaults give K.
         Returns:
             fe (E, 27) [N, N m], Ke (E, 27, 27) or None, energy (E,) [J].
         Raises:
@@ -181,8 +187,13 @@ class Plate:
         energy = np.empty(E)
         status = np.zeros(E, dtype=np.int64)
         if want_tangent:
+            if not stiffness_weight > 0.0:  # the kernel reads a = 0 as "material term alone, no forces"
+                raise ValueError(f"stiffness_weight must be > 0, got {stiffness_weight!r}")
             Ke = np.empty((E, 27, 27))
-            kernels.plate_forces_tangents(q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, fe, Ke, energy, status)
+            Dv, Dbv = (_NO_MODULI, _NO_MODULI) if damping_moduli is None else damping_moduli
+            kernels.plate_iteration_tangents(
+                q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, float(stiffness_weight), Dv, Dbv, fe, Ke, energy, status
+            )
         else:
             Ke = None
             kernels.plate_forces(q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, fe, energy, status)

@@ -54,6 +54,13 @@ class Effect:
         """(K, D): (m, k, k) blocks of -df/dq and of -df/dv matching `coupling` (either may be None)."""
         raise NotImplementedError
 
+    def body_damping_moduli(self):
+        """(body, Dm (3, 3), Db (3, 3)) if this effect's whole tangent is a velocity tangent of
+        the form Int B^T diag(Dm, Db) B dA over a plate's elements (Kelvin-Voigt damping), else None.
+        A scene asked for a weighted tangent (Scene.evaluate's tangent_weights) then folds it into
+        the plate's own tangent kernel, one pass for both, instead of calling tangent_blocks."""
+        return None
+
     # Effects with a history (contact anchors and stick/slip states) set has_history and a
     # history_key, and implement initial_history(ctx) -> dict and commit(ctx) -> dict: the
     # extras entries at the start and after each converged step.

@@ -73,6 +73,9 @@ class KelvinVoigtDamping(Effect):
         self._check(status)
         return None, Ce
 
+    def body_damping_moduli(self):
+        return self.body, self._Dm, self._Db
+
     def measurements(self, ctx: EvaluationContext) -> dict:
         if ctx.v is None:
             return {"power": 0.0}

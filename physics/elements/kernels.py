@@ -274,12 +274,15 @@ def _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, st
 
 
 @njit(**_OPTIONS)
-def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, e_begin, e_end, material_only):
-    """plate_forces_tangents on the elements e_begin <= e < e_end (serial; buffers allocated once).
+def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, e_begin, e_end, stiffness_weight, Dv, Dbv):
+    """plate_iteration_tangents on the elements e_begin <= e < e_end (serial; buffers allocated once).
 
-    material_only: only the material part w B^T diag(D, D_kap) B (the stresses are taken as zero, so
-    every geometric term vanishes; fe and energy are then zero): the velocity tangent of
-    Kelvin-Voigt damping (physics/elements/viscous.py), with kind 0 and its viscous moduli.
+    Ke = a K + Int B^T diag(Dv, Dbv) B dA with a = stiffness_weight: the stiffness weighted, plus a
+    material-type term with constant moduli (Kelvin-Voigt damping's velocity tangent, weighted,
+    physics/elements/viscous.py). Both share B, so the term costs 9 products per point: the
+    material part uses the moduli a D + Dv and a D_kap + Dbv, the geometric part the stresses
+    a S and a M. a = 1 with Dv = Dbv = 0 is the elastic tangent, bitwise. a = 0 is the material
+    term alone: the forces are then not evaluated (fe and energy are left zero).
 
     Per point, with B(a) = sum_l phi_l(a) V_l the (6, 3) strain gradient of shape function a
     (V_0 = U1, V_1 = U2: membrane rows and the normal's part of the curvature rows; V_{2+c}: the
@@ -318,6 +321,13 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
     PY = np.empty((3, 3))
     psi = np.empty((9, 3))  # psi(b) = (N_xx, N_yy, 2 N_xy)
     nh = np.empty(3)
+    a_k = stiffness_weight
+    Dt = np.empty((3, 3))  # the tangent's membrane moduli a D + Dv
+    Dbt = np.empty((3, 3))  # ... and bending moduli a D_kap + Dbv (constant)
+    St = np.empty(3)  # a S
+    for i in range(3):
+        for j in range(3):
+            Dbt[i, j] = a_k * Db[i, j] + Dbv[i, j]
     for e in range(e_begin, e_end):
         for a in range(9):
             for d in range(3):
@@ -335,19 +345,24 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
             if st != 0:
                 break
             w = weights[e, p]
-            if material_only:
-                S[0] = 0.0
-                S[1] = 0.0
-                S[2] = 0.0
-                M0 = 0.0
-                M1 = 0.0
-                M2 = 0.0
+            if a_k == 0.0:
                 pe0 = 0.0
                 pe1 = 0.0
                 pe2 = 0.0
             else:
                 u_e += w * u_p
                 pe0, pe1, pe2 = _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f)
+            # From here on the tangent's weighted stresses and moduli (a = 1, Dv = 0: the same values).
+            for i in range(3):
+                St[i] = a_k * S[i]
+                for j in range(3):
+                    Dt[i, j] = a_k * D[i, j] + Dv[i, j]
+            M0 = a_k * M0
+            M1 = a_k * M1
+            M2 = a_k * M2
+            pe0 = a_k * pe0
+            pe1 = a_k * pe1
+            pe2 = a_k * pe2
             nh[0] = nh0
             nh[1] = nh1
             nh[2] = nh2
@@ -376,10 +391,10 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
             # --- material part of W_kl (k, l < 2): w U_k^T diag(D, D_kap) U_l ---
             for r in range(3):
                 for d in range(3):
-                    DU1[r, d] = D[r, 0] * U1[0, d] + D[r, 1] * U1[1, d] + D[r, 2] * U1[2, d]
-                    DU2[r, d] = D[r, 0] * U2[0, d] + D[r, 1] * U2[1, d] + D[r, 2] * U2[2, d]
-                    DU1[3 + r, d] = Db[r, 0] * U1[3, d] + Db[r, 1] * U1[4, d] + Db[r, 2] * U1[5, d]
-                    DU2[3 + r, d] = Db[r, 0] * U2[3, d] + Db[r, 1] * U2[4, d] + Db[r, 2] * U2[5, d]
+                    DU1[r, d] = Dt[r, 0] * U1[0, d] + Dt[r, 1] * U1[1, d] + Dt[r, 2] * U1[2, d]
+                    DU2[r, d] = Dt[r, 0] * U2[0, d] + Dt[r, 1] * U2[1, d] + Dt[r, 2] * U2[2, d]
+                    DU1[3 + r, d] = Dbt[r, 0] * U1[3, d] + Dbt[r, 1] * U1[4, d] + Dbt[r, 2] * U1[5, d]
+                    DU2[3 + r, d] = Dbt[r, 0] * U2[3, d] + Dbt[r, 1] * U2[4, d] + Dbt[r, 2] * U2[5, d]
             for i in range(3):
                 for j in range(3):
                     s00 = 0.0
@@ -462,10 +477,10 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
             W[2, 2, 0] -= w * pe1
             W[2, 2, 1] += w * pe0
             for i in range(3):
-                W[0, i, i] += w * S[0]
-                W[1, i, i] += w * S[2]
-                W[2, i, i] += w * S[2]
-                W[3, i, i] += w * S[1]
+                W[0, i, i] += w * St[0]
+                W[1, i, i] += w * St[2]
+                W[2, i, i] += w * St[2]
+                W[3, i, i] += w * St[1]
             # --- rows of the point: R[0, 9 b + 3 i + j] = Z0(b)_ij, R[1] = Z1 ---
             for b in range(9):
                 nxb = 0.5 * ph[0, b]
@@ -477,9 +492,9 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
                 psi[b, 1] = q1
                 psi[b, 2] = q2
                 wb = w * (q0 * M0 + q1 * M1 + q2 * M2)
-                d0 = w * (Db[0, 0] * q0 + Db[0, 1] * q1 + Db[0, 2] * q2)
-                d1 = w * (Db[1, 0] * q0 + Db[1, 1] * q1 + Db[1, 2] * q2)
-                d2 = w * (Db[2, 0] * q0 + Db[2, 1] * q1 + Db[2, 2] * q2)
+                d0 = w * (Dbt[0, 0] * q0 + Dbt[0, 1] * q1 + Dbt[0, 2] * q2)
+                d1 = w * (Dbt[1, 0] * q0 + Dbt[1, 1] * q1 + Dbt[1, 2] * q2)
+                d2 = w * (Dbt[2, 0] * q0 + Dbt[2, 1] * q1 + Dbt[2, 2] * q2)
                 o = 9 * b
                 for i in range(3):
                     s1 = U1[3, i] * d0 + U1[4, i] * d1 + U1[5, i] * d2
@@ -566,23 +581,35 @@ def plate_forces(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, sta
             _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, (c * E) // n, ((c + 1) * E) // n)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def plate_forces_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status):
     """Elastic forces and their exact tangent K = dQ/de of every element.
 
     Same arguments as `plate_forces`, plus the output Ke: (E, 27, 27) [N/m, N, N m].
     Ke is written symmetric from its a <= b blocks.
     """
-    E = dofs.shape[0]
-    n = _n_chunks(E)
-    if n <= 1:
-        _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, 0, E, False)
-    else:
-        for c in prange(n):
-            _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, (c * E) // n, ((c + 1) * E) // n, False)
+    plate_iteration_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, 1.0, np.zeros((3, 3)), np.zeros((3, 3)), fe, Ke, energy, status)
 
 
 @njit(cache=True, parallel=True)
+def plate_iteration_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, stiffness_weight, Dv, Dbv, fe, Ke, energy, status):
+    """Elastic forces and the weighted tangent Ke = a K + Int B^T diag(Dv, Dbv) B dA of every element.
+
+    With a = beta h^2 and Dv, Dbv = gamma h tau D, gamma h tau_b D_kap this is a plate's whole
+    share of the generalised-alpha iteration matrix, Kelvin-Voigt damping included, in one pass.
+    Same arguments as `plate_forces_tangents`, plus stiffness_weight a [-, s^2] (0: the material term
+    alone, fe and energy left zero) and Dv, Dbv (3, 3) constant moduli (zeros: none).
+    """
+    E = dofs.shape[0]
+    n = _n_chunks(E)
+    if n <= 1:
+        _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, 0, E, stiffness_weight, Dv, Dbv)
+    else:
+        for c in prange(n):
+            _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, (c * E) // n, ((c + 1) * E) // n, stiffness_weight, Dv, Dbv)
+
+
+@njit(cache=True)
 def plate_material_tangents(q, dofs, phi, weights, Dm, Db, Ke, status):
     """Material part of the tangent, Int B^T diag(Dm, Db) B dA, of every element (no stress terms).
 
@@ -590,12 +617,6 @@ def plate_material_tangents(q, dofs, phi, weights, Dm, Db, Ke, status):
     viscous ones, tau D [N s/m] and tau D_kap [N m s]). Outputs: Ke (E, 27, 27) (symmetric), status.
     """
     E = dofs.shape[0]
-    n = _n_chunks(E)
-    fe = np.empty((E, 27))
-    energy = np.empty(E)
-    params = np.zeros(2)
-    if n <= 1:
-        _tangents_range(q, dofs, phi, weights, 0, params, 0.0, Dm, Db, fe, Ke, energy, status, 0, E, True)
-    else:
-        for c in prange(n):
-            _tangents_range(q, dofs, phi, weights, 0, params, 0.0, Dm, Db, fe, Ke, energy, status, (c * E) // n, ((c + 1) * E) // n, True)
+    fe = np.zeros((E, 27))
+    energy = np.zeros(E)
+    plate_iteration_tangents(q, dofs, phi, weights, 0, np.zeros(2), 0.0, Dm, Db, 0.0, Dm, Db, fe, Ke, energy, status)

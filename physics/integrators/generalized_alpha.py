@@ -212,6 +212,9 @@ class GeneralizedAlpha:
         beta_p = (1.0 - am) / (h * h * beta * (1.0 - af))
         gamma_p = gamma / (h * beta)
         scale_rows = beta * h * h
+        # The iteration matrix's stiffness and damping weights: the scene forms beta h^2 K + gamma h D
+        # in one pass (a plate's Kelvin-Voigt damping inside its elastic tangent kernel).
+        weights = (beta * h * h, gamma * h)
         history: list[float] = []
         constrained = bool(sc.constraints)
         mass_u = self._mass_unknown_rows
@@ -233,7 +236,7 @@ class GeneralizedAlpha:
             ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
             # The first iteration always needs the tangent; later ones first test convergence on
             # the forces alone (the same forces), so a converged step never forms an unused tangent.
-            ev = sc.evaluate(ctx, want_tangent=not reuse and it == 0)
+            ev = sc.evaluate(ctx, want_tangent=not reuse and it == 0, tangent_weights=weights)
             _csr_matvec(mass_u.indptr, mass_u.indices, mass_u.data, qdd, inertia)  # (M qdd)[u]
             lam = lam_s / scale_rows
             if constrained:
@@ -264,8 +267,8 @@ class GeneralizedAlpha:
                 )
             if not reuse:
                 t0 = _time.perf_counter()
-                if ev.stiffness is None:
-                    ev = sc.evaluate(ctx, want_tangent=True)
+                if ev.combined is None:
+                    ev = sc.evaluate(ctx, want_tangent=True, tangent_weights=weights)
                 data = self._iteration_matrix(ev, h, gamma, beta, am, af)
                 if constrained:
                     sc.constraint_matrix(q, lam_s, data)
@@ -302,8 +305,11 @@ class GeneralizedAlpha:
         return State(t=t1, q=q, v=v, a=a1, qdd=qdd, lam=lam_s / scale_rows, h=state.h, extras=extras)
 
     def _iteration_matrix(self, ev, h, gamma, beta, am, af) -> np.ndarray:
-        """beta h^2 (beta' M + gamma' D + K) = (1-am)/(1-af) M + gamma h D + beta h^2 K."""
+        """beta h^2 (beta' M + gamma' D + K) = (1-am)/(1-af) M + gamma h D + beta h^2 K, from an
+        evaluation with tangent_weights (beta h^2, gamma h) (ev.combined) or with K and D apart."""
         sc = self.scene
+        if ev.combined is not None:
+            return (1.0 - am) / (1.0 - af) * sc.mass_data + ev.combined
         data = (1.0 - am) / (1.0 - af) * sc.mass_data + beta * h * h * ev.stiffness
         if ev.damping is not None:
             data += gamma * h * ev.damping

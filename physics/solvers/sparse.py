@@ -54,6 +54,18 @@ def scatter_blocks(blocks, positions, data):
 
 
 @njit(cache=True)
+def scatter_blocks_weighted(blocks, positions, weight, data):
+    """data[positions[e, i, j]] += weight * blocks[e, i, j] for positions >= 0 (serial)."""
+    m, k, _ = blocks.shape
+    for e in range(m):
+        for i in range(k):
+            for j in range(k):
+                p = positions[e, i, j]
+                if p >= 0:
+                    data[p] += weight * blocks[e, i, j]
+
+
+@njit(cache=True)
 def scatter_vectors(vectors, indices, out):
     """out[indices[e, i]] += vectors[e, i] (indices >= 0)."""
     m, k = vectors.shape
