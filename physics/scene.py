@@ -108,9 +108,9 @@ class Scene:
             if c is not None:
                 self._effect_couplings.extend((eff, k, arr) for k, arr in enumerate(c if isinstance(c, list) else [c]))
         self.history_effects = [eff for eff in self.effects if getattr(eff, "has_history", False)]
-        # Plate damping a plate's tangent kernel takes over in a weighted tangent (one pass for the
-        # elastic and the viscous tangent, Effect.body_damping_moduli): body id -> summed moduli,
-        # and the ids of the effects so folded.
+        # Plate damping that a plate's own kernels take over (Effect.body_damping_moduli): its force
+        # joins the elastic force pass, and in a weighted tangent its velocity tangent joins the
+        # elastic tangent pass. body id -> summed moduli, and the ids of the effects so folded.
         self._body_damping: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._folded_effects: set[int] = set()
         internal_ids = {id(b) for b, _ in self._internal}
@@ -321,12 +321,13 @@ class Scene:
         damping = None
         energy = 0.0
         for (body, dofs), pos in zip(self._internal, self._internal_positions):
+            moduli = self._body_damping.get(id(body)) if ctx.v is not None else None
+            viscous = None if moduli is None else (ctx.v, moduli[0], moduli[1])
             if weighted:
-                moduli = self._body_damping.get(id(body)) if ctx.v is not None else None
-                fe, Ke, en = body.elastic_forces(ctx.q, dofs, True, a, None if moduli is None else (b * moduli[0], b * moduli[1]))
+                fe, Ke, en = body.elastic_forces(ctx.q, dofs, True, a, None if moduli is None else (b * moduli[0], b * moduli[1]), viscous)
                 scatter_blocks(Ke, pos, combined)
             else:
-                fe, Ke, en = body.elastic_forces(ctx.q, dofs, want_tangent)
+                fe, Ke, en = body.elastic_forces(ctx.q, dofs, want_tangent, viscous=viscous)
                 if want_tangent:
                     scatter_blocks(Ke, pos, stiffness)
             scatter_vectors(fe, dofs, residual)
@@ -334,7 +335,8 @@ class Scene:
         if self.effects:
             applied = np.zeros(self.n_coordinates)
             for eff in self.effects:
-                eff.add_force(ctx, applied)
+                if id(eff) not in self._folded_effects:  # folded: in the body's force pass above
+                    eff.add_force(ctx, applied)
             residual -= applied
         if want_tangent and self._effect_positions:
             blocks = {}

@@ -167,7 +167,7 @@ class Plate:
         return eps, kappa
 
     # ---- elastic forces -----------------------------------------------------------------------
-    def elastic_forces(self, q: np.ndarray, dofs: np.ndarray, want_tangent: bool, stiffness_weight: float = 1.0, damping_moduli=None):
+    def elastic_forces(self, q: np.ndarray, dofs: np.ndarray, want_tangent: bool, stiffness_weight: float = 1.0, damping_moduli=None, viscous=None):
         """Element elastic forces (and tangents) at global coordinates q.
 
         Args:
@@ -177,6 +177,9 @@ class Plate:
                 a K + Int B^T diag(Dv, Dbv) B dA for a = stiffness_weight and damping_moduli =
                 (Dv, Dbv), two (3, 3) arrays (weighted Kelvin-Voigt moduli; kernels.plate_iteration_tangents);
                 the defaults give K.
+            viscous: optional (v (n_global,) velocities, Dm, Db (3, 3) Kelvin-Voigt moduli tau D,
+                tau_b D_kap): fe then includes the Kelvin-Voigt force, evaluated in the same pass
+                (kernels.plate_internal_forces; Ke stays as above).
         Returns:
             fe (E, 27) [N, N m], Ke (E, 27, 27) or None, energy (E,) [J].
         Raises:
@@ -186,17 +189,22 @@ class Plate:
         fe = np.empty((E, 27))
         energy = np.empty(E)
         status = np.zeros(E, dtype=np.int64)
+        has_viscous = viscous is not None
+        v, Dvf, Dbvf = viscous if has_viscous else (q, _NO_MODULI, _NO_MODULI)
         if want_tangent:
             if not stiffness_weight > 0.0:  # the kernel reads a = 0 as "material term alone, no forces"
                 raise ValueError(f"stiffness_weight must be > 0, got {stiffness_weight!r}")
             Ke = np.empty((E, 27, 27))
             Dv, Dbv = (_NO_MODULI, _NO_MODULI) if damping_moduli is None else damping_moduli
             kernels.plate_iteration_tangents(
-                q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, float(stiffness_weight), Dv, Dbv, fe, Ke, energy, status
+                q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, float(stiffness_weight), Dv, Dbv, fe, Ke, energy, status,
+                has_viscous, v, Dvf, Dbvf,
             )
         else:
             Ke = None
-            kernels.plate_forces(q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, fe, energy, status)
+            kernels.plate_internal_forces(
+                q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, fe, energy, status, has_viscous, v, Dvf, Dbvf
+            )
         bad = np.flatnonzero(status)
         if bad.size:
             e = int(bad[0])

@@ -196,6 +196,52 @@ def _curvature_projection(g, c, nh0, nh1, nh2, m):
     return (v0 - vdn * nh0) / m, (v1 - vdn * nh1) / m, (v2 - vdn * nh2) / m
 
 
+@njit(inline="always", **_OPTIONS)
+def _moment_projection(g, m, nh0, nh1, nh2, M0, M1, M2):
+    """p_e = P v_eff / m (3 scalars), v_eff = M0 r_xx + M1 r_yy + 2 M2 r_xy: the moments' part of
+    the force on r_x and r_y (and of the tangent's geometric terms)."""
+    v0 = M0 * g[2, 0] + M1 * g[3, 0] + 2.0 * M2 * g[4, 0]
+    v1 = M0 * g[2, 1] + M1 * g[3, 1] + 2.0 * M2 * g[4, 1]
+    v2 = M0 * g[2, 2] + M1 * g[3, 2] + 2.0 * M2 * g[4, 2]
+    vdn = nh0 * v0 + nh1 * v1 + nh2 * v2
+    return (v0 - vdn * nh0) / m, (v1 - vdn * nh1) / m, (v2 - vdn * nh2) / m
+
+
+@njit(inline="always", **_OPTIONS)
+def _viscous_resultants(g, vx, ph, gv, m, nh0, nh1, nh2, Dv, Dbv, res, rate):
+    """Kelvin-Voigt resultants at one point (physics/elements/viscous.py): gv (5, 3) = the velocity
+    gradients v_x, v_y, v_xx, v_yy, v_xy from the element velocities vx (9, 3); rate (6,) = the
+    strain rates (eps_dot, kappa_dot); res (6,) = (Dv eps_dot, Dbv kappa_dot) [N/m, N]."""
+    for k in range(5):
+        for d in range(3):
+            t = 0.0
+            for a in range(9):
+                t += ph[k, a] * vx[a, d]
+            gv[k, d] = t
+    rx0, rx1, rx2 = g[0, 0], g[0, 1], g[0, 2]
+    ry0, ry1, ry2 = g[1, 0], g[1, 1], g[1, 2]
+    e0 = rx0 * gv[0, 0] + rx1 * gv[0, 1] + rx2 * gv[0, 2]
+    e1 = ry0 * gv[1, 0] + ry1 * gv[1, 1] + ry2 * gv[1, 2]
+    e2 = rx0 * gv[1, 0] + rx1 * gv[1, 1] + rx2 * gv[1, 2] + ry0 * gv[0, 0] + ry1 * gv[0, 1] + ry2 * gv[0, 2]
+    rate[0] = e0
+    rate[1] = e1
+    rate[2] = e2
+    for c in range(3):
+        fac = 2.0 if c == 2 else 1.0
+        p0, p1, p2 = _curvature_projection(g, c, nh0, nh1, nh2, m)
+        # fac n^.w_c + (p x r_x).v_y - (p x r_y).v_x
+        r = fac * (nh0 * gv[2 + c, 0] + nh1 * gv[2 + c, 1] + nh2 * gv[2 + c, 2])
+        r += (p1 * rx2 - p2 * rx1) * gv[1, 0] + (p2 * rx0 - p0 * rx2) * gv[1, 1] + (p0 * rx1 - p1 * rx0) * gv[1, 2]
+        r -= (p1 * ry2 - p2 * ry1) * gv[0, 0] + (p2 * ry0 - p0 * ry2) * gv[0, 1] + (p0 * ry1 - p1 * ry0) * gv[0, 2]
+        rate[3 + c] = r
+    k0 = rate[3]
+    k1 = rate[4]
+    k2 = rate[5]
+    for i in range(3):
+        res[i] = Dv[i, 0] * e0 + Dv[i, 1] * e1 + Dv[i, 2] * e2
+        res[3 + i] = Dbv[i, 0] * k0 + Dbv[i, 1] * k1 + Dbv[i, 2] * k2
+
+
 @njit(**_OPTIONS)
 def _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f):
     """f_a += sum_k phi_k(a) z_k at one point; returns p_e = P v_eff / m (3 scalars)."""
@@ -205,14 +251,7 @@ def _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f):
     ry0 = g[1, 0]
     ry1 = g[1, 1]
     ry2 = g[1, 2]
-    # v_eff = M0 r_xx + M1 r_yy + 2 M2 r_xy; p_e = P v_eff / m.
-    v0 = M0 * g[2, 0] + M1 * g[3, 0] + 2.0 * M2 * g[4, 0]
-    v1 = M0 * g[2, 1] + M1 * g[3, 1] + 2.0 * M2 * g[4, 1]
-    v2 = M0 * g[2, 2] + M1 * g[3, 2] + 2.0 * M2 * g[4, 2]
-    vdn = nh0 * v0 + nh1 * v1 + nh2 * v2
-    pe0 = (v0 - vdn * nh0) / m
-    pe1 = (v1 - vdn * nh1) / m
-    pe2 = (v2 - vdn * nh2) / m
+    pe0, pe1, pe2 = _moment_projection(g, m, nh0, nh1, nh2, M0, M1, M2)
     # p_e x r_x and p_e x r_y
     pex0 = pe1 * rx2 - pe2 * rx1
     pex1 = pe2 * rx0 - pe0 * rx2
@@ -243,18 +282,25 @@ def _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f):
 
 
 @njit(**_OPTIONS)
-def _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, e_begin, e_end):
-    """plate_forces on the elements e_begin <= e < e_end (serial; buffers allocated once)."""
+def _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, e_begin, e_end, viscous, vel, Dvf, Dbvf):
+    """plate_internal_forces on the elements e_begin <= e < e_end (serial; buffers allocated once)."""
     P = weights.shape[1]
     ex = np.empty((9, 3))
+    vx = np.empty((9, 3))
     g = np.empty((5, 3))
+    gv = np.empty((5, 3))
     S = np.empty(3)
     D = np.empty((3, 3))
     f = np.empty((9, 3))
+    res = np.empty(6)
+    rate = np.empty(6)
     for e in range(e_begin, e_end):
         for a in range(9):
             for d in range(3):
-                ex[a, d] = q[dofs[e, 3 * a + d]]
+                i = dofs[e, 3 * a + d]
+                ex[a, d] = q[i]
+                if viscous:
+                    vx[a, d] = vel[i]
                 f[a, d] = 0.0
         u_e = 0.0
         st = 0
@@ -265,6 +311,14 @@ def _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, st
                 break
             w = weights[e, p]
             u_e += w * u_p
+            if viscous:  # the force is linear in the resultants: add the viscous ones
+                _viscous_resultants(g, vx, ph, gv, m, nh0, nh1, nh2, Dvf, Dbvf, res, rate)
+                S[0] += res[0]
+                S[1] += res[1]
+                S[2] += res[2]
+                M0 += res[3]
+                M1 += res[4]
+                M2 += res[5]
             _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f)
         status[e] = st
         energy[e] = u_e
@@ -274,7 +328,7 @@ def _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, st
 
 
 @njit(**_OPTIONS)
-def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, e_begin, e_end, stiffness_weight, Dv, Dbv):
+def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, e_begin, e_end, stiffness_weight, Dv, Dbv, viscous, vel, Dvf, Dbvf):
     """plate_iteration_tangents on the elements e_begin <= e < e_end (serial; buffers allocated once).
 
     Ke = a K + Int B^T diag(Dv, Dbv) B dA with a = stiffness_weight: the stiffness weighted, plus a
@@ -282,7 +336,8 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
     physics/elements/viscous.py). Both share B, so the term costs 9 products per point: the
     material part uses the moduli a D + Dv and a D_kap + Dbv, the geometric part the stresses
     a S and a M. a = 1 with Dv = Dbv = 0 is the elastic tangent, bitwise. a = 0 is the material
-    term alone: the forces are then not evaluated (fe and energy are left zero).
+    term alone: the forces are then not evaluated (fe and energy are left zero). viscous, vel, Dvf,
+    Dbvf: fe includes the Kelvin-Voigt force, as in _forces_range (the tangent does not).
 
     Per point, with B(a) = sum_l phi_l(a) V_l the (6, 3) strain gradient of shape function a
     (V_0 = U1, V_1 = U2: membrane rows and the normal's part of the curvature rows; V_{2+c}: the
@@ -321,6 +376,11 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
     PY = np.empty((3, 3))
     psi = np.empty((9, 3))  # psi(b) = (N_xx, N_yy, 2 N_xy)
     nh = np.empty(3)
+    vx = np.empty((9, 3))
+    gv = np.empty((5, 3))
+    Sf = np.empty(3)  # elastic + viscous membrane resultants of the force
+    res = np.empty(6)
+    rate = np.empty(6)
     a_k = stiffness_weight
     Dt = np.empty((3, 3))  # the tangent's membrane moduli a D + Dv
     Dbt = np.empty((3, 3))  # ... and bending moduli a D_kap + Dbv (constant)
@@ -331,7 +391,10 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
     for e in range(e_begin, e_end):
         for a in range(9):
             for d in range(3):
-                ex[a, d] = q[dofs[e, 3 * a + d]]
+                i = dofs[e, 3 * a + d]
+                ex[a, d] = q[i]
+                if viscous:
+                    vx[a, d] = vel[i]
                 f[a, d] = 0.0
             for u in range(81):
                 L[81 * a + u] = 0.0
@@ -349,6 +412,14 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
                 pe0 = 0.0
                 pe1 = 0.0
                 pe2 = 0.0
+            elif viscous:
+                u_e += w * u_p
+                # The force with the viscous resultants added; the tangent's p_e is the elastic one.
+                _viscous_resultants(g, vx, ph, gv, m, nh0, nh1, nh2, Dvf, Dbvf, res, rate)
+                for i in range(3):
+                    Sf[i] = S[i] + res[i]
+                _point_force(w, g, Sf, m, nh0, nh1, nh2, M0 + res[3], M1 + res[4], M2 + res[5], ph, f)
+                pe0, pe1, pe2 = _moment_projection(g, m, nh0, nh1, nh2, M0, M1, M2)
             else:
                 u_e += w * u_p
                 pe0, pe1, pe2 = _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f)
@@ -557,7 +628,7 @@ def _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, ener
                         Ke[e, 3 * b + j, 3 * a + i] = v
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def plate_forces(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status):
     """Elastic forces of every element.
 
@@ -572,13 +643,26 @@ def plate_forces(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, sta
         energy: (E,) strain energy [J].
         status: (E,) STATUS_* code.
     """
+    plate_internal_forces(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, False, q, Dm, Db)
+
+
+@njit(cache=True, parallel=True)
+def plate_internal_forces(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, viscous, vel, Dvf, Dbvf):
+    """Elastic forces of every element plus, if `viscous`, its Kelvin-Voigt force
+    Int B^T [Dvf eps_dot; Dbvf kappa_dot] dA at the velocities vel (n_dof,) [m/s, 1/s] (Dvf: tau D
+    [N s/m], Dbvf: tau_b D_kap [N m s]; physics/elements/viscous.py), in one pass: one point
+    kinematics and one force expression for both (the force is linear in the resultants).
+
+    Same arguments and outputs as `plate_forces` (energy: the elastic energy alone); vel, Dvf and
+    Dbvf are not read when viscous is False.
+    """
     E = dofs.shape[0]
     n = _n_chunks(E)
     if n <= 1:
-        _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, 0, E)
+        _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, 0, E, viscous, vel, Dvf, Dbvf)
     else:
         for c in prange(n):
-            _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, (c * E) // n, ((c + 1) * E) // n)
+            _forces_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, energy, status, (c * E) // n, ((c + 1) * E) // n, viscous, vel, Dvf, Dbvf)
 
 
 @njit(cache=True)
@@ -588,25 +672,27 @@ def plate_forces_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke
     Same arguments as `plate_forces`, plus the output Ke: (E, 27, 27) [N/m, N, N m].
     Ke is written symmetric from its a <= b blocks.
     """
-    plate_iteration_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, 1.0, np.zeros((3, 3)), np.zeros((3, 3)), fe, Ke, energy, status)
+    Z = np.zeros((3, 3))
+    plate_iteration_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, 1.0, Z, Z, fe, Ke, energy, status, False, q, Z, Z)
 
 
 @njit(cache=True, parallel=True)
-def plate_iteration_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, stiffness_weight, Dv, Dbv, fe, Ke, energy, status):
+def plate_iteration_tangents(q, dofs, phi, weights, kind, params, h, Dm, Db, stiffness_weight, Dv, Dbv, fe, Ke, energy, status, viscous, vel, Dvf, Dbvf):
     """Elastic forces and the weighted tangent Ke = a K + Int B^T diag(Dv, Dbv) B dA of every element.
 
     With a = beta h^2 and Dv, Dbv = gamma h tau D, gamma h tau_b D_kap this is a plate's whole
     share of the generalised-alpha iteration matrix, Kelvin-Voigt damping included, in one pass.
     Same arguments as `plate_forces_tangents`, plus stiffness_weight a [-, s^2] (0: the material term
-    alone, fe and energy left zero) and Dv, Dbv (3, 3) constant moduli (zeros: none).
+    alone, fe and energy left zero) and Dv, Dbv (3, 3) constant moduli (zeros: none); viscous, vel,
+    Dvf, Dbvf as in `plate_internal_forces` (fe then includes the Kelvin-Voigt force).
     """
     E = dofs.shape[0]
     n = _n_chunks(E)
     if n <= 1:
-        _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, 0, E, stiffness_weight, Dv, Dbv)
+        _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, 0, E, stiffness_weight, Dv, Dbv, viscous, vel, Dvf, Dbvf)
     else:
         for c in prange(n):
-            _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, (c * E) // n, ((c + 1) * E) // n, stiffness_weight, Dv, Dbv)
+            _tangents_range(q, dofs, phi, weights, kind, params, h, Dm, Db, fe, Ke, energy, status, (c * E) // n, ((c + 1) * E) // n, stiffness_weight, Dv, Dbv, viscous, vel, Dvf, Dbvf)
 
 
 @njit(cache=True)
@@ -619,4 +705,4 @@ def plate_material_tangents(q, dofs, phi, weights, Dm, Db, Ke, status):
     E = dofs.shape[0]
     fe = np.zeros((E, 27))
     energy = np.zeros(E)
-    plate_iteration_tangents(q, dofs, phi, weights, 0, np.zeros(2), 0.0, Dm, Db, 0.0, Dm, Db, fe, Ke, energy, status)
+    plate_iteration_tangents(q, dofs, phi, weights, 0, np.zeros(2), 0.0, Dm, Db, 0.0, Dm, Db, fe, Ke, energy, status, False, q, Dm, Db)

@@ -26,7 +26,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from physics.elements.kernels import _OPTIONS, _curvature_projection, _n_chunks, _point_force, _point_kinematics
+from physics.elements.kernels import _OPTIONS, _n_chunks, _point_force, _point_kinematics, _viscous_resultants
 
 
 @njit(**_OPTIONS)
@@ -38,6 +38,8 @@ def _viscous_range(q, v, dofs, phi, weights, Dm, Db, fe, power, status, e_begin,
     g = np.empty((5, 3))
     gv = np.empty((5, 3))
     S = np.empty(3)
+    res = np.empty(6)
+    rate = np.empty(6)
     f = np.empty((9, 3))
     for e in range(e_begin, e_end):
         for a in range(9):
@@ -53,42 +55,13 @@ def _viscous_range(q, v, dofs, phi, weights, Dm, Db, fe, power, status, e_begin,
             st, m, nh0, nh1, nh2 = _point_kinematics(ex, ph, g)
             if st != 0:
                 break
-            for k in range(5):
-                for d in range(3):
-                    t = 0.0
-                    for a in range(9):
-                        t += ph[k, a] * vx[a, d]
-                    gv[k, d] = t
-            rx0, rx1, rx2 = g[0, 0], g[0, 1], g[0, 2]
-            ry0, ry1, ry2 = g[1, 0], g[1, 1], g[1, 2]
-            e0 = rx0 * gv[0, 0] + rx1 * gv[0, 1] + rx2 * gv[0, 2]
-            e1 = ry0 * gv[1, 0] + ry1 * gv[1, 1] + ry2 * gv[1, 2]
-            e2 = rx0 * gv[1, 0] + rx1 * gv[1, 1] + rx2 * gv[1, 2] + ry0 * gv[0, 0] + ry1 * gv[0, 1] + ry2 * gv[0, 2]
-            k0 = 0.0
-            k1 = 0.0
-            k2 = 0.0
-            for c in range(3):
-                fac = 2.0 if c == 2 else 1.0
-                p0, p1, p2 = _curvature_projection(g, c, nh0, nh1, nh2, m)
-                # fac n^.w_c + (p x r_x).v_y - (p x r_y).v_x
-                rate = fac * (nh0 * gv[2 + c, 0] + nh1 * gv[2 + c, 1] + nh2 * gv[2 + c, 2])
-                rate += (p1 * rx2 - p2 * rx1) * gv[1, 0] + (p2 * rx0 - p0 * rx2) * gv[1, 1] + (p0 * rx1 - p1 * rx0) * gv[1, 2]
-                rate -= (p1 * ry2 - p2 * ry1) * gv[0, 0] + (p2 * ry0 - p0 * ry2) * gv[0, 1] + (p0 * ry1 - p1 * ry0) * gv[0, 2]
-                if c == 0:
-                    k0 = rate
-                elif c == 1:
-                    k1 = rate
-                else:
-                    k2 = rate
-            S[0] = Dm[0, 0] * e0 + Dm[0, 1] * e1 + Dm[0, 2] * e2
-            S[1] = Dm[1, 0] * e0 + Dm[1, 1] * e1 + Dm[1, 2] * e2
-            S[2] = Dm[2, 0] * e0 + Dm[2, 1] * e1 + Dm[2, 2] * e2
-            M0 = Db[0, 0] * k0 + Db[0, 1] * k1 + Db[0, 2] * k2
-            M1 = Db[1, 0] * k0 + Db[1, 1] * k1 + Db[1, 2] * k2
-            M2 = Db[2, 0] * k0 + Db[2, 1] * k1 + Db[2, 2] * k2
+            _viscous_resultants(g, vx, ph, gv, m, nh0, nh1, nh2, Dm, Db, res, rate)
+            S[0] = res[0]
+            S[1] = res[1]
+            S[2] = res[2]
             w = weights[e, p]
-            pw += w * (S[0] * e0 + S[1] * e1 + S[2] * e2 + M0 * k0 + M1 * k1 + M2 * k2)
-            _point_force(w, g, S, m, nh0, nh1, nh2, M0, M1, M2, ph, f)
+            pw += w * (res[0] * rate[0] + res[1] * rate[1] + res[2] * rate[2] + res[3] * rate[3] + res[4] * rate[4] + res[5] * rate[5])
+            _point_force(w, g, S, m, nh0, nh1, nh2, res[3], res[4], res[5], ph, f)
         status[e] = st
         power[e] = pw
         for a in range(9):

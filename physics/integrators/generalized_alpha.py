@@ -30,6 +30,17 @@ def _csr_matvec(indptr, indices, data, x, out):
         out[i] = acc
 
 
+@njit(cache=True)
+def _newton_update(unknowns, dq, gamma_p, beta_p, q, v, qdd):
+    """q[u] -= dq, v[u] -= gamma' dq, qdd[u] -= beta' dq in one pass (the same products)."""
+    for k in range(unknowns.size):
+        i = unknowns[k]
+        d = dq[k]
+        q[i] -= d
+        v[i] -= gamma_p * d
+        qdd[i] -= beta_p * d
+
+
 # Modified Newton refactorises when an iteration with a reused factorisation reduces the residual
 # norm by less than this factor.
 REFACTOR_CONTRACTION = 0.5
@@ -219,8 +230,8 @@ class GeneralizedAlpha:
         constrained = bool(sc.constraints)
         mass_u = self._mass_unknown_rows
         inertia = np.empty(u.size)
-        # Without constraints g is empty and C_q^T lambda zero (kept in the sums, as with constraints).
-        g, cforce_u = np.zeros(0), np.zeros(u.size)
+        # Without constraints g is empty, and C_q^T lambda and the multipliers stay out of the sums.
+        g, cforce_u = np.zeros(0), None
         # --- Newton on the unknowns and the scaled multipliers ---
         for it in range(s.max_iterations + 1):
             # A factorisation made for a step size within 1e-6 of h is reused: the last step of an
@@ -238,13 +249,15 @@ class GeneralizedAlpha:
             # the forces alone (the same forces), so a converged step never forms an unused tangent.
             ev = sc.evaluate(ctx, want_tangent=not reuse and it == 0, tangent_weights=weights)
             _csr_matvec(mass_u.indptr, mass_u.indices, mass_u.data, qdd, inertia)  # (M qdd)[u]
-            lam = lam_s / scale_rows
             if constrained:
+                lam = lam_s / scale_rows
                 g, cforce = sc.constraint_terms(q, lam, t1, None)
                 cforce_u = cforce[u]
             self.stats.assembly_seconds += _time.perf_counter() - t0
             residual_u = ev.residual[u]
-            r = inertia + residual_u + cforce_u
+            r = inertia + residual_u
+            if constrained:
+                r += cforce_u
             # A diverging iterate can make r.r overflow to inf: that is caught just below (the step
             # is then cut), so numpy's overflow warning would only be noise.
             with np.errstate(over="ignore"):
@@ -253,7 +266,9 @@ class GeneralizedAlpha:
             history.append(rnorm)
             if not (math.isfinite(rnorm) and math.isfinite(gnorm)):
                 raise NonFiniteStateError(f"non-finite residual at t = {t1:.6g} s")
-            scale = math.sqrt(inertia.dot(inertia)) + math.sqrt(residual_u.dot(residual_u)) + math.sqrt(cforce_u.dot(cforce_u))
+            scale = math.sqrt(inertia.dot(inertia)) + math.sqrt(residual_u.dot(residual_u))
+            if constrained:
+                scale += math.sqrt(cforce_u.dot(cforce_u))
             if rnorm <= s.rtol * scale + s.atol and gnorm <= s.constraint_tol and it > 0:
                 break
             if it == s.max_iterations:
@@ -289,11 +304,9 @@ class GeneralizedAlpha:
             t0 = _time.perf_counter()
             dx = fact.solve(np.concatenate([scale_rows * r, g]) if constrained else scale_rows * r)
             self.stats.solve_seconds += _time.perf_counter() - t0
-            dq = dx[: u.size]
-            q[u] -= dq
-            v[u] -= gamma_p * dq
-            qdd[u] -= beta_p * dq
-            lam_s = lam_s - dx[u.size :]
+            _newton_update(u, dx, gamma_p, beta_p, q, v, qdd)  # dx[:n_u] is dq
+            if constrained:
+                lam_s = lam_s - dx[u.size :]
             if reuse and len(history) >= 2 and rnorm > REFACTOR_CONTRACTION * history[-2]:
                 self._factor = None  # convergence slowed: refactorise at the next iteration
         self.stats.iterations += it

@@ -93,3 +93,38 @@ def test_rayleigh_is_mass_plus_stiffness_proportional():
     _, Dk = KelvinVoigtDamping(plate, 0.01).tangent_blocks(ctx)
     np.testing.assert_allclose(D, Dm + Dk, rtol=0, atol=1e-12 * np.abs(D).max())
     assert ray.measurements(ctx)["power"] == pytest.approx(-float(v @ f_ray), rel=1e-12)
+
+
+def test_scene_folds_kelvin_voigt_into_the_plate_kernels():
+    # The scene evaluates a plate's Kelvin-Voigt force inside the plate's force pass and, for a
+    # weighted tangent a K + b C, its velocity tangent inside the plate's tangent pass. Both must
+    # equal the separate evaluations (the elastic kernel alone plus the effect's own kernels) to
+    # round-off: 1e-13 of the largest entry (sums taken in a different order).
+    scene, kv, q, v = scene_and_state(seed=2)
+    plate = kv.body
+    ctx = ph.EvaluationContext(scene, q, v)
+    dofs = plate.element_coordinates
+    fe, Ke, _ = plate.elastic_forces(q, dofs, True)
+    residual = np.zeros(scene.n_coordinates)
+    np.add.at(residual, dofs, fe)
+    residual -= applied(kv, scene, q, v)
+    _, Ce = kv.tangent_blocks(ctx)
+    a, b = 2.5e-6, 4e-3  # beta h^2 and gamma h of a 5 ms step
+    weighted = np.zeros((scene.n_coordinates,) * 2)
+    for e in range(dofs.shape[0]):
+        weighted[np.ix_(dofs[e], dofs[e])] += a * Ke[e] + b * Ce[e]
+    for want_tangent in (False, True):
+        ev = scene.evaluate(ctx, want_tangent, tangent_weights=(a, b) if want_tangent else None)
+        assert np.abs(ev.residual - residual).max() <= 1e-13 * np.abs(residual).max()
+    dense = scene.pattern.matrix(ev.combined).toarray()
+    assert np.abs(dense - weighted).max() <= 1e-13 * np.abs(weighted).max()
+    assert ev.stiffness is None and ev.damping is None
+    # Without weights the scene still returns K and C apart, C from the effect itself.
+    ev = scene.evaluate(ctx, True)
+    assert np.abs(a * scene.pattern.matrix(ev.stiffness).toarray() + b * scene.pattern.matrix(ev.damping).toarray() - dense).max() <= 1e-13 * np.abs(dense).max()
+
+
+def test_stiffness_weight_must_be_positive():
+    scene, kv, q, v = scene_and_state()
+    with pytest.raises(ValueError, match="stiffness_weight"):
+        kv.body.elastic_forces(q, kv.body.element_coordinates, True, stiffness_weight=0.0)
