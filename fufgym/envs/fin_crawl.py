@@ -25,6 +25,7 @@ from physics.errors import PhysicsError
 from fufgym.envs.config import EnvConfig, load_config
 from fufgym.envs.simulation import FinModel, Simulation, check_chuck_resolved, fin_spec
 from fufgym.envs.task import ActionMapping, ObservationLayout, reward_terms, total_reward
+from fufgym.envs.threads import limit_physics_threads
 
 
 class FinCrawlEnv(gym.Env):
@@ -52,6 +53,7 @@ class FinCrawlEnv(gym.Env):
     rail = False
 
     def __init__(self, render_mode: str | None = None, config=None, **overrides):
+        limit_physics_threads()
         cfg = load_config(config, **overrides)
         if self.rail and cfg.rail is None:
             cfg = load_config(cfg, rail={})

@@ -91,6 +91,11 @@ class IntegratorSettings:
         max_iterations: Newton iterations per attempt.
         h_min, h_max: step-size bounds of the adaptive stepper [s].
         grow_after: successful steps at one size before it doubles (up to h_max).
+        error_tolerance: optional bound on the local error estimate of a converged step,
+            h^2 |beta - 1/6| max_u |qdd_{n+1} - qdd_n| (Zienkiewicz & Xie 1991: the position
+            update's error against a third-order expansion) [m for positions, 1 for slopes]; a step
+            above it is rejected and halved like a non-converged one. None: no error control (a
+            step is accepted once Newton converges).
     """
 
     rho_inf: float = 0.8
@@ -102,6 +107,7 @@ class IntegratorSettings:
     h_min: float = 1e-7
     h_max: float = 1e-2
     grow_after: int = 4
+    error_tolerance: float | None = None
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.rho_inf <= 1.0):
@@ -112,6 +118,8 @@ class IntegratorSettings:
             raise ValueError(f"need 0 < h_min <= h_max, got h_min={self.h_min!r}, h_max={self.h_max!r}")
         if self.max_iterations < 1 or self.grow_after < 1:
             raise ValueError("max_iterations and grow_after must be >= 1")
+        if self.error_tolerance is not None and not (math.isfinite(self.error_tolerance) and self.error_tolerance > 0.0):
+            raise ValueError(f"error_tolerance must be None or a finite number > 0, got {self.error_tolerance!r}")
 
     @property
     def coefficients(self) -> tuple[float, float, float, float]:
@@ -310,6 +318,16 @@ class GeneralizedAlpha:
             if reuse and len(history) >= 2 and rnorm > REFACTOR_CONTRACTION * history[-2]:
                 self._factor = None  # convergence slowed: refactorise at the next iteration
         self.stats.iterations += it
+        if s.error_tolerance is not None:
+            error = h * h * abs(beta - 1.0 / 6.0) * float(np.max(np.abs(qdd[u] - state.qdd[u]), initial=0.0))
+            if not error <= s.error_tolerance:
+                raise ConvergenceError(
+                    f"local error estimate {error:.3g} exceeds error_tolerance = {s.error_tolerance:.3g}",
+                    time=t1,
+                    step_size=h,
+                    iterations=it,
+                    residual_history=history,
+                )
         self.stats.steps += 1
         self.last_residual = ev.residual
         a1 = a_tilde + c_qdd * qdd

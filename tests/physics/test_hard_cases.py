@@ -56,13 +56,19 @@ def fast_fin():
     return fin, fin.form(0.0)
 
 
-def _integrator(fin):
-    return GeneralizedAlpha(fin.scene, IntegratorSettings(rho_inf=0.5, h_max=5e-3, h_min=1e-6, rtol=1e-6, atol=1e-9))
+def _integrator(fin, error_tolerance=None):
+    return GeneralizedAlpha(fin.scene, IntegratorSettings(rho_inf=0.5, h_max=5e-3, h_min=1e-6, rtol=1e-6, atol=1e-9, error_tolerance=error_tolerance))
 
 
 def test_fin_at_4_hz_and_45_degrees_with_rho_half_for_2_seconds(fast_fin):
     fin, q0 = fast_fin
-    integ = _integrator(fin)
+    # This undamped fin is chaotic: a round-off-level change of the kernels once sent it into a
+    # whipping node (slopes changing at 2e4 /s) where, with convergence-only step control, a
+    # 0.3 ms step pumped the kinetic energy from 0.65 J to 1.9 J and on to 1.9 kJ. Local error
+    # control catches such steps. Its tolerance, 1.0 (slope units), lies above the estimates of
+    # the regular motion (up to 0.96 over the first 1.25 s, median 0.05-0.18) and below those
+    # of the whip (3-20); with it the run peaked at 0.14 J (docs/physics.md, "Local error control").
+    integ = _integrator(fin, error_tolerance=1.0)
     state = integ.initial_state(q=q0, extras=fin.initial_extras(), h=5e-3)
     peak = {"kinetic": 0.0}
 
@@ -106,3 +112,29 @@ def test_abrupt_command_change_through_the_dynamics(fast_fin):
     T = max(kin.min_transition, 1.5 * dA / kin.rates[0])
     w = 2 * np.pi * 4.0
     assert np.abs(acc).max() <= 6 * dA / T**2 + 3 * dA / T * w + dA * w**2
+
+
+def test_local_error_control_rejects_and_halves_inaccurate_steps(fast_fin):
+    # The same fin over its first 0.1 s: with a tolerance far below the regular motion's error
+    # estimates (median ~0.05) the stepper must cut steps that plain convergence control accepts,
+    # and every accepted step must meet the tolerance.
+    fin, q0 = fast_fin
+    plain = _integrator(fin)
+    plain.advance(plain.initial_state(q=q0, extras=fin.initial_extras(), h=5e-3), 0.1)
+    tight = _integrator(fin, error_tolerance=1e-3)
+    tight_state = tight.initial_state(q=q0, extras=fin.initial_extras(), h=5e-3)
+    am, af, gamma, beta = tight.settings.coefficients
+    u = fin.scene.unknowns
+    worst = [0.0]
+
+    def watch(new, old=[tight_state]):
+        h = new.t - old[0].t
+        worst[0] = max(worst[0], h * h * abs(beta - 1 / 6) * np.abs(new.qdd[u] - old[0].qdd[u]).max())
+        old[0] = new
+
+    tight.advance(tight_state, 0.1, on_step=watch)
+    assert tight.stats.rejected > plain.stats.rejected
+    assert tight.stats.steps > plain.stats.steps
+    assert worst[0] <= 1e-3
+    with pytest.raises(ValueError, match="error_tolerance"):
+        IntegratorSettings(error_tolerance=0.0)
