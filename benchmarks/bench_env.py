@@ -199,7 +199,8 @@ def newton_table(quick: bool) -> list[str]:
             sc = integ.scene
             am, af, gamma, beta = integ.settings.coefficients
             ev = sc.evaluate(EvaluationContext(sc, st.q, st.v, st.t, 1.0, st.extras), want_tangent=True)
-            A = sc.pattern.matrix(integ._iteration_matrix(ev, integ.settings.h_max, gamma, beta, am, af))
+            data = integ._iteration_matrix(ev, integ.settings.h_max, gamma, beta, am, af)
+            A = sc.pattern.matrix(data)
             rhs = np.ones(A.shape[0])
             approx = integ.settings.newton != "full"  # what the integrator asks for (see GeneralizedAlpha.step)
             default = sparse.Factorization(A, symmetric_approximation=approx).method
@@ -218,18 +219,21 @@ def newton_table(quick: bool) -> list[str]:
                     continue
                 times[method] = (best(lambda: sparse.Factorization(A, symmetric_approximation=True)), best(lambda: f.solve(rhs), 100))
             sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = limits
+            # The integrator's own call: from the pattern's values (Factorization.of_pattern).
+            t_pattern = best(lambda: sparse.Factorization.of_pattern(sc.pattern, data, symmetric_approximation=approx))
             half = sparse._band_ordering(A.tocsr())[1]
             solve = f"{1e3 * times['banded-cholesky'][1]:.3f}/{1e3 * times['banded'][1]:.3f}/{1e3 * times['sparse'][1]:.3f}"
             lines.append(
                 f"{name:9s} {A.shape[0]:8d} {half:9d} {1e3 * times['dense'][0]:8.2f} {1e3 * times['banded-cholesky'][0]:7.2f} {1e3 * times['banded'][0]:9.2f} "
-                f"{1e3 * times['sparse'][0]:10.2f} {solve:>16s}  {default}"
+                f"{1e3 * times['sparse'][0]:10.2f} {solve:>16s}  {default} ({1e3 * t_pattern:.2f} ms from the pattern's values)"
             )
             env.close()
     finally:
         sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = limits
     lines.append(
         f"DENSE_LIMIT = {limits[0]} unknowns, BANDED_LIMIT = half-bandwidth {limits[1]} (reverse Cuthill-McKee order); chol = banded Cholesky of the "
-        "symmetric part (symmetric_approximation, as modified and per-step Newton use it); banded = banded LU; SuperLU with MMD_AT_PLUS_A ordering"
+        "symmetric part (symmetric_approximation, as modified and per-step Newton use it); banded = banded LU; SuperLU with MMD_AT_PLUS_A ordering; "
+        "the columns time Factorization(csr matrix), the integrator calls Factorization.of_pattern (last column)"
     )
     return lines
 
