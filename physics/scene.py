@@ -21,7 +21,7 @@ from physics.boundary import Support
 from physics.constraints import LinearConstraint
 from physics.effects.base import Effect, EvaluationContext
 from physics.errors import NonFiniteStateError, PhysicsError
-from physics.solvers.sparse import SparsePattern, scatter_blocks, scatter_blocks_weighted, scatter_vectors
+from physics.solvers.sparse import SparsePattern, scatter_blocks, scatter_vectors
 from physics.ties import Tie
 
 
@@ -349,9 +349,9 @@ class Scene:
                 K, D = blocks[id(eff)][k]
                 if weighted:
                     if K is not None:
-                        scatter_blocks_weighted(K, pos, a, combined)
+                        scatter_blocks(K, pos, combined, a)
                     if D is not None:
-                        scatter_blocks_weighted(D, pos, b, combined)
+                        scatter_blocks(D, pos, combined, b)
                     continue
                 if K is not None:
                     scatter_blocks(K, pos, stiffness)

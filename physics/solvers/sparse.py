@@ -42,20 +42,9 @@ SINGULAR_PIVOT = 1e-13
 
 
 @njit(cache=True)
-def scatter_blocks(blocks, positions, data):
-    """data[positions[e, i, j]] += blocks[e, i, j] for positions >= 0 (serial: scatter-adds race)."""
-    m, k, _ = blocks.shape
-    for e in range(m):
-        for i in range(k):
-            for j in range(k):
-                p = positions[e, i, j]
-                if p >= 0:
-                    data[p] += blocks[e, i, j]
-
-
-@njit(cache=True)
-def scatter_blocks_weighted(blocks, positions, weight, data):
-    """data[positions[e, i, j]] += weight * blocks[e, i, j] for positions >= 0 (serial)."""
+def scatter_blocks(blocks, positions, data, weight=1.0):
+    """data[positions[e, i, j]] += weight * blocks[e, i, j] for positions >= 0 (serial: scatter-adds
+    race). weight 1.0 adds the blocks themselves (1.0 * x is x, bitwise)."""
     m, k, _ = blocks.shape
     for e in range(m):
         for i in range(k):
