@@ -35,6 +35,12 @@ BANDED_LIMIT = 128
 # by banded LU. False: always banded LU.
 CHOLESKY = True
 SYMMETRY_TOL = 1e-13  # max |A - A^T| relative to max |A| (Jacobi-scaled) that counts as symmetric
+# symmetric_approximation factorises the symmetric part only up to this asymmetry (the same
+# measure); beyond it the exact banded LU. In the crawl's stick-slip window the slipping points'
+# tangent made modified Newton need 9.13 iterations per step with the symmetric part and 7.08
+# with the exact matrix; 1e-2 gives 7.08 there, and in the fast env it sends 3 % of the
+# factorisations to LU with the same 3.49 iterations per step (docs/performance.md).
+APPROXIMATION_ASYMMETRY = 1e-2
 
 # A Jacobi-scaled pivot below this (relative to the unit diagonal) means the matrix is singular
 # to working precision: a free rigid-body mode, a coordinate nothing acts on, or conflicting ties.
@@ -277,8 +283,8 @@ class Factorization:
     LU; SuperLU otherwise. `method` names the path: dense, banded-cholesky, banded or sparse.
 
     symmetric_approximation: on the banded path, factorise the symmetric part (A + A^T)/2 by
-    Cholesky even when A is not symmetric (if it is positive definite), so solve() applies an
-    approximate inverse. For iterations that only need an approximate Newton matrix (modified and
+    Cholesky even when A is not symmetric (if it is positive definite and its asymmetry is at most
+    APPROXIMATION_ASYMMETRY), so solve() applies an approximate inverse. For iterations that only need an approximate Newton matrix (modified and
     per-step Newton test convergence on the true residual): the fin's iteration matrix is
     non-symmetric only through the slipping friction points' tangent, and with the symmetric part
     per-step Newton took 3.66 instead of 3.63 iterations per step for a 1.9x cheaper factorisation.
@@ -334,7 +340,7 @@ class Factorization:
             cholesky = None
             if CHOLESKY and not n_multipliers:  # a saddle-point matrix [H C^T; C 0] is never definite
                 up = np.zeros((kl + 1, n))
-                tol = np.inf if symmetric_approximation else SYMMETRY_TOL
+                tol = APPROXIMATION_ASYMMETRY if symmetric_approximation else SYMMETRY_TOL
                 if _symmetric_band(csr.indptr, csr.indices, values, where, kl, tol, up):
                     factor, info = scipy.linalg.lapack.dpbtrf(up, lower=0, overwrite_ab=True)
                     cholesky = factor if info == 0 else None  # not positive definite: banded LU
@@ -378,7 +384,7 @@ class Factorization:
             if kl <= BANDED_LIMIT and plan.structurally_symmetric:
                 flat = np.empty((kl + 1) * n)
                 scale = np.empty(n)
-                tol = np.inf if symmetric_approximation else SYMMETRY_TOL
+                tol = APPROXIMATION_ASYMMETRY if symmetric_approximation else SYMMETRY_TOL
                 outcome, _ = _scaled_symmetric_band(
                     data, pattern.diagonal_positions, plan.rows, plan.cols, plan.upper, plan.upper_slots, plan.lower, plan.lower_slots, tol, flat, scale
                 )

@@ -311,18 +311,21 @@ def test_factorization_of_pattern_equals_the_general_constructor():
     lower = sp.diags([rng.uniform(-1, 0, n - 2), rng.uniform(-1, 0, n - 1)], [-2, -1])
     spd = lower + lower.T + sp.diags(rng.uniform(5.0, 6.0, n))
     b = rng.standard_normal(n)
-    for approximate, A in ((False, spd), (True, spd + sp.csr_matrix(([0.3], ([10], [11])), shape=(n, n)))):
+    # 0.03 off the mirror on a diagonal of 5-6: a scaled asymmetry of ~5e-3, below APPROXIMATION_ASYMMETRY.
+    for approximate, A in ((False, spd), (True, spd + sp.csr_matrix(([0.03], ([10], [11])), shape=(n, n)))):
         data = _values(pattern, A)
         fast = sparse_module.Factorization.of_pattern(pattern, data, symmetric_approximation=approximate)
         general = sparse_module.Factorization(pattern.matrix(data), symmetric_approximation=approximate)
         assert fast.method == general.method == "banded-cholesky"
         assert np.array_equal(fast.scale, general.scale) and np.array_equal(fast._lu[0], general._lu[0])
         assert np.array_equal(fast.solve(b), general.solve(b))
-    # Not symmetric and no approximation asked: banded LU through the general path, exact solve.
+    # Not symmetric and no approximation asked, or an asymmetry (0.3: ~5e-2 scaled) beyond what the
+    # approximation accepts: banded LU through the general path, exact solve.
     A = (spd + sp.csr_matrix(([0.3], ([10], [11])), shape=(n, n))).tocsr()
-    f = sparse_module.Factorization.of_pattern(pattern, _values(pattern, A))
-    assert f.method == "banded"
-    np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
+    for approximate in (False, True):
+        f = sparse_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=approximate)
+        assert f.method == "banded"
+        np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
 
 
 def test_factorization_of_pattern_reports_bad_matrices():
