@@ -221,7 +221,7 @@ def newton_table(quick: bool) -> list[str]:
             sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = limits
             # The integrator's own call: from the pattern's values (Factorization.of_pattern).
             t_pattern = best(lambda: sparse.Factorization.of_pattern(sc.pattern, data, symmetric_approximation=approx))
-            half = sparse._band_ordering(A.tocsr())[1]
+            half = sparse._band_plan(A.tocsr()).half_band
             solve = f"{1e3 * times['banded-cholesky'][1]:.3f}/{1e3 * times['banded'][1]:.3f}/{1e3 * times['sparse'][1]:.3f}"
             lines.append(
                 f"{name:9s} {A.shape[0]:8d} {half:9d} {1e3 * times['dense'][0]:8.2f} {1e3 * times['banded-cholesky'][0]:7.2f} {1e3 * times['banded'][0]:9.2f} "

@@ -122,7 +122,7 @@ class SparsePattern:
     def band_plan(self) -> "_BandPlan":
         """This pattern's banded layout (_BandPlan), built at the first call."""
         if self._band_plan is None:
-            self._band_plan = _BandPlan(self)
+            self._band_plan = _BandPlan(self.indptr, self.indices, self.n)
         return self._band_plan
 
     def matrix(self, data: np.ndarray) -> sp.csr_matrix:
@@ -140,37 +140,6 @@ def _band_fill(indptr, indices, values, where, row0, ab):
             ab[row0 + pi - pj, pj] = values[k]
 
 
-@njit(cache=True)
-def _symmetric_band(indptr, indices, values, where, kl, tol, up):
-    """Fill `up` (kl + 1, n) with the upper band storage of the reordered matrix's symmetric part
-    (A + A^T)/2 and return True, or return False if max |A - A^T| > tol max |A|."""
-    lo = np.zeros_like(up)
-    for i in range(indptr.size - 1):
-        pi = where[i]
-        for k in range(indptr[i], indptr[i + 1]):
-            pj = where[indices[k]]
-            if pi <= pj:
-                up[kl + pi - pj, pj] = values[k]
-            if pi >= pj:
-                lo[kl + pj - pi, pi] = values[k]
-    big = 0.0
-    diff = 0.0
-    for r in range(up.shape[0]):
-        for c in range(up.shape[1]):
-            a = abs(up[r, c])
-            if a > big:
-                big = a
-            d = abs(up[r, c] - lo[r, c])
-            if d > diff:
-                diff = d
-    if not diff <= tol * big:
-        return False
-    for r in range(up.shape[0]):
-        for c in range(up.shape[1]):
-            up[r, c] = 0.5 * (up[r, c] + lo[r, c])
-    return True
-
-
 # Outcomes of _scaled_symmetric_band.
 _BAND_OK, _BAND_NONFINITE, _BAND_ZERO_DIAGONAL, _BAND_NOT_SYMMETRIC = 0, 1, 2, 3
 
@@ -180,13 +149,15 @@ def _scaled_symmetric_band(values, diagonal, rows, cols, upper, upper_slots, low
     """The banded Cholesky path's preparation from the CSR values of a square matrix A without
     multipliers: the finiteness and zero-diagonal checks, the Jacobi scale
     (scale_i = |A_ii|^-1/2, into `scale` (n,)) and LAPACK's upper band storage of the scaled
-    matrix's symmetric part, 0.5 (upper + lower) as _symmetric_band gives it, into `band` (the
-    (kl + 1, n) Fortran-ordered array, flat). The entry lists are a _BandPlan's.
+    matrix's symmetric part, 0.5 (upper + lower), into `band` (the (kl + 1, n)
+    Fortran-ordered array, flat). The entry lists are a _BandPlan's (diagonal: -1 where none is stored).
 
     Returns (outcome, index): _BAND_OK; _BAND_NONFINITE; _BAND_ZERO_DIAGONAL with the first such
     unknown; _BAND_NOT_SYMMETRIC if max |A - A^T| > tol max |A| (scaled), `band` then incomplete.
     """
     for i in range(diagonal.size):
+        if diagonal[i] < 0:
+            return _BAND_ZERO_DIAGONAL, i
         d = abs(values[diagonal[i]])
         if not np.isfinite(d):
             return _BAND_NONFINITE, i
@@ -222,59 +193,76 @@ def _scaled_symmetric_band(values, diagonal, rows, cols, upper, upper_slots, low
 
 
 class _BandPlan:
-    """Where each stored entry of a SparsePattern goes in LAPACK's upper band storage, in reverse
-    Cuthill-McKee order; built once per pattern (its structure never changes).
+    """Where each stored entry of a CSR structure goes in LAPACK's band storage, in reverse
+    Cuthill-McKee order; built once per structure (SparsePattern.band_plan, _band_plan).
 
     Attributes:
         order, where: (n,) the RCM order and its inverse; half_band: kl.
-        rows, cols: (nnz,) row and column of each stored entry.
+        rows, cols: (nnz,) row and column of each stored entry; diagonal: (n,) the position of
+            each diagonal entry, -1 where none is stored.
+        structurally_symmetric: every stored entry has a stored mirror (SparsePattern's k x k
+            blocks always do); the Cholesky preparation needs it, else the lower triangle would
+            be dropped silently.
         upper, upper_slots: entries on or above the diagonal in the new order, and their flat
             index into the (kl + 1, n) Fortran-ordered band (sorted by slot: sequential writes);
         lower, lower_slots: the entries below it, each with the slot of its mirror.
     """
 
-    def __init__(self, pattern: "SparsePattern"):
-        ones = pattern.matrix(np.ones(pattern.nnz))
-        self.order, self.half_band = _band_ordering(ones)
-        # Every lower entry needs a stored upper mirror, else the lower triangle would be dropped
-        # silently: SparsePattern's patterns (k x k blocks) are always structurally symmetric.
-        self.structurally_symmetric = (ones != ones.T).nnz == 0
-        n, kl = pattern.n, self.half_band
+    def __init__(self, indptr: np.ndarray, indices: np.ndarray, n: int):
+        ones = sp.csr_matrix((np.ones(indices.size), indices, indptr), shape=(n, n))
+        self.order = scipy.sparse.csgraph.reverse_cuthill_mckee(ones, symmetric_mode=True).astype(np.int64)
         self.where = np.empty(n, dtype=np.int64)
         self.where[self.order] = np.arange(n)
-        self.rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(pattern.indptr))
-        self.cols = pattern.indices.astype(np.int64)
+        self.rows = np.repeat(np.arange(n, dtype=np.int64), np.diff(indptr))
+        self.cols = indices.astype(np.int64)
         pi, pj = self.where[self.rows], self.where[self.cols]
+        self.half_band = kl = int(np.max(np.abs(pi - pj), initial=0))
+        self.diagonal = np.full(n, -1, dtype=np.int64)
+        on_diagonal = np.flatnonzero(self.rows == self.cols)
+        self.diagonal[self.rows[on_diagonal]] = on_diagonal
+        self.structurally_symmetric = (ones != ones.T).nnz == 0
         lo, hi = np.minimum(pi, pj), np.maximum(pi, pj)
         slots = hi * (kl + 1) + kl + lo - hi  # band row kl + i - j of column j (i <= j)
-        for name, mask in (("upper", pi <= pj), ("lower", pi > pj)):
-            entries = np.flatnonzero(mask)
-            by_slot = np.argsort(slots[entries], kind="stable")
-            setattr(self, name, entries[by_slot])
-            setattr(self, name + "_slots", slots[entries][by_slot])
+        upper = np.flatnonzero(pi <= pj)
+        lower = np.flatnonzero(pi > pj)
+        self.upper = upper[np.argsort(slots[upper], kind="stable")]
+        self.upper_slots = slots[self.upper]
+        self.lower = lower[np.argsort(slots[lower], kind="stable")]
+        self.lower_slots = slots[self.lower]
 
 
-def _band_ordering(csr: sp.csr_matrix) -> tuple[np.ndarray, int]:
-    """(reverse Cuthill-McKee order (n,), half-bandwidth of the matrix in that order).
-
-    The order depends only on the sparsity structure, which a scene keeps for its lifetime, so
-    the last few structures are cached (keyed by their index arrays' bytes).
-    """
+def _band_plan(csr: sp.csr_matrix) -> _BandPlan:
+    """The _BandPlan of a matrix's structure: for matrices that come without a SparsePattern, the
+    last few structures are cached (keyed by their index arrays' bytes)."""
     key = (csr.shape[0], csr.indptr.tobytes(), csr.indices.tobytes())
-    hit = _BAND_CACHE.get(key)
-    if hit is None:
-        order = scipy.sparse.csgraph.reverse_cuthill_mckee(csr, symmetric_mode=True).astype(np.int64)
-        where = np.empty(order.size, dtype=np.int64)
-        where[order] = np.arange(order.size)
-        rows = np.repeat(np.arange(csr.shape[0]), np.diff(csr.indptr))
-        half_band = int(np.max(np.abs(where[rows] - where[csr.indices]), initial=0))
-        if len(_BAND_CACHE) >= 8:
-            _BAND_CACHE.pop(next(iter(_BAND_CACHE)))
-        hit = _BAND_CACHE[key] = (order, half_band)
-    return hit
+    plan = _PLAN_CACHE.get(key)
+    if plan is None:
+        if len(_PLAN_CACHE) >= 8:
+            _PLAN_CACHE.pop(next(iter(_PLAN_CACHE)))
+        plan = _PLAN_CACHE[key] = _BandPlan(csr.indptr, csr.indices, csr.shape[0])
+    return plan
 
 
-_BAND_CACHE: dict = {}
+_PLAN_CACHE: dict = {}
+
+
+def _banded_cholesky(plan: _BandPlan, data: np.ndarray, tol: float, what: str):
+    """(U (kl + 1, n) upper band Cholesky factor of the Jacobi-scaled symmetric part, scale (n,)),
+    or None where it does not apply: a zero diagonal, an asymmetry above tol (max |A - A^T| over
+    max |A|, scaled), not positive definite. data: the CSR values of plan's structure."""
+    if not plan.structurally_symmetric:
+        return None
+    n, kl = plan.order.size, plan.half_band
+    flat = np.empty((kl + 1) * n)
+    scale = np.empty(n)
+    outcome, _ = _scaled_symmetric_band(data, plan.diagonal, plan.rows, plan.cols, plan.upper, plan.upper_slots, plan.lower, plan.lower_slots, tol, flat, scale)
+    if outcome == _BAND_NONFINITE:
+        raise NonFiniteStateError(f"{what} contains NaN or Inf")
+    if outcome != _BAND_OK:
+        return None
+    # A Fortran-ordered view of the band: pbtrf works on it in place, no copy.
+    factor, info = scipy.linalg.lapack.dpbtrf(flat.reshape((kl + 1, n), order="F"), lower=0, overwrite_ab=True)
+    return (factor, scale) if info == 0 else None
 
 
 class Factorization:
@@ -322,8 +310,8 @@ class Factorization:
         values = csr.data * self.scale[rows] * self.scale[csr.indices]
         self.method = "dense" if n <= DENSE_LIMIT else "sparse"
         if self.method == "sparse":
-            order, half_band = _band_ordering(csr)
-            if half_band <= BANDED_LIMIT:
+            plan = _band_plan(csr)
+            if plan.half_band <= BANDED_LIMIT:
                 self.method = "banded"
         self.dense = self.method == "dense"
         if self.dense:
@@ -333,25 +321,20 @@ class Factorization:
         elif self.method == "banded":
             # LAPACK band storage with room for the pivoting fill: row kl + ku + i - j holds A[i, j]
             # (i, j in the reordered numbering).
-            self._order = order
-            where = np.empty(n, dtype=np.int64)
-            where[order] = np.arange(n)
-            kl = ku = half_band
+            self._order = plan.order
+            self._scale_order = self.scale[plan.order]
+            kl = ku = plan.half_band
             cholesky = None
             if CHOLESKY and not n_multipliers:  # a saddle-point matrix [H C^T; C 0] is never definite
-                up = np.zeros((kl + 1, n))
                 tol = APPROXIMATION_ASYMMETRY if symmetric_approximation else SYMMETRY_TOL
-                if _symmetric_band(csr.indptr, csr.indices, values, where, kl, tol, up):
-                    factor, info = scipy.linalg.lapack.dpbtrf(up, lower=0, overwrite_ab=True)
-                    cholesky = factor if info == 0 else None  # not positive definite: banded LU
-            self._scale_order = self.scale[order]
+                cholesky = _banded_cholesky(plan, csr.data, tol, what)
             if cholesky is not None:
                 self.method = "banded-cholesky"
-                self._lu = (cholesky,)
-                pivots = cholesky[kl] ** 2  # A = U^T U: LU's pivots without pivoting are U_ii^2
+                self._lu = (cholesky[0],)
+                pivots = cholesky[0][kl] ** 2  # A = U^T U: LU's pivots without pivoting are U_ii^2
             else:
                 ab = np.zeros((2 * kl + ku + 1, n))
-                _band_fill(csr.indptr, csr.indices, values, where, kl + ku, ab)
+                _band_fill(csr.indptr, csr.indices, values, plan.where, kl + ku, ab)
                 lub, piv, info = scipy.linalg.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
                 if info > 0:
                     raise SingularSystemError(f"{what} is singular (zero pivot {info} in banded LU): free rigid-body modes or conflicting constraints")
@@ -370,41 +353,31 @@ class Factorization:
     def of_pattern(cls, pattern: SparsePattern, data: np.ndarray, what: str = "the Newton matrix", n_multipliers: int = 0, symmetric_approximation: bool = False) -> "Factorization":
         """The Factorization of the matrix with `pattern`'s structure and values `data` (pattern.nnz,).
 
-        The same result as Factorization(pattern.matrix(data), ...), bitwise. Where banded Cholesky
-        applies (no multipliers, a narrow band, symmetric or symmetric_approximation, positive
-        definite) it works from the values directly: the pattern's cached band order, and the
-        checks, the Jacobi scaling and the band storage in one compiled pass. That path cost
+        The same result as Factorization(pattern.matrix(data), ...), bitwise (both factorise by
+        _banded_cholesky). Where banded Cholesky applies (no multipliers, a narrow band, symmetric
+        or symmetric_approximation, positive definite) it skips the general constructor's
+        scipy.sparse and numpy work: the pattern's band plan, and the checks, the Jacobi scaling
+        and the band storage in one compiled pass. That path cost
         ~0.25 ms around an 83 us pbtrf at 306 unknowns in the general constructor, most of it
         scipy.sparse and numpy calls (docs/performance.md).
         """
-        n = pattern.n
-        if CHOLESKY and not n_multipliers and n > DENSE_LIMIT:
+        if CHOLESKY and not n_multipliers and pattern.n > DENSE_LIMIT:
             plan = pattern.band_plan()
-            kl = plan.half_band
-            if kl <= BANDED_LIMIT and plan.structurally_symmetric:
-                flat = np.empty((kl + 1) * n)
-                scale = np.empty(n)
+            if plan.half_band <= BANDED_LIMIT:
                 tol = APPROXIMATION_ASYMMETRY if symmetric_approximation else SYMMETRY_TOL
-                outcome, _ = _scaled_symmetric_band(
-                    data, pattern.diagonal_positions, plan.rows, plan.cols, plan.upper, plan.upper_slots, plan.lower, plan.lower_slots, tol, flat, scale
-                )
-                if outcome == _BAND_NONFINITE:
-                    raise NonFiniteStateError(f"{what} contains NaN or Inf")
-                if outcome == _BAND_OK:
-                    # A Fortran-ordered view of the band: pbtrf works on it in place, no copy.
-                    factor, info = scipy.linalg.lapack.dpbtrf(flat.reshape((kl + 1, n), order="F"), lower=0, overwrite_ab=True)
-                    if info == 0:
-                        self = cls.__new__(cls)
-                        self.scale = scale
-                        self.method = "banded-cholesky"
-                        self.dense = False
-                        self._order = plan.order
-                        self._scale_order = scale[plan.order]
-                        self._lu = (factor,)
-                        self._check_pivots(factor[kl] ** 2, what)
-                        return self
-                # A zero diagonal (the general constructor words that error), not symmetric, or
-                # not positive definite: the general path.
+                cholesky = _banded_cholesky(plan, data, tol, what)
+                if cholesky is not None:
+                    self = cls.__new__(cls)
+                    factor, self.scale = cholesky
+                    self.method = "banded-cholesky"
+                    self.dense = False
+                    self._order = plan.order
+                    self._scale_order = self.scale[plan.order]
+                    self._lu = (factor,)
+                    self._check_pivots(factor[plan.half_band] ** 2, what)
+                    return self
+        # A zero diagonal (the general constructor words that error), not symmetric, not positive
+        # definite, a wide band, multipliers: the general path.
         return cls(pattern.matrix(data), what, n_multipliers, symmetric_approximation)
 
     @staticmethod
