@@ -198,8 +198,10 @@ def newton_table(quick: bool) -> list[str]:
             integ, st = env.sim.integ, env.sim.state
             sc = integ.scene
             am, af, gamma, beta = integ.settings.coefficients
-            ev = sc.evaluate(EvaluationContext(sc, st.q, st.v, st.t, 1.0, st.extras), want_tangent=True)
-            data = integ._iteration_matrix(ev, integ.settings.h_max, gamma, beta, am, af)
+            h = integ.settings.h_max
+            ctx = EvaluationContext(sc, st.q, st.v, st.t, 1.0, st.extras)
+            ev = sc.evaluate(ctx, want_tangent=True, tangent_weights=(beta * h * h, gamma * h))  # as the integrator asks
+            data = integ._iteration_matrix(ev, am, af)
             A = sc.pattern.matrix(data)
             rhs = np.ones(A.shape[0])
             approx = integ.settings.newton != "full"  # what the integrator asks for (see GeneralizedAlpha.step)

@@ -148,8 +148,8 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
 
     integ = GeneralizedAlpha(sc, IntegratorSettings(rho_inf=0.8, h_max=H, h_min=H / 64))
     am, af, gamma, beta = integ.settings.coefficients
-    ev = sc.evaluate(ctx, True)
-    data = integ._iteration_matrix(ev, H, gamma, beta, am, af)
+    ev = sc.evaluate(ctx, True, tangent_weights=(beta * H * H, gamma * H))  # as the integrator asks
+    data = integ._iteration_matrix(ev, am, af)
     fact = Factorization(sc.pattern.matrix(data))
     rhs = np.ones(sc.n_unknowns)
     mu = integ._mass_unknown_rows
@@ -158,7 +158,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
     unit = {
         "evaluate F": cost(lambda: sc.evaluate(ctx, False)),
         "evaluate FT": cost(lambda: sc.evaluate(ctx, True), 50),
-        "factorise": cost(lambda: Factorization(sc.pattern.matrix(integ._iteration_matrix(ev, H, gamma, beta, am, af))), 50),
+        "factorise": cost(lambda: Factorization(sc.pattern.matrix(integ._iteration_matrix(ev, am, af))), 50),
         "solve": cost(lambda: fact.solve(rhs)),
         "prescribed motion": cost(lambda: sc.prescribed_motion(next(times), mid.extras)),
         "inertia M qdd": cost(lambda: _csr_matvec(mu.indptr, mu.indices, mu.data, mid.qdd, out)),

@@ -292,7 +292,7 @@ class GeneralizedAlpha:
                 t0 = _time.perf_counter()
                 if ev.combined is None:
                     ev = sc.evaluate(ctx, want_tangent=True, tangent_weights=weights)
-                data = self._iteration_matrix(ev, h, gamma, beta, am, af)
+                data = self._iteration_matrix(ev, am, af)
                 if constrained:
                     sc.constraint_matrix(q, lam_s, data)
                 self.stats.assembly_seconds += _time.perf_counter() - t0
@@ -335,16 +335,10 @@ class GeneralizedAlpha:
             extras = sc.commit_history(EvaluationContext(sc, q, v, t1, 1.0, extras))
         return State(t=t1, q=q, v=v, a=a1, qdd=qdd, lam=lam_s / scale_rows, h=state.h, extras=extras)
 
-    def _iteration_matrix(self, ev, h, gamma, beta, am, af) -> np.ndarray:
+    def _iteration_matrix(self, ev, am, af) -> np.ndarray:
         """beta h^2 (beta' M + gamma' D + K) = (1-am)/(1-af) M + gamma h D + beta h^2 K, from an
-        evaluation with tangent_weights (beta h^2, gamma h) (ev.combined) or with K and D apart."""
-        sc = self.scene
-        if ev.combined is not None:
-            return (1.0 - am) / (1.0 - af) * sc.mass_data + ev.combined
-        data = (1.0 - am) / (1.0 - af) * sc.mass_data + beta * h * h * ev.stiffness
-        if ev.damping is not None:
-            data += gamma * h * ev.damping
-        return data
+        evaluation with tangent_weights (beta h^2, gamma h): ev.combined holds the last two terms."""
+        return (1.0 - am) / (1.0 - af) * self.scene.mass_data + ev.combined
 
     # ---- adaptive stepping ------------------------------------------------------------------
     def advance(self, state: State, t_end: float, on_step=None) -> State:
