@@ -57,8 +57,10 @@ class Effect:
     def body_damping_moduli(self):
         """(body, Dm (3, 3), Db (3, 3)) if this effect's whole tangent is a velocity tangent of
         the form Int B^T diag(Dm, Db) B dA over a plate's elements (Kelvin-Voigt damping), else None.
-        A scene asked for a weighted tangent (Scene.evaluate's tangent_weights) then folds it into
-        the plate's own tangent kernel, one pass for both, instead of calling tangent_blocks."""
+        The scene then evaluates the effect inside the plate's own kernels instead of calling it:
+        its force in the elastic force pass (add_force is not called), and, for a weighted tangent
+        (Scene.evaluate's tangent_weights), its velocity tangent in the elastic tangent pass
+        (tangent_blocks is not called)."""
         return None
 
     # Effects with a history (contact anchors and stick/slip states) set has_history and a
