@@ -13,7 +13,7 @@ import numpy as np
 from scipy.integrate import quad
 
 from physics.bodies.plate import Plate
-from physics.bodies.reference_node import ReferenceNode
+from physics.bodies.reference_node import PoseGroup, ReferenceNode
 from physics.effects.base import EvaluationContext
 from physics.effects.loads import Gravity
 from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff
@@ -100,23 +100,11 @@ class FinSpec:
         return RayCommands.traveling_wave(self.n_rays, np.deg2rad(self.amplitude), self.frequency, np.deg2rad(self.phase_lag), np.deg2rad(self.offset))
 
 
-def _ray_pose(x_i: float, height: float, theta: float, dtheta: float, ddtheta: float):
-    """(e, e_dot, e_ddot) of a gradient-deficient ray node [r, r1 = d(theta), r2 = e_X]."""
-    c, s = np.cos(theta), np.sin(theta)
-    e = np.array([x_i, 0.0, height, 0.0, c, s, 1.0, 0.0, 0.0])
-    ed = np.zeros(9)
-    ed[4] = dtheta * -s
-    ed[5] = dtheta * c
-    edd = np.zeros(9)
-    d2 = dtheta**2
-    edd[4] = ddtheta * -s - d2 * c
-    edd[5] = ddtheta * c - d2 * s
-    return e, ed, edd
-
-
 def _ray_poses(x: np.ndarray, height: float, theta: np.ndarray, dtheta: np.ndarray, ddtheta: np.ndarray):
-    """(e, e_dot, e_ddot), each (N, 9): _ray_pose for every ray at once, with the same operations
-    (the squared rate as the scalar power _ray_pose takes: an array's x**2 can round differently)."""
+    """(e, e_dot, e_ddot), each (N, 9): the poses of gradient-deficient ray nodes
+    [r, r1 = d(theta), r2 = e_X] at x, height, angles theta with rates dtheta, ddtheta (N,) [rad,
+    rad/s, rad/s^2]. The squared rate is taken per scalar (an array's x**2 can round differently
+    from the scalar power the poses were first computed with)."""
     n = theta.size
     c, s = np.cos(theta), np.sin(theta)
     d2 = np.array([d**2 for d in dtheta])
@@ -169,11 +157,12 @@ class Fin:
         self._angle_memo = (None, None, None, None)
         self._kinematics_memo = (None, None, None, None)
         self.ray_x = np.linspace(0.0, spec.base_length, N)
+        self._ray_poses_group = PoseGroup(self._ray_pose_batch, N)
         self.rays = []
         ties = []
         radius = np.linalg.norm(self.mesh.nodes, axis=1)
         for i in range(N):
-            node = ReferenceNode("gradient-deficient", mass=0.0, position=(self.ray_x[i], 0.0, spec.base_height), pose=self._pose_function(i), name=f"ray{i + 1}")
+            node = ReferenceNode("gradient-deficient", mass=0.0, position=(self.ray_x[i], 0.0, spec.base_height), pose=self._ray_poses_group.member(i), name=f"ray{i + 1}")
             self.rays.append(node)
             line = self.mesh.node_set(f"radial_line_{i * spec.n_per_bay}")
             chuck = line[radius[line] <= r_in + spec.chuck_length + 1e-9 * spec.width]
@@ -211,38 +200,36 @@ class Fin:
         off = self.scene.offset(self.plate)
         self._tie_rows = [np.array([order[int(off + c)] for c in t.local_plate_coordinates.ravel()]) for t in ties]
 
-    def _pose_function(self, i: int):
+    def _ray_pose_batch(self, t: float, extras: dict) -> np.ndarray:
+        """(N, 3, 9) e, e_dot, e_ddot of every ray node at time t, from the extras keys of the
+        class docstring ("ray_path": a smooth move between two angle sets, used by the formation).
+        The rays' PoseGroup: the scene asks for all rays in one call. Read-only."""
         spec = self.spec
-
-        def pose(t, extras):
-            e, ed, edd = angle_pose(t, extras)
-            if "carriage" in extras:
-                x, v, a = carriage_motion(extras["carriage"], t)
-                e[0] += x
-                ed[0] += v
-                edd[0] += a
-            return e, ed, edd
-
-        def angle_pose(t, extras):
-            if "ray_path" in extras:
-                t0, duration, start, end = extras["ray_path"]
-                x = (t - t0) / duration
-                R, dR, ddR = _smootherstep(x)
-                d = end[i] - start[i]
-                return _ray_pose(self.ray_x[i], spec.base_height, start[i] + R * d, dR * d / duration, ddR * d / duration**2)
-            if "ray_angles" in extras:
-                return _ray_pose(self.ray_x[i], spec.base_height, float(extras["ray_angles"][i]), 0.0, 0.0)
+        if "ray_path" in extras:
+            t0, duration, start, end = extras["ray_path"]
+            R, dR, ddR = _smootherstep((t - t0) / duration)
+            d = end - start
+            P = np.stack(_ray_poses(self.ray_x, spec.base_height, start + R * d, dR * d / duration, ddR * d / duration**2), axis=1)
+        elif "ray_angles" in extras:
+            theta = np.asarray(extras["ray_angles"], dtype=float)
+            rest = np.zeros(theta.size)
+            P = np.stack(_ray_poses(self.ray_x, spec.base_height, theta, rest, rest), axis=1)
+        else:
             rays = extras["rays"]
             kin, memo = self.kinematics, self._angle_memo
             if memo[0] is kin and memo[1] is rays and memo[2] == t:
-                e, ed, edd = memo[3]
+                P = memo[3]
             else:
                 th, dth, ddth, _ = self.ray_angles(rays, t)
-                e, ed, edd = _ray_poses(self.ray_x, spec.base_height, th, dth, ddth)
-                self._angle_memo = (kin, rays, t, (e, ed, edd))
-            return e[i].copy(), ed[i].copy(), edd[i].copy()
-
-        return pose
+                P = np.stack(_ray_poses(self.ray_x, spec.base_height, th, dth, ddth), axis=1)
+                self._angle_memo = (kin, rays, t, P)
+        if "carriage" in extras:
+            x, v, a = carriage_motion(extras["carriage"], t)
+            P = P.copy()
+            P[:, 0, 0] += x
+            P[:, 1, 0] += v
+            P[:, 2, 0] += a
+        return P
 
     def ray_angles(self, rays: dict, t: float):
         """self.kinematics.angles(rays, t): (theta, theta_dot, theta_ddot), each (N,) [rad, rad/s,

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 
+from physics.bodies.reference_node import GroupPose
 from physics.boundary import Support
 from physics.constraints import LinearConstraint
 from physics.effects.base import Effect, EvaluationContext
@@ -246,6 +247,17 @@ class Scene:
         for b in self._driven_nodes:
             self._driven_node_columns.append(slice(col, col + b.n_coordinates))
             col += b.n_coordinates
+        # Driven nodes whose poses are members of one PoseGroup are asked together, once per time.
+        pose_groups: dict = {}
+        self._single_pose_nodes = []
+        for k, b in enumerate(self._driven_nodes):
+            if isinstance(b.pose, GroupPose):
+                pose_groups.setdefault(id(b.pose.group), (b.pose.group, [], []))
+                pose_groups[id(b.pose.group)][1].append(k)
+                pose_groups[id(b.pose.group)][2].append(b.pose.index)
+            else:
+                self._single_pose_nodes.append(k)
+        self._pose_groups = list(pose_groups.values())
         groups: dict = {}
         for tie in self._driven_ties:
             n_rows = tie.T.shape[0] * tie.T.shape[1]
@@ -269,11 +281,17 @@ class Scene:
         extras = extras or {}
         motion = np.empty((3, self._prescribed_order.size))
         motion[:, : self._support_motion.shape[1]] = self._support_motion
-        poses = []
-        for node, cols in zip(self._driven_nodes, self._driven_node_columns):
+        poses = [None] * len(self._driven_nodes)  # (3, n) [e; e_dot; e_ddot] of each driven node
+        for group, nodes, members in self._pose_groups:
+            P = group.poses(t, extras)
+            for k, i in zip(nodes, members):
+                poses[k] = P[i]
+        for k in self._single_pose_nodes:
+            node = self._driven_nodes[k]
             pose = np.empty((3, node.n_coordinates))
             pose[0], pose[1], pose[2] = node.pose(t, extras)
-            poses.append(pose)
+            poses[k] = pose
+        for pose, cols in zip(poses, self._driven_node_columns):
             motion[:, cols] = pose
         for T, nodes, rows, cols in self._driven_tie_groups:
             # q_k = T_k e_R for every tied coordinate, q, v and a at once: (rows, 3, slots) -> (3, cols).

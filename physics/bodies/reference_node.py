@@ -64,6 +64,41 @@ class PointMass:
         return []
 
 
+class PoseGroup:
+    """Prescribed poses of several driven nodes, evaluated together.
+
+    Args:
+        poses: callable poses(t, extras) -> (size, 3, n) array: e, e_dot, e_ddot (rows 0, 1, 2)
+            of each member node (n its coordinates); the scene only reads it.
+        size: number of member nodes.
+    A Scene asks a group once per time for all its members (the fin's rays share one kinematics
+    evaluation); each member's pose callable, `member(i)`, also works on its own.
+    """
+
+    def __init__(self, poses: Callable, size: int):
+        if not callable(poses):
+            raise TypeError("poses must be a callable poses(t, extras) -> (size, 3, n) array")
+        self.poses = poses
+        self.size = int(size)
+
+    def member(self, index: int) -> "GroupPose":
+        if not 0 <= index < self.size:
+            raise IndexError(f"member {index} of a pose group of {self.size}")
+        return GroupPose(self, index)
+
+
+class GroupPose:
+    """The pose(t, extras) -> (e, e_dot, e_ddot) callable of member `index` of a PoseGroup."""
+
+    def __init__(self, group: PoseGroup, index: int):
+        self.group = group
+        self.index = index
+
+    def __call__(self, t, extras):
+        P = self.group.poses(t, extras)[self.index]
+        return P[0].copy(), P[1].copy(), P[2].copy()
+
+
 class ReferenceNode:
     """A rigid body described by an ANCF reference node.
 
@@ -74,7 +109,8 @@ class ReferenceNode:
         inertia: (3, 3) inertia tensor about the centre of mass in body axes [kg m^2].
         position, axes: initial position r [m] and (3, 3) rotation whose columns are r1, r2, r3.
         pose: None for a free body (rigidity constraints kept), or a callable
-            pose(t, extras) -> (e, e_dot, e_ddot), arrays (n_coordinates,), for a driven node.
+            pose(t, extras) -> (e, e_dot, e_ddot), arrays (n_coordinates,), for a driven node
+            (a PoseGroup member's lets the scene evaluate the group's poses in one call).
         name: label.
     """
 

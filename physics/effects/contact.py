@@ -238,6 +238,32 @@ def _ground_kernel(q, v, t, dofs, weights, offsets, k_n, c_n, k_t, c_t, mu_s, mu
                             D[p, 3 * i + a, 3 * j + b] = -ww * dFv[a, b]
 
 
+@njit(cache=True)
+def _commit_points(states, forces, positions, anchor_prev, normal, belt, t, kt, anchor, normal_force, friction_force):
+    """The converged history of every point: the force split into its normal part (f . n) n and
+    its friction part, and the new anchors in the master's frame (world minus belt t): a free
+    point's at the point, a sticking point's kept, a slipping point's moved by the return map
+    (slip_anchor, k_T = kt (P,) [N/m]). Outputs: anchor, normal_force, friction_force (P, 3)."""
+    for p in range(states.size):
+        fn = forces[p, 0] * normal[0] + forces[p, 1] * normal[1] + forces[p, 2] * normal[2]
+        for c in range(3):
+            normal_force[p, c] = fn * normal[c]
+            friction_force[p, c] = forces[p, c] - normal_force[p, c]
+        s = states[p]
+        if s == SLIP:
+            slip_anchor(positions[p], friction_force[p], kt[p], anchor[p])
+        for c in range(3):
+            if s == FREE:
+                anchor[p, c] = positions[p, c] - belt[c] * t
+            elif s == SLIP:
+                anchor[p, c] -= belt[c] * t
+            else:
+                anchor[p, c] = (anchor_prev[p, c] + belt[c] * t) - belt[c] * t
+
+
+_NO_BLOCKS = np.empty((0, 0, 0))  # the kernel's K and D when no tangent is asked for (never written)
+
+
 # ---- the effect -----------------------------------------------------------------------------------
 class GroundContact(Effect):
     """Penalty contact with Coulomb stick-slip friction between a plane and slave point sets.
@@ -287,6 +313,7 @@ class GroundContact(Effect):
         self._origin = np.asarray(plane.point)
         self._belt = np.asarray(plane.velocity)
         self._areas = np.concatenate([s.areas for s in self.slaves])
+        self._kt_areas = self.tangential_stiffness * self._areas  # each point's tangential stiffness [N/m]
         self._per_set = [
             (s.weights, s.offsets, self.normal_stiffness * s.areas, self.normal_damping * s.areas, self.tangential_stiffness * s.areas, self.tangential_damping * s.areas)
             for s in self.slaves
@@ -336,8 +363,8 @@ class GroundContact(Effect):
         for k, (dofs, (w, off, kn, cn, kt, ct)) in enumerate(zip(per_dofs, self._per_set)):
             sl = slice(self._starts[k], self._starts[k + 1])
             m, width = dofs.shape
-            K = np.empty((m, width, width)) if want_tangent else np.empty((0, 0, 0))
-            D = np.empty((m, width, width)) if want_tangent else np.empty((0, 0, 0))
+            K = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
+            D = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             _ground_kernel(
                 ctx.q, v, float(ctx.t), dofs, w, off, kn, cn, kt, ct, self.mu_s, self.mu_k,
                 self._normal, self._origin, self._belt, history.anchor[sl], history.state[sl], want_tangent,
@@ -371,18 +398,10 @@ class GroundContact(Effect):
 
     def _converged(self, ctx, history) -> ContactHistory:
         states, forces, positions, _ = self._run(ctx, history, False, None)
-        n = self._normal
-        normal = np.outer(forces @ n, n)
-        friction = forces - normal
-        anchor_world = history.anchor + self._belt[None, :] * ctx.t
-        new_anchor = anchor_world.copy()
-        free = states == FREE
-        new_anchor[free] = positions[free]
-        out = np.zeros(3)
-        for p in np.flatnonzero(states == SLIP):
-            slip_anchor(positions[p], friction[p], self.tangential_stiffness * self._areas[p], out)
-            new_anchor[p] = out
-        return ContactHistory(new_anchor - self._belt[None, :] * ctx.t, states, normal, friction, float(ctx.t))
+        P = states.size
+        anchor, normal, friction = np.empty((P, 3)), np.empty((P, 3)), np.empty((P, 3))
+        _commit_points(states, forces, positions, history.anchor, self._normal, self._belt, float(ctx.t), self._kt_areas, anchor, normal, friction)
+        return ContactHistory(anchor, states, normal, friction, float(ctx.t))
 
     def potential_energy(self, ctx: EvaluationContext) -> float:
         """Elastic energy stored in the penalty springs [J]: 1/2 k_N g^2 for penetrating points

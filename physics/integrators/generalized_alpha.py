@@ -21,13 +21,26 @@ from physics.solvers.sparse import Factorization
 
 
 @njit(cache=True)
-def _csr_matvec(indptr, indices, data, x, out):
-    """out = A x for a CSR matrix A, each row summed in storage order (as scipy's csr_matvec)."""
-    for i in range(out.size):
+def _dynamic_residual(indptr, indices, data, qdd, residual, unknowns, inertia, r):
+    """inertia = (M qdd)[u] (M's unknown rows, CSR, each row summed in storage order) and
+    r = inertia + residual[u], in one pass; returns (r.r, inertia.inertia, residual[u].residual[u]).
+    A diverging iterate can make the sums overflow to inf, which the caller tests (numba raises
+    no floating-point warnings)."""
+    rr = 0.0
+    ii = 0.0
+    ff = 0.0
+    for k in range(unknowns.size):
         acc = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            acc += data[k] * x[indices[k]]
-        out[i] = acc
+        for j in range(indptr[k], indptr[k + 1]):
+            acc += data[j] * qdd[indices[j]]
+        f = residual[unknowns[k]]
+        x = acc + f
+        inertia[k] = acc
+        r[k] = x
+        rr += x * x
+        ii += acc * acc
+        ff += f * f
+    return rr, ii, ff
 
 
 @njit(cache=True)
@@ -237,7 +250,7 @@ class GeneralizedAlpha:
         history: list[float] = []
         constrained = bool(sc.constraints)
         mass_u = self._mass_unknown_rows
-        inertia = np.empty(u.size)
+        inertia, r = np.empty(u.size), np.empty(u.size)
         # Without constraints g is empty, and C_q^T lambda and the multipliers stay out of the sums.
         g, cforce_u = np.zeros(0), None
         # --- Newton on the unknowns and the scaled multipliers ---
@@ -256,27 +269,24 @@ class GeneralizedAlpha:
             # The first iteration always needs the tangent; later ones first test convergence on
             # the forces alone (the same forces), so a converged step never forms an unused tangent.
             ev = sc.evaluate(ctx, want_tangent=not reuse and it == 0, tangent_weights=weights)
-            _csr_matvec(mass_u.indptr, mass_u.indices, mass_u.data, qdd, inertia)  # (M qdd)[u]
+            # r = (M qdd)[u] + residual[u] and the squared norms in one compiled pass; a diverging
+            # iterate can overflow them to inf, caught just below (the step is then cut).
+            rr, ii, ff = _dynamic_residual(mass_u.indptr, mass_u.indices, mass_u.data, qdd, ev.residual, u, inertia, r)
+            scale = math.sqrt(ii) + math.sqrt(ff)
             if constrained:
                 lam = lam_s / scale_rows
                 g, cforce = sc.constraint_terms(q, lam, t1, None)
                 cforce_u = cforce[u]
-            self.stats.assembly_seconds += _time.perf_counter() - t0
-            residual_u = ev.residual[u]
-            r = inertia + residual_u
-            if constrained:
                 r += cforce_u
-            # A diverging iterate can make r.r overflow to inf: that is caught just below (the step
-            # is then cut), so numpy's overflow warning would only be noise.
-            with np.errstate(over="ignore"):
-                rnorm = math.sqrt(r.dot(r))
+                with np.errstate(over="ignore"):
+                    rr = r.dot(r)
+                    scale += math.sqrt(cforce_u.dot(cforce_u))
+            self.stats.assembly_seconds += _time.perf_counter() - t0
+            rnorm = math.sqrt(rr)
             gnorm = float(np.max(np.abs(g))) if g.size else 0.0
             history.append(rnorm)
             if not (math.isfinite(rnorm) and math.isfinite(gnorm)):
                 raise NonFiniteStateError(f"non-finite residual at t = {t1:.6g} s")
-            scale = math.sqrt(inertia.dot(inertia)) + math.sqrt(residual_u.dot(residual_u))
-            if constrained:
-                scale += math.sqrt(cforce_u.dot(cforce_u))
             if rnorm <= s.rtol * scale + s.atol and gnorm <= s.constraint_tol and it > 0:
                 break
             if it == s.max_iterations:
