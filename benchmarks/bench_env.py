@@ -51,6 +51,8 @@ MU = 0.6
 # how far the mesh (the dominant error) is from converged.
 REFERENCE = {"preset": "accurate", "name": "reference", "n_radial": 10, "n_per_bay": 6, "h_max": 0.001, "rtol": 1e-8, "atol": 1e-10, "contact_stiffness": 1e7}
 REFERENCE_CHECK = dict(REFERENCE, name="ref-mesh", n_radial=5, n_per_bay=4)
+# fast with its Newton tolerance before session 5 (1e-3): shows that 1e-2 costs no accuracy.
+FAST_TIGHT = {"preset": "fast", "name": "fast@1e-3", "rtol": 1e-3}
 
 
 def _machine_line() -> str:
@@ -274,10 +276,10 @@ def accuracy_table(quick: bool) -> list[str]:
 
     seconds = ACCURACY_SECONDS
     runs = {}
-    names = list(PRESETS) + ["ref-mesh", "reference"]
+    special = {"reference": REFERENCE, "ref-mesh": REFERENCE_CHECK, "fast@1e-3": FAST_TIGHT}
+    names = ["fast", "fast@1e-3", "balanced", "accurate", "ref-mesh", "reference"]
     for name in names:
-        fid = REFERENCE if name == "reference" else REFERENCE_CHECK if name == "ref-mesh" else name
-        runs[name] = run_nominal(fid, seconds)
+        runs[name] = run_nominal(special.get(name, name), seconds)
     ref = runs["reference"]
     t = np.arange(1, ref["env_steps"] + 1) / 10.0
     win = (t > THRUST_WINDOW[0] + 1e-9) & (t <= THRUST_WINDOW[1] + 1e-9)
@@ -296,7 +298,7 @@ def accuracy_table(quick: bool) -> list[str]:
     ref_work = float(ref["work"][win].sum())
     for name in names:
         r = runs[name]
-        fid = fidelity_preset(REFERENCE if name == "reference" else REFERENCE_CHECK if name == "ref-mesh" else name)
+        fid = fidelity_preset(special.get(name, name))
         dof = FinModel(load_config(fidelity=fid), 0.045, 5e5).fin.scene.n_unknowns
         if r["error"]:
             lines.append(f"{name:12s} {dof:5d} physics error after {r['env_steps']} steps: {r['error'][:80]}")

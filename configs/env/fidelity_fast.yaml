@@ -10,7 +10,7 @@ fidelity:
   quadrature:        gauss3        # force quadrature rule: gauss3 | gauss6 | radon7 | duffy16 | duffy25
   h_max:             0.005         # largest time step [s]
   h_min:             1e-06         # smallest time step before a ConvergenceError [s]
-  rtol:              0.001         # Newton tolerance relative to the force terms
+  rtol:              0.01          # Newton tolerance relative to the force terms
   atol:              1e-08         # Newton absolute tolerance [N]
   newton:            per-step      # per-step (factorise once per step) | modified (reuse across steps) | full
   rho_inf:           0.8           # generalised-alpha spectral radius at infinity

@@ -94,7 +94,7 @@ class Fidelity:
     quadrature: str = "gauss3"
     h_max: float = 0.005
     h_min: float = 1e-6
-    rtol: float = 1e-3
+    rtol: float = 1e-2
     atol: float = 1e-8
     newton: str = "per-step"
     rho_inf: float = 0.8
