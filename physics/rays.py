@@ -16,15 +16,94 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
+@njit(cache=True)
 def _smootherstep(x: float):
     """(R, R', R'') of 6x^5 - 15x^4 + 10x^3 on [0, 1] (derivatives with respect to x)."""
     if x <= 0.0:
         return 0.0, 0.0, 0.0
     if x >= 1.0:
         return 1.0, 0.0, 0.0
-    return x**3 * (10 - 15 * x + 6 * x * x), 30 * x * x * (1 - x) ** 2, 60 * x * (1 - x) * (1 - 2 * x)
+    return x * x * x * (10.0 - 15.0 * x + 6.0 * x * x), 30.0 * x * x * (1.0 - x) * (1.0 - x), 60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)
+
+
+@njit(cache=True)
+def _segment_values(T, t0, p0, v0, p1, t, p, dp, ddp):
+    """Values, rates and second rates at t of every parameter's cubic Hermite segment, into
+    p, dp, ddp (P,): from (p0, v0) at t0 to (p1, 0) at t0 + T; a parameter with T = 0, or whose
+    segment has ended, rests at p1; times before a segment's start (never stepped to) report p0, v0."""
+    for k in range(T.size):
+        Tk = T[k]
+        dt = t - t0[k]
+        if Tk > 0.0 and 0.0 <= dt < Tk:
+            s = dt / Tk
+            s2 = s * s
+            s3 = s2 * s
+            p[k] = (2.0 * s3 - 3.0 * s2 + 1.0) * p0[k] + (s3 - 2.0 * s2 + s) * Tk * v0[k] + (-2.0 * s3 + 3.0 * s2) * p1[k]
+            dp[k] = ((6.0 * s2 - 6.0 * s) * p0[k] + (3.0 * s2 - 4.0 * s + 1.0) * Tk * v0[k] + (-6.0 * s2 + 6.0 * s) * p1[k]) / Tk
+            ddp[k] = ((12.0 * s - 6.0) * p0[k] + (6.0 * s - 4.0) * Tk * v0[k] + (-12.0 * s + 6.0) * p1[k]) / (Tk * Tk)
+        elif Tk > 0.0 and dt < 0.0:
+            p[k] = p0[k]
+            dp[k] = v0[k]
+            ddp[k] = 0.0
+        else:
+            p[k] = p1[k]
+            dp[k] = 0.0
+            ddp[k] = 0.0
+
+
+@njit(cache=True)
+def _segment_antiderivative(T, t0, p0, v0, p1, t):
+    """Int_{t0}^{t} of one parameter's segment value (exact for the cubic)."""
+    dt = t - t0
+    if T <= 0.0 or dt <= 0.0:
+        return p1 * dt if T <= 0.0 else p0 * dt
+    if dt >= T:
+        return T * (0.5 * p0 + T * v0 / 12.0 + 0.5 * p1) + (dt - T) * p1
+    s = dt / T
+    s2 = s * s
+    H00 = s - s2 * s + s2 * s2 / 2.0
+    H10 = s2 / 2.0 - 2.0 * s2 * s / 3.0 + s2 * s2 / 4.0
+    H01 = s2 * s - s2 * s2 / 2.0
+    return T * (H00 * p0 + H10 * T * v0 + H01 * p1)
+
+
+@njit(cache=True)
+def _ray_angles(n, T, t0, p0, v0, p1, psi0, t_psi, ramp_time, t, theta, dtheta, ddtheta):
+    """theta_i = R A_i sin(psi + phi_i) + b_i and its first two rates at t, into theta, dtheta,
+    ddtheta (n,) [rad, rad/s, rad/s^2]; returns psi [rad]. Parameters 0..n-1: A, n..2n-1: phi,
+    2n..3n-1: b, 3n: f [Hz]; (T, t0, p0, v0, p1) their segments (RayKinematics' filter state)."""
+    P = T.size
+    p = np.empty(P)
+    dp = np.empty(P)
+    ddp = np.empty(P)
+    _segment_values(T, t0, p0, v0, p1, t, p, dp, ddp)
+    f_k = 3 * n
+    a, b = t0[f_k], T[f_k]
+    psi = psi0 + 2.0 * np.pi * (_segment_antiderivative(b, a, p0[f_k], v0[f_k], p1[f_k], t) - _segment_antiderivative(b, a, p0[f_k], v0[f_k], p1[f_k], t_psi))
+    if ramp_time > 0.0:
+        R, dR, ddR = _smootherstep(t / ramp_time)
+        dR = dR / ramp_time
+        ddR = ddR / (ramp_time * ramp_time)
+    else:
+        R, dR, ddR = 1.0, 0.0, 0.0
+    dPhi0 = 2.0 * np.pi * p[f_k]
+    ddPhi0 = 2.0 * np.pi * dp[f_k]
+    for i in range(n):
+        A, dA, ddA = p[i], dp[i], ddp[i]
+        Phi = psi + p[n + i]
+        dPhi = dPhi0 + dp[n + i]
+        ddPhi = ddPhi0 + ddp[n + i]
+        s, c = np.sin(Phi), np.cos(Phi)
+        RA = R * A
+        dRA = dR * A + R * dA
+        ddRA = ddR * A + 2.0 * dR * dA + R * ddA
+        theta[i] = RA * s + p[2 * n + i]
+        dtheta[i] = dRA * s + RA * c * dPhi + dp[2 * n + i]
+        ddtheta[i] = ddRA * s + 2.0 * dRA * c * dPhi + RA * (c * ddPhi - s * dPhi * dPhi) + ddp[2 * n + i]
+    return psi
 
 
 @dataclass(frozen=True)
@@ -88,48 +167,17 @@ class RayKinematics:
     # ---- segments ---------------------------------------------------------------------------
     @staticmethod
     def _segment(x: dict, t: float):
-        """Values, rates, second rates (each (P,)) of every parameter at t, and Int f dt since t_psi."""
-        T = x["duration"]
-        dt = t - x["t0"]
-        p0, v0, p1 = x["p0"], x["v0"], x["p1"]
-        positive = T > 0
-        if not (positive & (dt < T)).any():
-            # Every parameter rests at its target (no transition running or to come): the common
-            # case between commands, and the same values as the general branch below.
-            return p1.copy(), np.zeros(p1.shape), np.zeros(p1.shape)
-        # Times before the segment started are never stepped to; report the start value there.
-        active = positive & (dt >= 0) & (dt < T)
-        before = positive & (dt < 0)
-        Ts = np.where(positive, T, 1.0)
-        s = np.clip(dt / Ts, 0.0, 1.0)
-        s2, s3 = s**2, s**3
-        h00 = 2 * s3 - 3 * s2 + 1
-        h10 = s3 - 2 * s2 + s
-        h01 = -2 * s3 + 3 * s2
-        p = np.where(active, h00 * p0 + h10 * Ts * v0 + h01 * p1, np.where(before, p0, p1))
-        dp = np.where(active, ((6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * Ts * v0 + (-6 * s2 + 6 * s) * p1) / Ts, np.where(before, v0, 0.0))
-        ddp = np.where(active, ((12 * s - 6) * p0 + (6 * s - 4) * Ts * v0 + (-12 * s + 6) * p1) / Ts**2, 0.0)
+        """Values, rates, second rates (each (P,)) of every parameter at t (_segment_values)."""
+        P = x["p1"].size
+        p, dp, ddp = np.empty(P), np.empty(P), np.empty(P)
+        _segment_values(x["duration"], x["t0"], x["p0"], x["v0"], x["p1"], float(t), p, dp, ddp)
         return p, dp, ddp
 
     @staticmethod
     def _integral(x: dict, k: int, t_a: float, t_b: float) -> float:
         """Int_{t_a}^{t_b} p_k dt for parameter k (exact for the cubic segment)."""
-
-        def antiderivative(t):
-            T, t0 = x["duration"][k], x["t0"][k]
-            p0, v0, p1 = x["p0"][k], x["v0"][k], x["p1"][k]
-            dt = t - t0
-            if T <= 0 or dt <= 0:
-                return p1 * dt if T <= 0 else p0 * dt
-            if dt >= T:
-                return T * (0.5 * p0 + T * v0 / 12.0 + 0.5 * p1) + (dt - T) * p1
-            s = dt / T
-            H00 = s - s**3 + s**4 / 2
-            H10 = s**2 / 2 - 2 * s**3 / 3 + s**4 / 4
-            H01 = s**3 - s**4 / 2
-            return T * (H00 * p0 + H10 * T * v0 + H01 * p1)
-
-        return antiderivative(t_b) - antiderivative(t_a)
+        args = (float(x["duration"][k]), float(x["t0"][k]), float(x["p0"][k]), float(x["v0"][k]), float(x["p1"][k]))
+        return _segment_antiderivative(*args, float(t_b)) - _segment_antiderivative(*args, float(t_a))
 
     def with_commands(self, extras: dict, t: float, commands: RayCommands) -> dict:
         """New filter state at time t heading for `commands` (nothing is mutated)."""
@@ -164,25 +212,6 @@ class RayKinematics:
     def angles(self, extras: dict, t: float):
         """(theta, theta_dot, theta_ddot), each (N,) [rad, rad/s, rad/s^2], and the gait phase psi [rad]."""
         n = self.n
-        p, dp, ddp = self._segment(extras, t)
-        A, dA, ddA = p[:n], dp[:n], ddp[:n]
-        ph, dph, ddph = p[n : 2 * n], dp[n : 2 * n], ddp[n : 2 * n]
-        b, db, ddb = p[2 * n : 3 * n], dp[2 * n : 3 * n], ddp[2 * n : 3 * n]
-        f, df = p[3 * n], dp[3 * n]
-        psi = extras["psi0"] + 2 * np.pi * self._integral(extras, 3 * n, extras["t_psi"], t)
-        if self.ramp_time > 0:
-            R, dR, ddR = _smootherstep(t / self.ramp_time)
-            dR, ddR = dR / self.ramp_time, ddR / self.ramp_time**2
-        else:
-            R, dR, ddR = 1.0, 0.0, 0.0
-        Phi = psi + ph
-        dPhi = 2 * np.pi * f + dph
-        ddPhi = 2 * np.pi * df + ddph
-        s, c = np.sin(Phi), np.cos(Phi)
-        RA = R * A
-        dRA = dR * A + R * dA
-        ddRA = ddR * A + 2 * dR * dA + R * ddA
-        theta = RA * s + b
-        dtheta = dRA * s + RA * c * dPhi + db
-        ddtheta = ddRA * s + 2 * dRA * c * dPhi + RA * (c * ddPhi - s * dPhi**2) + ddb
+        theta, dtheta, ddtheta = np.empty(n), np.empty(n), np.empty(n)
+        psi = _ray_angles(n, extras["duration"], extras["t0"], extras["p0"], extras["v0"], extras["p1"], float(extras["psi0"]), float(extras["t_psi"]), self.ramp_time, float(t), theta, dtheta, ddtheta)
         return theta, dtheta, ddtheta, float(psi)

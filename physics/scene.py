@@ -23,7 +23,7 @@ from physics.constraints import LinearConstraint
 from physics.effects.base import Effect, EvaluationContext
 from physics.errors import NonFiniteStateError, PhysicsError
 from physics.solvers.sparse import SparsePattern, scatter_blocks, scatter_vectors
-from physics.ties import Tie
+from physics.ties import Tie, tied_motion
 
 
 class ConstraintConflictError(PhysicsError, ValueError):
@@ -236,8 +236,8 @@ class Scene:
         self._prescribed_order = np.argsort(all_idx, kind="stable")
         self.prescribed = all_idx[self._prescribed_order]
         # Layout of prescribed_motion's (3, n) rows [q; v; a] before the reordering: supports
-        # (constant), then each driven node's pose, then the driven ties' T e, batched into one
-        # einsum per (T shape) group (the same products and sums as one einsum per tie).
+        # (constant), then each driven node's pose, then the driven ties' T e, one compiled pass
+        # (ties.tied_motion) per group of ties with the same T shape.
         n_sup = idx.size
         self._support_motion = np.zeros((3, n_sup))
         self._support_motion[0] = val
@@ -295,8 +295,12 @@ class Scene:
             motion[:, cols] = pose
         for T, nodes, rows, cols in self._driven_tie_groups:
             # q_k = T_k e_R for every tied coordinate, q, v and a at once: (rows, 3, slots) -> (3, cols).
-            E = np.stack([poses[k] for k in nodes])[rows]
-            motion[:, cols] = np.einsum("nij,nmj->mni", T, E).reshape(3, -1)
+            if isinstance(cols, slice):
+                tied_motion(T, np.stack([poses[k] for k in nodes]), rows, motion[:, cols])
+            else:
+                out = np.empty((3, cols.size))
+                tied_motion(T, np.stack([poses[k] for k in nodes]), rows, out)
+                motion[:, cols] = out
         motion = motion[:, self._prescribed_order]
         return motion[0], motion[1], motion[2]
 

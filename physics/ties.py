@@ -16,8 +16,27 @@ a tie to a free node is carried as linear constraints with multipliers.
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 KINDS = ("position", "pinned", "clamped")
+
+
+@njit(cache=True)
+def tied_motion(T, E, rows, out):
+    """q_k = T_k e_R for q, v and a of every tied plate node k at once.
+
+    T: (K, I, J) each tied node's T; E: (R, 3, J) [e; e_dot; e_ddot] of the reference nodes, rows
+    (K,) the reference node of each tied node; out: (3, K * I), out[m, I k + i] = (T_k E[rows[k], m])_i.
+    """
+    K, I, J = T.shape
+    for m in range(3):
+        for k in range(K):
+            r = rows[k]
+            for i in range(I):
+                acc = 0.0
+                for j in range(J):
+                    acc += T[k, i, j] * E[r, m, j]
+                out[m, I * k + i] = acc
 
 
 class Tie:
