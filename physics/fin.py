@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 from scipy.integrate import quad
 
 from physics.bodies.plate import Plate
@@ -22,7 +23,7 @@ from physics.rays import RayCommands, RayKinematics, _smootherstep
 from physics.scene import Scene
 from physics.errors import ConvergenceError, SingularSystemError
 from physics.solvers.static import NewtonSettings, solve_static
-from physics.ties import Tie
+from physics.ties import Tie, tied_reactions
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,17 @@ def _ray_poses(x: np.ndarray, height: float, theta: np.ndarray, dtheta: np.ndarr
     return e, ed, edd
 
 
+@njit(cache=True)
+def _rows_residual(indptr, indices, data, qdd, forces, coordinates, out):
+    """out[k] = forces[c_k] + (M qdd)[c_k] for the coordinates c_k (K,), given M's rows for them
+    (CSR indptr, indices, data) [N, N m]."""
+    for k in range(coordinates.size):
+        acc = 0.0
+        for j in range(indptr[k], indptr[k + 1]):
+            acc += data[j] * qdd[indices[j]]
+        out[k] = forces[coordinates[k]] + acc
+
+
 def carriage_motion(carriage, t: float) -> tuple[float, float, float]:
     """(x, v, a) along X at time t of a carriage moving with constant acceleration from
     carriage = (t0, x0, v0, a0) [s, m, m/s, m/s^2] (one coupling interval of a rail)."""
@@ -198,7 +210,12 @@ class Fin:
         # Reaction bookkeeping: prescribed positions of each ray's tied coordinates.
         order = {int(g): k for k, g in enumerate(self.scene.prescribed)}
         off = self.scene.offset(self.plate)
-        self._tie_rows = [np.array([order[int(off + c)] for c in t.local_plate_coordinates.ravel()]) for t in ties]
+        tie_rows = np.concatenate([[order[int(off + c)] for c in t.local_plate_coordinates.ravel()] for t in ties]).astype(np.int64)
+        self._tie_T = np.ascontiguousarray(np.concatenate([t.T for t in ties]))  # (K, 9, 9) of every tied node
+        self._tie_ray = np.concatenate([np.full(t.nodes.size, k) for k, t in enumerate(ties)]).astype(np.int64)
+        # The mass rows of the tied coordinates (in tie order): their residual needs only these.
+        prescribed_mass = self.scene.mass_matrix[self.scene.prescribed[tie_rows]].tocsr()
+        self._tie_mass = (prescribed_mass.indptr, prescribed_mass.indices, prescribed_mass.data, self.scene.prescribed[tie_rows])
 
     def _ray_pose_batch(self, t: float, extras: dict) -> np.ndarray:
         """(N, 3, 9) e, e_dot, e_ddot of every ray node at time t, from the extras keys of the
@@ -354,11 +371,11 @@ class Fin:
         if forces is None:
             ev = sc.evaluate(EvaluationContext(sc, q, v, t, 1.0, extras), want_tangent=False)
             forces = ev.residual
-        residual = (forces + sc.mass_matrix @ qdd)[sc.prescribed]
-        out = np.zeros((len(self.ties), 9))
-        for k, (tie, rows) in enumerate(zip(self.ties, self._tie_rows)):
-            R = residual[rows].reshape(tie.nodes.size, -1)
-            out[k] = np.einsum("nij,ni->j", tie.T, R)
+        indptr, indices, data, coordinates = self._tie_mass
+        residual = np.empty(coordinates.size)
+        _rows_residual(indptr, indices, data, qdd, forces, coordinates, residual)
+        out = np.empty((len(self.ties), 9))
+        tied_reactions(self._tie_T, residual, self._tie_ray, out)
         return out, ev
 
     def measure(self, state) -> dict:

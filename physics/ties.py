@@ -39,6 +39,25 @@ def tied_motion(T, E, rows, out):
                 out[m, I * k + i] = acc
 
 
+@njit(cache=True)
+def tied_reactions(T, R, rows, out):
+    """The generalised forces T_k^T R_k that tied plate nodes exert on their reference nodes.
+
+    T: (K, I, J) each tied node's T; R: (K * I,) the residual on the tied coordinates, node by
+    node [N, N m]; rows (K,) the reference node (row of out) of each tied node; out: (N, J),
+    overwritten: out[r] = sum over k with rows[k] = r of T_k^T R_k.
+    """
+    K, I, J = T.shape
+    out[:] = 0.0
+    for k in range(K):
+        r = rows[k]
+        for j in range(J):
+            acc = 0.0
+            for i in range(I):
+                acc += T[k, i, j] * R[I * k + i]
+            out[r, j] += acc
+
+
 class Tie:
     """Tie `nodes` of `plate` to the reference node `node`.
 
