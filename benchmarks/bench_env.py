@@ -199,11 +199,10 @@ def newton_table(quick: bool) -> list[str]:
                 env.step(env.action_mapping.nominal_action())
             integ, st = env.sim.integ, env.sim.state
             sc = integ.scene
-            am, af, gamma, beta = integ.settings.coefficients
             h = integ.settings.h_max
             ctx = EvaluationContext(sc, st.q, st.v, st.t, 1.0, st.extras)
-            ev = sc.evaluate(ctx, want_tangent=True, tangent_weights=(beta * h * h, gamma * h))  # as the integrator asks
-            data = integ._iteration_matrix(ev, am, af)
+            ev = sc.evaluate(ctx, want_tangent=True, tangent_weights=integ.iteration_weights(h))  # as the integrator asks
+            data = ev.combined
             A = sc.pattern.matrix(data)
             rhs = np.ones(A.shape[0])
             approx = integ.settings.newton != "full"  # what the integrator asks for (see GeneralizedAlpha.step)

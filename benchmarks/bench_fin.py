@@ -132,7 +132,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
 
     from physics.effects.base import EvaluationContext
     from physics.fin import Fin
-    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, _csr_matvec
+    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, _dynamic_residual
     from physics.solvers.sparse import Factorization
 
     fin = Fin(_spec(nr, nb))
@@ -147,30 +147,29 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
         return min(timeit.repeat(fn, number=number, repeat=7)) / number
 
     integ = GeneralizedAlpha(sc, IntegratorSettings(rho_inf=0.8, h_max=H, h_min=H / 64))
-    am, af, gamma, beta = integ.settings.coefficients
-    ev = sc.evaluate(ctx, True, tangent_weights=(beta * H * H, gamma * H))  # as the integrator asks
-    data = integ._iteration_matrix(ev, am, af)
+    ev = sc.evaluate(ctx, True, tangent_weights=integ.iteration_weights(H))  # as the integrator asks
+    data = ev.combined
     fact = Factorization(sc.pattern.matrix(data))
     rhs = np.ones(sc.n_unknowns)
     mu = integ._mass_unknown_rows
-    out = np.empty(sc.n_unknowns)
+    inertia, r = np.empty(sc.n_unknowns), np.empty(sc.n_unknowns)
     times = iter(mid.t + 1e-7 * np.arange(1, 10**7))
     unit = {
         "evaluate F": cost(lambda: sc.evaluate(ctx, False)),
-        "evaluate FT": cost(lambda: sc.evaluate(ctx, True), 50),
-        "factorise": cost(lambda: Factorization(sc.pattern.matrix(integ._iteration_matrix(ev, am, af))), 50),
+        "evaluate FT": cost(lambda: sc.evaluate(ctx, True, tangent_weights=integ.iteration_weights(H)), 50),
+        "factorise": cost(lambda: Factorization(sc.pattern.matrix(data)), 50),
         "solve": cost(lambda: fact.solve(rhs)),
         "prescribed motion": cost(lambda: sc.prescribed_motion(next(times), mid.extras)),
-        "inertia M qdd": cost(lambda: _csr_matvec(mu.indptr, mu.indices, mu.data, mid.qdd, out)),
+        "residual M qdd + f": cost(lambda: _dynamic_residual(mu.indptr, mu.indices, mu.data, mid.qdd, ev.residual, sc.unknowns, inertia, r)),
     }
     rows = []
     for newton in ("full", "modified"):
         counts = {"evaluate F": 0, "evaluate FT": 0}
         original = sc.evaluate
 
-        def counting(ctx, want_tangent, original=original, counts=counts):
+        def counting(ctx, want_tangent, tangent_weights=None, original=original, counts=counts):
             counts["evaluate FT" if want_tangent else "evaluate F"] += 1
-            return original(ctx, want_tangent)
+            return original(ctx, want_tangent, tangent_weights)
 
         sc.evaluate = counting
         try:
@@ -184,7 +183,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
             "factorise": s.factorizations / s.steps,
             "solve": (s.iterations) / s.steps,
             "prescribed motion": 1.0,
-            "inertia M qdd": (s.iterations + s.steps) / s.steps,  # once per Newton iteration
+            "residual M qdd + f": (s.iterations + s.steps) / s.steps,  # once per Newton iteration
         }
         step_time = min(_integrate(fin, q0, newton, H, window)[0] for _ in range(5)) / s.steps
         accounted = 0.0
@@ -198,7 +197,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
     head = ["newton", "part", "per step", "us each", "us/step", "% of step"]
     return [f"step budget, {label} mesh ({nr} x {nb}, {sc.n_unknowns} unknowns), h = {H:g} s, {window:g} s window"] + table(head, rows, "llrrrr") + [
         "per step: calls per step counted in the run; us each: that call alone at a state of the run (fastest of 7 x 200 calls);",
-        "evaluate F / FT = Scene.evaluate without / with tangent (plate kernel + scatter + gravity); inertia = (M qdd)[u] once per iteration;",
+        "evaluate F / FT = Scene.evaluate without / with tangent (plate kernel + scatter + gravity); residual M qdd + f = (M qdd)[u] + f[u] and its norms, once per iteration;",
         "rest = measured step - sum of the parts: prediction, residual/norm/update arithmetic, EvaluationContext/State objects, stats.",
     ]
 

@@ -328,18 +328,19 @@ class Scene:
     def evaluate(self, ctx: EvaluationContext, want_tangent: bool, tangent_weights: tuple[float, float] | None = None) -> ForceEvaluation:
         """Elastic forces of the bodies plus the listed effects at ctx (see ForceEvaluation).
 
-        tangent_weights: (a > 0, b): with want_tangent, form the weighted tangent a K + b D
-        (ForceEvaluation.combined) instead of K and D apart, what an integrator's iteration matrix
-        needs; a plate's Kelvin-Voigt damping then joins its elastic tangent kernel (one pass).
+        tangent_weights: (a > 0, b) or (a > 0, b, c): with want_tangent, form the weighted
+        tangent a K + b D (+ c M, M the scene's mass matrix) as ForceEvaluation.combined instead
+        of K and D apart, what an integrator's iteration matrix needs; a plate's Kelvin-Voigt
+        damping then joins its elastic tangent kernel (one pass).
         """
         # q . q is finite when every q is (one pass); only if not, look closer (it may overflow).
         if not math.isfinite(ctx.q.dot(ctx.q)) and not np.all(np.isfinite(ctx.q)):
             raise NonFiniteStateError(f"coordinates contain NaN or Inf (first at index {int(np.flatnonzero(~np.isfinite(ctx.q))[0])})")
         weighted = want_tangent and tangent_weights is not None
-        a, b = tangent_weights if weighted else (1.0, 0.0)
+        a, b, c = (tuple(tangent_weights) + (0.0,))[:3] if weighted else (1.0, 0.0, 0.0)
         residual = np.zeros(self.n_coordinates)
         stiffness = self.pattern.new_data() if want_tangent and not weighted else None
-        combined = self.pattern.new_data() if weighted else None
+        combined = (c * self.mass_data if c != 0.0 else self.pattern.new_data()) if weighted else None
         damping = None
         energy = 0.0
         for (body, dofs), pos in zip(self._internal, self._internal_positions):

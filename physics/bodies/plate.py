@@ -205,11 +205,12 @@ class Plate:
             kernels.plate_internal_forces(
                 q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, fe, energy, status, has_viscous, v, Dvf, Dbvf
             )
-        bad = np.flatnonzero(status)
-        if bad.size:
+        if status.any():
+            bad = np.flatnonzero(status)
             e = int(bad[0])
             what = "its surface normal vanished (folded)" if status[e] == kernels.STATUS_DEGENERATE_NORMAL else "its membrane was crushed (det C <= 0)"
             raise ElementFailureError(f"element {e} of {self.name!r}: {what}; {bad.size} elements failed")
-        if not np.isfinite(energy).all():
+        # The energies' sum is finite when every energy is (one pass); only if not, look closer.
+        if not math.isfinite(energy.sum()) and not np.isfinite(energy).all():
             raise NonFiniteStateError(f"non-finite elastic force in {self.name!r}")
         return fe, Ke, energy

@@ -181,14 +181,18 @@ class ContactHistory:
 
 # ---- the kernel -----------------------------------------------------------------------------------
 @njit(cache=True)
-def _ground_kernel(q, v, t, dofs, weights, offsets, k_n, c_n, k_t, c_t, mu_s, mu_k, normal, origin, belt, anchors, prev, want_tangent, f, K, D, states, F_out, x_out):
+def _ground_kernel(q, v, t, dofs, weights, points, mu_s, mu_k, plane, anchors, prev, want_tangent, f, K, D, states, F_out, x_out):
     """Forces of every slave point on a plane; adds generalised forces to f (n_global,).
 
     dofs: (P, 3B) global coordinate indices of each point's blocks; weights (P, B).
+    points: (5, P) each point's gap offset [m], k_N [N/m], c_N [N s/m], k_T [N/m], c_T [N s/m].
+    plane: (3, 3) rows normal, origin [m], belt velocity [m/s].
     K, D: (P, 3B, 3B) outputs of -df/dq, -df/dv (written when want_tangent).
     states (P,), F_out (P, 3), x_out (P, 3): point states, forces and positions (outputs).
     """
     P, B = weights.shape
+    normal, origin, belt = plane[0], plane[1], plane[2]
+    offsets, k_n, c_n, k_t, c_t = points[0], points[1], points[2], points[3], points[4]
     x = np.zeros(3)
     xd = np.zeros(3)
     rel = np.zeros(3)
@@ -314,10 +318,12 @@ class GroundContact(Effect):
         self._belt = np.asarray(plane.velocity)
         self._areas = np.concatenate([s.areas for s in self.slaves])
         self._kt_areas = self.tangential_stiffness * self._areas  # each point's tangential stiffness [N/m]
+        self._plane = np.array([self._normal, self._origin, self._belt])
         self._per_set = [
-            (s.weights, s.offsets, self.normal_stiffness * s.areas, self.normal_damping * s.areas, self.tangential_stiffness * s.areas, self.tangential_damping * s.areas)
+            (s.weights, np.array([s.offsets, self.normal_stiffness * s.areas, self.normal_damping * s.areas, self.tangential_stiffness * s.areas, self.tangential_damping * s.areas]))
             for s in self.slaves
         ]
+        self._scratch = None  # add_force's point outputs (states, forces, positions), never returned
         self._dofs_cache = None
 
     @property
@@ -351,30 +357,37 @@ class GroundContact(Effect):
             raise KeyError(f"the state has no contact history {self.history_key!r}: build states with the scene's integrator or Scene.with_history")
         return h
 
-    def _run(self, ctx: EvaluationContext, history, want_tangent: bool, f):
+    def _run(self, ctx: EvaluationContext, history, want_tangent: bool, f, scratch: bool = False):
+        """(states (P,), forces (P, 3), positions (P, 3), tangent blocks per slave set) at ctx, the
+        generalised forces added to f (if given). scratch: the point outputs go to buffers reused
+        by the next scratch call (for callers that only want f)."""
         v = ctx.v if ctx.v is not None else np.zeros_like(ctx.q)
         per_dofs = self._dofs(ctx.scene)
         P = self.n_points
-        states = np.zeros(P, dtype=np.int64)
-        forces = np.zeros((P, 3))
-        positions = np.zeros((P, 3))
+        if scratch:
+            if self._scratch is None:
+                self._scratch = (np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)))
+            states, forces, positions = self._scratch
+        else:
+            states, forces, positions = np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3))
         blocks = []
         f_target = f if f is not None else np.zeros_like(ctx.q)
-        for k, (dofs, (w, off, kn, cn, kt, ct)) in enumerate(zip(per_dofs, self._per_set)):
-            sl = slice(self._starts[k], self._starts[k + 1])
+        damped = self.normal_damping > 0.0 or self.tangential_damping > 0.0
+        t = float(ctx.t)
+        for k, (dofs, (w, points)) in enumerate(zip(per_dofs, self._per_set)):
+            a, b = self._starts[k], self._starts[k + 1]
             m, width = dofs.shape
             K = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             D = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             _ground_kernel(
-                ctx.q, v, float(ctx.t), dofs, w, off, kn, cn, kt, ct, self.mu_s, self.mu_k,
-                self._normal, self._origin, self._belt, history.anchor[sl], history.state[sl], want_tangent,
-                f_target, K, D, states[sl], forces[sl], positions[sl],
+                ctx.q, v, t, dofs, w, points, self.mu_s, self.mu_k, self._plane, history.anchor[a:b], history.state[a:b], want_tangent,
+                f_target, K, D, states[a:b], forces[a:b], positions[a:b],
             )
-            blocks.append((K, D if self.normal_damping > 0.0 or self.tangential_damping > 0.0 else None))
+            blocks.append((K, D if damped else None))
         return states, forces, positions, blocks
 
     def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
-        self._run(ctx, self._history(ctx), False, f)
+        self._run(ctx, self._history(ctx), False, f, scratch=True)
 
     def tangent_blocks(self, ctx: EvaluationContext):
         _, _, _, blocks = self._run(ctx, self._history(ctx), True, None)
@@ -412,7 +425,8 @@ class GroundContact(Effect):
         n = self._normal
         energy = 0.0
         start = 0
-        for s, (w, off, kn, cn, kt, ct) in zip(self.slaves, self._per_set):
+        for s, (w, points) in zip(self.slaves, self._per_set):
+            off, kn, kt = points[0], points[1], points[3]
             sl = slice(start, start + s.n_points)
             gap = (positions[sl] - self._origin) @ n - off
             pen = np.where((states[sl] != FREE) & (gap < 0.0), -gap, 0.0)

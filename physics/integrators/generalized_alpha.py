@@ -244,9 +244,7 @@ class GeneralizedAlpha:
         beta_p = (1.0 - am) / (h * h * beta * (1.0 - af))
         gamma_p = gamma / (h * beta)
         scale_rows = beta * h * h
-        # The iteration matrix's stiffness and damping weights: the scene forms beta h^2 K + gamma h D
-        # in one pass (a plate's Kelvin-Voigt damping inside its elastic tangent kernel).
-        weights = (beta * h * h, gamma * h)
+        weights = self.iteration_weights(h)
         history: list[float] = []
         constrained = bool(sc.constraints)
         mass_u = self._mass_unknown_rows
@@ -302,7 +300,7 @@ class GeneralizedAlpha:
                 t0 = _time.perf_counter()
                 if ev.combined is None:
                     ev = sc.evaluate(ctx, want_tangent=True, tangent_weights=weights)
-                data = self._iteration_matrix(ev, am, af)
+                data = ev.combined  # the iteration matrix (iteration_weights)
                 if constrained:
                     sc.constraint_matrix(q, lam_s, data)
                 self.stats.assembly_seconds += _time.perf_counter() - t0
@@ -345,10 +343,13 @@ class GeneralizedAlpha:
             extras = sc.commit_history(EvaluationContext(sc, q, v, t1, 1.0, extras))
         return State(t=t1, q=q, v=v, a=a1, qdd=qdd, lam=lam_s / scale_rows, h=state.h, extras=extras)
 
-    def _iteration_matrix(self, ev, am, af) -> np.ndarray:
-        """beta h^2 (beta' M + gamma' D + K) = (1-am)/(1-af) M + gamma h D + beta h^2 K, from an
-        evaluation with tangent_weights (beta h^2, gamma h): ev.combined holds the last two terms."""
-        return (1.0 - am) / (1.0 - af) * self.scene.mass_data + ev.combined
+    def iteration_weights(self, h: float) -> tuple[float, float, float]:
+        """(beta h^2, gamma h, (1 - am)/(1 - af)): Scene.evaluate's tangent_weights for the
+        scaled iteration matrix beta h^2 (beta' M + gamma' D + K) = (1-am)/(1-af) M + gamma h D +
+        beta h^2 K, formed by the scene in one pass (ForceEvaluation.combined; a plate's
+        Kelvin-Voigt damping inside its elastic tangent kernel)."""
+        am, af, gamma, beta = self.settings.coefficients
+        return (beta * h * h, gamma * h, (1.0 - am) / (1.0 - af))
 
     # ---- adaptive stepping ------------------------------------------------------------------
     def advance(self, state: State, t_end: float, on_step=None) -> State:

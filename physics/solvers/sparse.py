@@ -7,6 +7,8 @@ CSR value array in place through a precomputed scatter map.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
@@ -404,6 +406,7 @@ class Factorization:
             b = rhs * self.scale
             y = scipy.linalg.lu_solve(self._lu, b, check_finite=False) if self.dense else self._lu.solve(b)
             x = y * self.scale
-        if not np.all(np.isfinite(x)):
+        # x . x is finite when every x is (one pass); only if not, look closer (it may overflow).
+        if not math.isfinite(x.dot(x)) and not np.all(np.isfinite(x)):
             raise NonFiniteStateError("the linear solve of a Newton step produced NaN or Inf")
         return x

@@ -119,6 +119,12 @@ def test_scene_folds_kelvin_voigt_into_the_plate_kernels():
     dense = scene.pattern.matrix(ev.combined).toarray()
     assert np.abs(dense - weighted).max() <= 1e-13 * np.abs(weighted).max()
     assert ev.stiffness is None and ev.damping is None
+    # A third weight c adds c M, the scene's mass matrix (the integrator's whole iteration matrix):
+    # the same entries plus c M exactly where M is stored (1e-13 of the largest entry again).
+    c = 0.9
+    with_mass = scene.pattern.matrix(scene.evaluate(ctx, True, tangent_weights=(a, b, c)).combined).toarray()
+    mass = scene.pattern.matrix(scene.mass_data).toarray()
+    assert np.abs(with_mass - (dense + c * mass)).max() <= 1e-13 * np.abs(with_mass).max()
     # Without weights the scene still returns K and C apart, C from the effect itself.
     ev = scene.evaluate(ctx, True)
     assert np.abs(a * scene.pattern.matrix(ev.stiffness).toarray() + b * scene.pattern.matrix(ev.damping).toarray() - dense).max() <= 1e-13 * np.abs(dense).max()
