@@ -65,11 +65,12 @@ def _spec(n_radial, n_per_bay):
     return FinSpec(n_radial=n_radial, n_per_bay=n_per_bay, frequency=1.0, amplitude=30.0, ramp_periods=0.5, marker_positions=marker)
 
 
-def _integrate(fin, q0, newton, h, t_end, on_step=None):
-    """(wall seconds, integrator, final state) of a fixed-step run from the formed fin at rest."""
+def _integrate(fin, q0, newton, h, t_end, on_step=None, compiled=True):
+    """(wall seconds, integrator, final state) of a fixed-step run from the formed fin at rest
+    (compiled: IntegratorSettings.compiled_iterations)."""
     from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 
-    integ = GeneralizedAlpha(fin.scene, IntegratorSettings(rho_inf=0.8, h_max=h, h_min=h / 64, newton=newton))
+    integ = GeneralizedAlpha(fin.scene, IntegratorSettings(rho_inf=0.8, h_max=h, h_min=h / 64, newton=newton, compiled_iterations=compiled))
     state = integ.initial_state(q=q0, extras=fin.initial_extras(), h=h)
     t0 = time.perf_counter()
     state = integ.advance(state, t_end, on_step=on_step)
@@ -132,7 +133,8 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
 
     from physics.effects.base import EvaluationContext
     from physics.fin import Fin
-    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, _dynamic_residual
+    from physics.integrators.compiled_newton import dynamic_residual
+    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
     from physics.solvers.sparse import Factorization
 
     fin = Fin(_spec(nr, nb))
@@ -160,7 +162,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
         "factorise": cost(lambda: Factorization(sc.pattern.matrix(data)), 50),
         "solve": cost(lambda: fact.solve(rhs)),
         "prescribed motion": cost(lambda: sc.prescribed_motion(next(times), mid.extras)),
-        "residual M qdd + f": cost(lambda: _dynamic_residual(mu.indptr, mu.indices, mu.data, mid.qdd, ev.residual, sc.unknowns, inertia, r)),
+        "residual M qdd + f": cost(lambda: dynamic_residual(mu.indptr, mu.indices, mu.data, mid.qdd, ev.residual, sc.unknowns, inertia, r)),
     }
     rows = []
     for newton in ("full", "modified"):
@@ -173,7 +175,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
 
         sc.evaluate = counting
         try:
-            _, integ_c, _ = _integrate(fin, q0, newton, H, window)
+            _, integ_c, _ = _integrate(fin, q0, newton, H, window, compiled=False)
         finally:
             del sc.evaluate
         s = integ_c.stats
@@ -185,7 +187,8 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
             "prescribed motion": 1.0,
             "residual M qdd + f": (s.iterations + s.steps) / s.steps,  # once per Newton iteration
         }
-        step_time = min(_integrate(fin, q0, newton, H, window)[0] for _ in range(5)) / s.steps
+        step_time = min(_integrate(fin, q0, newton, H, window, compiled=False)[0] for _ in range(5)) / s.steps
+        compiled_time = min(_integrate(fin, q0, newton, H, window)[0] for _ in range(5)) / s.steps
         accounted = 0.0
         for part, n in per_step.items():
             t = n * unit[part]
@@ -194,11 +197,14 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
         rest = step_time - accounted
         rows.append([newton, "integrator Python (rest)", "", "", f"{1e6 * rest:.1f}", f"{100 * rest / step_time:.1f}"])
         rows.append([newton, "step (measured)", "", "", f"{1e6 * step_time:.1f}", "100.0"])
+        rows.append([newton, "step, compiled iterations (measured)", "", "", f"{1e6 * compiled_time:.1f}", f"{100 * compiled_time / step_time:.1f}"])
     head = ["newton", "part", "per step", "us each", "us/step", "% of step"]
     return [f"step budget, {label} mesh ({nr} x {nb}, {sc.n_unknowns} unknowns), h = {H:g} s, {window:g} s window"] + table(head, rows, "llrrrr") + [
         "per step: calls per step counted in the run; us each: that call alone at a state of the run (fastest of 7 x 200 calls);",
         "evaluate F / FT = Scene.evaluate without / with tangent (plate kernel + scatter + gravity); residual M qdd + f = (M qdd)[u] + f[u] and its norms, once per iteration;",
-        "rest = measured step - sum of the parts: prediction, residual/norm/update arithmetic, EvaluationContext/State objects, stats.",
+        "rest = measured step - sum of the parts: prediction, residual/norm/update arithmetic, EvaluationContext/State objects, stats;",
+        "the parts are those of the Python Newton loop (compiled_iterations=False); the last row is the default, with the iterations",
+        "that reuse a factorisation in one compiled call (physics/integrators/compiled_newton.py).",
     ]
 
 

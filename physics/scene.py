@@ -39,8 +39,8 @@ class ForceEvaluation:
         stiffness: CSR value array (pattern.nnz,) of d(Q_int - f)/dq over the unknowns, or None.
         damping: CSR value array of -df/dv over the unknowns, or None (no velocity-dependent effect).
         strain_energy: elastic energy of all bodies [J].
-        combined: CSR value array of a K + b D for the tangent_weights (a, b) Scene.evaluate was
-            given (stiffness and damping are then None), else None.
+        combined: CSR value array of a K + b D (+ c M) for the tangent_weights (a, b[, c])
+            Scene.evaluate was given (stiffness and damping are then None), else None.
     """
 
     residual: np.ndarray
@@ -325,6 +325,16 @@ class Scene:
         return cons
 
     # ---- evaluation -----------------------------------------------------------------------
+    def internal_force_bodies(self) -> list:
+        """[(body, dofs, moduli)]: the bodies with internal forces, their (E, 27) global element
+        coordinates, and the Kelvin-Voigt moduli (tau D, tau_b D_kap) folded into their force
+        pass, or None (see evaluate)."""
+        return [(body, dofs, self._body_damping.get(id(body))) for body, dofs in self._internal]
+
+    def is_folded(self, effect) -> bool:
+        """Whether the effect's force is evaluated inside a body's force pass (not by itself)."""
+        return id(effect) in self._folded_effects
+
     def evaluate(self, ctx: EvaluationContext, want_tangent: bool, tangent_weights: tuple[float, float] | None = None) -> ForceEvaluation:
         """Elastic forces of the bodies plus the listed effects at ctx (see ForceEvaluation).
 

@@ -205,6 +205,18 @@ class Plate:
             kernels.plate_internal_forces(
                 q, dofs, self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db, fe, energy, status, has_viscous, v, Dvf, Dbvf
             )
+        self.check_kernel_outputs(status, energy)
+        return fe, Ke, energy
+
+    def kernel_data(self) -> tuple:
+        """(phi, weights, kind, params, thickness, Dm, Db): the force kernels' arguments that
+        describe this plate (shape-function derivatives and weights of the force quadrature,
+        material kind and parameters, thickness [m], membrane and bending matrices)."""
+        return self._phi, self._weights, self._kind, self._params, self.thickness, self._Dm, self._Db
+
+    def check_kernel_outputs(self, status: np.ndarray, energy: np.ndarray) -> None:
+        """Raise ElementFailureError naming the first element a force kernel flagged in status
+        (E,), or NonFiniteStateError if an element energy (E,) is not finite."""
         if status.any():
             bad = np.flatnonzero(status)
             e = int(bad[0])
@@ -213,4 +225,3 @@ class Plate:
         # The energies' sum is finite when every energy is (one pass); only if not, look closer.
         if not math.isfinite(energy.sum()) and not np.isfinite(energy).all():
             raise NonFiniteStateError(f"non-finite elastic force in {self.name!r}")
-        return fe, Ke, energy

@@ -350,6 +350,14 @@ class GroundContact(Effect):
     def coupling(self, scene):
         return self._dofs(scene)
 
+    def kernel_data(self, scene):
+        """(dofs (P, 3B), weights (P, B), points (5, P), plane (3, 3)): the contact kernel's
+        arguments for a contact with one slave set in `scene`, or None for several sets."""
+        if len(self.slaves) != 1:
+            return None
+        w, points = self._per_set[0]
+        return self._dofs(scene)[0], w, points, self._plane
+
     # ---- evaluation -----------------------------------------------------------------------
     def _history(self, ctx):
         h = (ctx.extras or {}).get(self.history_key)

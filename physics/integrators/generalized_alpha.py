@@ -17,30 +17,9 @@ from numba import njit
 
 from physics.effects.base import EvaluationContext
 from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError
+from physics.integrators import compiled_newton
+from physics.integrators.compiled_newton import CompiledIterations, dynamic_residual
 from physics.solvers.sparse import Factorization
-
-
-@njit(cache=True)
-def _dynamic_residual(indptr, indices, data, qdd, residual, unknowns, inertia, r):
-    """inertia = (M qdd)[u] (M's unknown rows, CSR, each row summed in storage order) and
-    r = inertia + residual[u], in one pass; returns (r.r, inertia.inertia, residual[u].residual[u]).
-    A diverging iterate can make the sums overflow to inf, which the caller tests (numba raises
-    no floating-point warnings)."""
-    rr = 0.0
-    ii = 0.0
-    ff = 0.0
-    for k in range(unknowns.size):
-        acc = 0.0
-        for j in range(indptr[k], indptr[k + 1]):
-            acc += data[j] * qdd[indices[j]]
-        f = residual[unknowns[k]]
-        x = acc + f
-        inertia[k] = acc
-        r[k] = x
-        rr += x * x
-        ii += acc * acc
-        ff += f * f
-    return rr, ii, ff
 
 
 @njit(cache=True)
@@ -52,6 +31,12 @@ def _newton_update(unknowns, dq, gamma_p, beta_p, q, v, qdd):
         q[i] -= d
         v[i] -= gamma_p * d
         qdd[i] -= beta_p * d
+
+
+def _not_converged(max_iterations: int, t: float, h: float, history: list) -> ConvergenceError:
+    return ConvergenceError(
+        f"generalised-alpha Newton did not converge in {max_iterations} iterations", time=t, step_size=h, iterations=max_iterations, residual_history=history
+    )
 
 
 # Modified Newton refactorises when an iteration with a reused factorisation reduces the residual
@@ -109,6 +94,9 @@ class IntegratorSettings:
             update's error against a third-order expansion) [m for positions, 1 for slopes]; a step
             above it is rejected and halved like a non-converged one. None: no error control (a
             step is accepted once Newton converges).
+        compiled_iterations: run the iterations that reuse a banded-Cholesky factorisation in one
+            compiled call where the scene allows it (physics/integrators/compiled_newton.py: the
+            same iterations, results equal to round-off); False: always the Python loop.
     """
 
     rho_inf: float = 0.8
@@ -121,6 +109,7 @@ class IntegratorSettings:
     h_max: float = 1e-2
     grow_after: int = 4
     error_tolerance: float | None = None
+    compiled_iterations: bool = True
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.rho_inf <= 1.0):
@@ -156,6 +145,8 @@ class StepStatistics:
     assembly_seconds: float = 0.0
     factorization_seconds: float = 0.0
     solve_seconds: float = 0.0
+    compiled_seconds: float = 0.0  # compiled iterations (their forces, solves and updates together)
+    compiled_iterations: int = 0
 
 
 class GeneralizedAlpha:
@@ -176,6 +167,8 @@ class GeneralizedAlpha:
         self.last_residual: np.ndarray | None = None
         # The mass matrix's rows of the unknowns (the constant M of the residual's inertia term).
         self._mass_unknown_rows = scene.mass_matrix[scene.unknowns].tocsr()
+        self._compiled = CompiledIterations.of(scene, self._mass_unknown_rows) if self.settings.compiled_iterations else None
+        self._compiled_history = np.empty(self.settings.max_iterations + 1)
 
     # ---- initial state ----------------------------------------------------------------------
     def initial_state(self, q=None, v=None, t: float = 0.0, extras: dict | None = None, h: float | None = None) -> State:
@@ -252,7 +245,8 @@ class GeneralizedAlpha:
         # Without constraints g is empty, and C_q^T lambda and the multipliers stay out of the sums.
         g, cforce_u = np.zeros(0), None
         # --- Newton on the unknowns and the scaled multipliers ---
-        for it in range(s.max_iterations + 1):
+        it = 0
+        while True:
             # A factorisation made for a step size within 1e-6 of h is reused: the last step of an
             # advance() lands on t_end with h plus round-off, and refactorising for that costs more
             # than the 1e-6 relative change of the matrix could.
@@ -262,6 +256,32 @@ class GeneralizedAlpha:
                 and abs(self._factor[0] - h) <= 1e-6 * h
                 and not (it == 0 and s.newton == "per-step")
             )
+            band = self._factor[1].band_cholesky() if reuse and self._compiled is not None else None
+            if band is not None:
+                # The iterations on this factorisation in one compiled call (compiled_newton.py).
+                t0 = _time.perf_counter()
+                buf = self._compiled_history
+                first = it
+                outcome, it, _, _ = self._compiled.run(
+                    q, v, qdd, t1, extras, (beta_p, gamma_p, scale_rows), (s.rtol, s.atol), it, s.max_iterations, REFACTOR_CONTRACTION, history[-1] if history else -1.0, band, buf
+                )
+                history.extend(buf[first : it + 1].tolist())
+                self.stats.compiled_seconds += _time.perf_counter() - t0
+                self.stats.compiled_iterations += it + 1 - first
+                if outcome == compiled_newton.CONVERGED:
+                    residual = self._compiled.residual.copy()
+                    break
+                if outcome == compiled_newton.NONFINITE_RESIDUAL:
+                    raise NonFiniteStateError(f"non-finite residual at t = {t1:.6g} s")
+                if outcome == compiled_newton.NONFINITE_SOLVE:
+                    raise NonFiniteStateError("the linear solve of a Newton step produced NaN or Inf")
+                if outcome == compiled_newton.KERNEL_FAILURE:
+                    self._compiled.raise_kernel_failure()
+                self._factor = None
+                if outcome == compiled_newton.NOT_CONVERGED:
+                    raise _not_converged(s.max_iterations, t1, h, history)
+                it += 1  # REFACTOR: convergence slowed; the next iteration refactorises
+                continue
             t0 = _time.perf_counter()
             ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
             # The first iteration always needs the tangent; later ones first test convergence on
@@ -269,7 +289,7 @@ class GeneralizedAlpha:
             ev = sc.evaluate(ctx, want_tangent=not reuse and it == 0, tangent_weights=weights)
             # r = (M qdd)[u] + residual[u] and the squared norms in one compiled pass; a diverging
             # iterate can overflow them to inf, caught just below (the step is then cut).
-            rr, ii, ff = _dynamic_residual(mass_u.indptr, mass_u.indices, mass_u.data, qdd, ev.residual, u, inertia, r)
+            rr, ii, ff = dynamic_residual(mass_u.indptr, mass_u.indices, mass_u.data, qdd, ev.residual, u, inertia, r)
             scale = math.sqrt(ii) + math.sqrt(ff)
             if constrained:
                 lam = lam_s / scale_rows
@@ -286,16 +306,11 @@ class GeneralizedAlpha:
             if not (math.isfinite(rnorm) and math.isfinite(gnorm)):
                 raise NonFiniteStateError(f"non-finite residual at t = {t1:.6g} s")
             if rnorm <= s.rtol * scale + s.atol and gnorm <= s.constraint_tol and it > 0:
+                residual = ev.residual
                 break
             if it == s.max_iterations:
                 self._factor = None
-                raise ConvergenceError(
-                    f"generalised-alpha Newton did not converge in {s.max_iterations} iterations",
-                    time=t1,
-                    step_size=h,
-                    iterations=it,
-                    residual_history=history,
-                )
+                raise _not_converged(s.max_iterations, t1, h, history)
             if not reuse:
                 t0 = _time.perf_counter()
                 if ev.combined is None:
@@ -325,6 +340,7 @@ class GeneralizedAlpha:
                 lam_s = lam_s - dx[u.size :]
             if reuse and len(history) >= 2 and rnorm > REFACTOR_CONTRACTION * history[-2]:
                 self._factor = None  # convergence slowed: refactorise at the next iteration
+            it += 1
         self.stats.iterations += it
         if s.error_tolerance is not None:
             error = h * h * abs(beta - 1.0 / 6.0) * float(np.max(np.abs(qdd[u] - state.qdd[u]), initial=0.0))
@@ -337,7 +353,7 @@ class GeneralizedAlpha:
                     residual_history=history,
                 )
         self.stats.steps += 1
-        self.last_residual = ev.residual
+        self.last_residual = residual
         a1 = a_tilde + c_qdd * qdd
         if sc.history_effects:
             extras = sc.commit_history(EvaluationContext(sc, q, v, t1, 1.0, extras))

@@ -382,6 +382,15 @@ class Factorization:
         # definite, a wide band, multipliers: the general path.
         return cls(pattern.matrix(data), what, n_multipliers, symmetric_approximation)
 
+    def band_cholesky(self):
+        """(U, order, scale_order) of a banded-Cholesky factorisation, else None: U the (kl + 1, n)
+        upper band factor (LAPACK storage, Fortran order) of the Jacobi-scaled matrix in band order,
+        order (n,) the band order, scale_order (n,) the Jacobi scale in that order; solve(b) is
+        x[order] = scale_order * U^-1 U^-T (scale_order * b[order])."""
+        if self.method != "banded-cholesky":
+            return None
+        return self._lu[0], self._order, self._scale_order
+
     @staticmethod
     def _check_pivots(pivots: np.ndarray, what: str) -> None:
         worst = float(pivots.min()) if pivots.size else 1.0

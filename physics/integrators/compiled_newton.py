@@ -1,0 +1,257 @@
+"""Newton iterations on a fixed factorisation in one compiled call.
+
+After the iteration that forms and factorises the iteration matrix, per-step and modified Newton
+repeat: the forces at the iterate, the dynamic residual and its norms, the convergence test, a
+solve with the factorisation, the update. Done in Python, each of these iterations costs about
+as much in interpreter and kernel-dispatch time as in the kernels themselves (~70 us of ~140 us
+at the fast fin's 306 unknowns, docs/performance.md). `CompiledIterations.run` does them in one
+numba call, for the scenes whose every force has a compiled kernel: one plate (its Kelvin-Voigt
+damping folded into its force pass), driven reference nodes, constant loads (gravity) and ground
+contact with one slave set, without constraints, on a banded-Cholesky factorisation. Any other
+scene keeps the Python loop of GeneralizedAlpha.step, which stays the reference.
+
+The iterations evaluate what the Python loop evaluates, with the same kernels in the same order
+(plate forces, scatter, applied loads then contact, residual and norms, update). The triangular
+solves with the band factor are this module's own instead of LAPACK's dpbtrs, so the two paths
+agree to round-off (tested), not bitwise; each path is deterministic.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from physics.effects.base import EvaluationContext
+from physics.effects.contact import GroundContact, _ground_kernel
+from physics.effects.loads import Gravity
+from physics.elements.kernels import _forces_range
+from physics.solvers.sparse import scatter_vectors
+
+# Outcomes of _iterate.
+CONVERGED, NOT_CONVERGED, REFACTOR, NONFINITE_RESIDUAL, NONFINITE_SOLVE, KERNEL_FAILURE = 0, 1, 2, 3, 4, 5
+
+
+@njit(cache=True)
+def dynamic_residual(indptr, indices, data, qdd, residual, unknowns, inertia, r):
+    """inertia = (M qdd)[u] (M's unknown rows, CSR, each row summed in storage order) and
+    r = inertia + residual[u], in one pass; returns (r.r, inertia.inertia, residual[u].residual[u]).
+    A diverging iterate can make the sums overflow to inf, which the caller tests (numba raises
+    no floating-point warnings)."""
+    rr = 0.0
+    ii = 0.0
+    ff = 0.0
+    for k in range(unknowns.size):
+        acc = 0.0
+        for j in range(indptr[k], indptr[k + 1]):
+            acc += data[j] * qdd[indices[j]]
+        f = residual[unknowns[k]]
+        x = acc + f
+        inertia[k] = acc
+        r[k] = x
+        rr += x * x
+        ii += acc * acc
+        ff += f * f
+    return rr, ii, ff
+
+
+@njit(cache=True, fastmath={"reassoc", "nsz"})
+def _band_solve(U, b):
+    """b <- A^-1 b for A = U^T U, U upper triangular in LAPACK's upper band storage (kl + 1, n):
+    U[i, j] = U_band[kl + i - j, j] for j - kl <= i <= j (the dpbtrf factor).
+
+    Both sweeps run down contiguous columns of U: U^T y = b as dot products, U x = y as axpy
+    updates. Reassociation lets LLVM vectorise the dot products (a linear solve has no exact
+    cancellation to keep; the result differs from LAPACK's dpbtrs at round-off, 3x faster here).
+    """
+    kl = U.shape[0] - 1
+    n = b.size
+    for j in range(n):  # U^T y = b
+        m = min(j, kl)
+        col = U[kl - m : kl, j]  # U[j - m : j, j], contiguous
+        seg = b[j - m : j]
+        acc = 0.0
+        for k in range(m):
+            acc += col[k] * seg[k]
+        b[j] = (b[j] - acc) / U[kl, j]
+    for j in range(n - 1, -1, -1):  # U x = y, column by column
+        x = b[j] / U[kl, j]
+        b[j] = x
+        m = min(j, kl)
+        col = U[kl - m : kl, j]
+        seg = b[j - m : j]
+        for k in range(m):
+            seg[k] -= col[k] * x
+
+
+@njit(cache=True)
+def _iterate(
+    q, v, qdd, t, unknowns, beta_p, gamma_p, scale_rows, rtol, atol, it0, max_iterations, refactor_contraction, last_rnorm,
+    p_dofs, phi, weights, kind, params, thickness, Dm, Db, viscous, Dvf, Dbvf, fe, energy, status,
+    load,
+    contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions,
+    m_indptr, m_indices, m_data,
+    U, order, scale_order,
+    residual, applied, inertia, r, b, history,
+):
+    """Newton iterations it0, it0 + 1, ... on the factorisation (U, order, scale_order), as
+    GeneralizedAlpha.step's loop: returns (outcome, it, rnorm, scale) at the last iteration.
+
+    Each iteration: the plate's forces (with its Kelvin-Voigt force if `viscous`) scattered into
+    residual (n_global,), minus applied = the constant loads `load` plus the contact forces
+    (if `contact`); r = (M qdd)[u] + residual[u] and its norms (history[it] = |r|); CONVERGED if
+    |r| <= rtol (|M qdd| + |residual|) + atol and it > 0; NOT_CONVERGED at it = max_iterations;
+    else the solve and the update of q, v, qdd; REFACTOR (the caller refactorises at it + 1) if
+    |r| > refactor_contraction times the previous iteration's (last_rnorm at it0).
+    NONFINITE_RESIDUAL, NONFINITE_SOLVE and KERNEL_FAILURE (an element's status or energy) stop
+    at once. residual then holds the forces of the last evaluated iterate.
+    """
+    n_u = unknowns.size
+    E = p_dofs.shape[0]
+    previous = last_rnorm
+    it = it0
+    while True:
+        residual[:] = 0.0
+        _forces_range(q, p_dofs, phi, weights, kind, params, thickness, Dm, Db, fe, energy, status, 0, E, viscous, v, Dvf, Dbvf)
+        total = 0.0
+        failed = False
+        for e in range(E):
+            if status[e] != 0:
+                failed = True
+            total += energy[e]
+        if not math.isfinite(total):  # as Plate.check_kernel_outputs: the sum may overflow
+            for e in range(E):
+                if not math.isfinite(energy[e]):
+                    failed = True
+        if failed:
+            return KERNEL_FAILURE, it, 0.0, 0.0
+        scatter_vectors(fe, p_dofs, residual)
+        applied[:] = load
+        if contact:
+            _ground_kernel(q, v, t, c_dofs, c_weights, c_points, mu_s, mu_k, plane, anchors, prev, False, applied, np.empty((0, 0, 0)), np.empty((0, 0, 0)), c_states, c_forces, c_positions)
+        for i in range(residual.size):
+            residual[i] -= applied[i]
+        rr, ii, ff = dynamic_residual(m_indptr, m_indices, m_data, qdd, residual, unknowns, inertia, r)
+        rnorm = math.sqrt(rr)
+        scale = math.sqrt(ii) + math.sqrt(ff)
+        history[it] = rnorm
+        if not math.isfinite(rnorm):
+            return NONFINITE_RESIDUAL, it, rnorm, scale
+        if rnorm <= rtol * scale + atol and it > 0:
+            return CONVERGED, it, rnorm, scale
+        if it == max_iterations:
+            return NOT_CONVERGED, it, rnorm, scale
+        for k in range(n_u):
+            p = order[k]
+            b[k] = (scale_rows * r[p]) * scale_order[k]
+        _band_solve(U, b)
+        finite = True
+        for k in range(n_u):
+            b[k] = b[k] * scale_order[k]
+            if not math.isfinite(b[k]):
+                finite = False
+        if not finite:
+            return NONFINITE_SOLVE, it, rnorm, scale
+        for k in range(n_u):
+            d = b[k]
+            i = unknowns[order[k]]
+            q[i] -= d
+            v[i] -= gamma_p * d
+            qdd[i] -= beta_p * d
+        if previous >= 0.0 and rnorm > refactor_contraction * previous:
+            return REFACTOR, it, rnorm, scale
+        previous = rnorm
+        it += 1
+
+
+class CompiledIterations:
+    """The compiled iterations of one scene (see the module docstring); build with `of`.
+
+    Holds the scene's kernel data and the work buffers; `run` reads the state-dependent inputs
+    (contact history, friction coefficients) at each call.
+    """
+
+    def __init__(self, scene, plate, plate_dofs, moduli, load, contact, mass_rows):
+        self.scene = scene
+        self.plate = plate
+        self._plate = (plate_dofs,) + plate.kernel_data()
+        self._viscous = moduli is not None
+        self._moduli = moduli if moduli is not None else (np.zeros((3, 3)), np.zeros((3, 3)))
+        self._load = load
+        self.contact = contact
+        if contact is not None:
+            self._contact = contact.kernel_data(scene)
+            P = contact.n_points
+        else:
+            self._contact = (np.zeros((0, 3), dtype=np.int64), np.zeros((0, 1)), np.zeros((5, 0)), np.zeros((3, 3)))
+            P = 0
+        self._contact_out = (np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)))
+        self._no_history = (np.zeros((0, 3)), np.zeros(0, dtype=np.int64))
+        self._mass = (mass_rows.indptr, mass_rows.indices, mass_rows.data)
+        E = plate_dofs.shape[0]
+        n, n_u = scene.n_coordinates, scene.unknowns.size
+        self._plate_out = (np.empty((E, 27)), np.empty(E), np.zeros(E, dtype=np.int64))
+        self.residual = np.empty(n)
+        self._work = (np.empty(n), np.empty(n_u), np.empty(n_u), np.empty(n_u))
+
+    @classmethod
+    def of(cls, scene, mass_rows) -> "CompiledIterations | None":
+        """The compiled iterations of `scene` (mass_rows: its mass matrix's unknown rows, CSR), or
+        None if the scene has constraints or a force without a compiled kernel here."""
+        from physics.bodies.plate import Plate
+
+        if scene.constraints:
+            return None
+        bodies = scene.internal_force_bodies()
+        if len(bodies) != 1 or not isinstance(bodies[0][0], Plate):
+            return None
+        plate, dofs, moduli = bodies[0]
+        load = np.zeros(scene.n_coordinates)
+        contact = None
+        for effect in scene.effects:
+            if scene.is_folded(effect):
+                continue
+            if type(effect) is Gravity:
+                effect.add_force(EvaluationContext(scene, scene.reference, None, 0.0, 1.0, {}), load)  # constant
+            elif type(effect) is GroundContact and contact is None and effect.kernel_data(scene) is not None:
+                contact = effect
+            else:
+                return None
+        if contact is not None and any(type(e) is Gravity for e in scene.effects[scene.effects.index(contact) :]):
+            return None  # the loads must come before the contact, as the Python loop adds them
+        return cls(scene, plate, np.ascontiguousarray(dofs), moduli, load, contact, mass_rows)
+
+    def run(self, q, v, qdd, t, extras, coefficients, tolerances, it0, max_iterations, refactor_contraction, last_rnorm, factor, history):
+        """Iterations it0, ... on `factor` ((U, order, scale_order), Factorization.band_cholesky),
+        updating q, v, qdd in place; returns (outcome, it, rnorm, scale) of _iterate.
+
+        coefficients: (beta', gamma', beta h^2); tolerances: (rtol, atol); history: (max_iterations
+        + 1,) residual norms by iteration, filled from it0; last_rnorm: the norm of iteration it0 - 1
+        for the contraction test (-1: none). self.residual holds the last iterate's forces.
+        """
+        c = self.contact
+        if c is not None:
+            h = extras[c.history_key]
+            anchors, prev, mu_s, mu_k = h.anchor, h.state, c.mu_s, c.mu_k
+        else:
+            (anchors, prev), mu_s, mu_k = self._no_history, 0.0, 0.0
+        beta_p, gamma_p, scale_rows = coefficients
+        dofs, phi, weights, kind, params, thickness, Dm, Db = self._plate
+        U, order, scale_order = factor
+        applied, inertia, r, b = self._work
+        return _iterate(
+            q, v, qdd, float(t), self.scene.unknowns, beta_p, gamma_p, scale_rows, tolerances[0], tolerances[1], it0, max_iterations, refactor_contraction, last_rnorm,
+            dofs, phi, weights, kind, params, thickness, Dm, Db, self._viscous, self._moduli[0], self._moduli[1], *self._plate_out,
+            self._load,
+            c is not None, *self._contact, mu_s, mu_k, anchors, prev, *self._contact_out,
+            *self._mass,
+            U, order, scale_order,
+            self.residual, applied, inertia, r, b, history,
+        )
+
+    def raise_kernel_failure(self) -> None:
+        """The plate's own error for a KERNEL_FAILURE outcome (its element status and energies)."""
+        _, energy, status = self._plate_out
+        self.plate.check_kernel_outputs(status, energy)
+        raise AssertionError("KERNEL_FAILURE without a failed element or non-finite energy")
