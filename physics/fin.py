@@ -101,27 +101,26 @@ class FinSpec:
         return RayCommands.traveling_wave(self.n_rays, np.deg2rad(self.amplitude), self.frequency, np.deg2rad(self.phase_lag), np.deg2rad(self.offset))
 
 
-def _ray_poses(x: np.ndarray, height: float, theta: np.ndarray, dtheta: np.ndarray, ddtheta: np.ndarray):
-    """(e, e_dot, e_ddot), each (N, 9): the poses of gradient-deficient ray nodes
-    [r, r1 = d(theta), r2 = e_X] at x, height, angles theta with rates dtheta, ddtheta (N,) [rad,
-    rad/s, rad/s^2]. The squared rate is taken per scalar (an array's x**2 can round differently
-    from the scalar power the poses were first computed with)."""
+@njit(cache=True)
+def _ray_poses(x: np.ndarray, height: float, theta: np.ndarray, dtheta: np.ndarray, ddtheta: np.ndarray) -> np.ndarray:
+    """(N, 3, 9): e, e_dot, e_ddot of gradient-deficient ray nodes [r, r1 = d(theta), r2 = e_X]
+    at x (N,) [m] along the base, height [m], angles theta with rates dtheta, ddtheta (N,) [rad,
+    rad/s, rad/s^2]."""
     n = theta.size
-    c, s = np.cos(theta), np.sin(theta)
-    d2 = np.array([d**2 for d in dtheta])
-    e = np.zeros((n, 9))
-    e[:, 0] = x
-    e[:, 2] = height
-    e[:, 4] = c
-    e[:, 5] = s
-    e[:, 6] = 1.0
-    ed = np.zeros((n, 9))
-    ed[:, 4] = dtheta * -s
-    ed[:, 5] = dtheta * c
-    edd = np.zeros((n, 9))
-    edd[:, 4] = ddtheta * -s - d2 * c
-    edd[:, 5] = ddtheta * c - d2 * s
-    return e, ed, edd
+    P = np.zeros((n, 3, 9))
+    for i in range(n):
+        c, s = np.cos(theta[i]), np.sin(theta[i])
+        d, d2 = dtheta[i], dtheta[i] * dtheta[i]
+        P[i, 0, 0] = x[i]
+        P[i, 0, 2] = height
+        P[i, 0, 4] = c
+        P[i, 0, 5] = s
+        P[i, 0, 6] = 1.0
+        P[i, 1, 4] = d * -s
+        P[i, 1, 5] = d * c
+        P[i, 2, 4] = ddtheta[i] * -s - d2 * c
+        P[i, 2, 5] = ddtheta[i] * c - d2 * s
+    return P
 
 
 @njit(cache=True)
@@ -226,11 +225,11 @@ class Fin:
             t0, duration, start, end = extras["ray_path"]
             R, dR, ddR = _smootherstep((t - t0) / duration)
             d = end - start
-            P = np.stack(_ray_poses(self.ray_x, spec.base_height, start + R * d, dR * d / duration, ddR * d / duration**2), axis=1)
+            P = _ray_poses(self.ray_x, spec.base_height, start + R * d, dR * d / duration, ddR * d / duration**2)
         elif "ray_angles" in extras:
             theta = np.asarray(extras["ray_angles"], dtype=float)
             rest = np.zeros(theta.size)
-            P = np.stack(_ray_poses(self.ray_x, spec.base_height, theta, rest, rest), axis=1)
+            P = _ray_poses(self.ray_x, spec.base_height, theta, rest, rest)
         else:
             rays = extras["rays"]
             kin, memo = self.kinematics, self._angle_memo
@@ -238,7 +237,7 @@ class Fin:
                 P = memo[3]
             else:
                 th, dth, ddth, _ = self.ray_angles(rays, t)
-                P = np.stack(_ray_poses(self.ray_x, spec.base_height, th, dth, ddth), axis=1)
+                P = _ray_poses(self.ray_x, spec.base_height, th, dth, ddth)
                 self._angle_memo = (kin, rays, t, P)
         if "carriage" in extras:
             x, v, a = carriage_motion(extras["carriage"], t)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import time as _time
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
@@ -406,7 +406,9 @@ class GeneralizedAlpha:
                         residual_history=hist,
                     ) from exc
                 continue
-            state = replace(new, h=h, t=t_end if last else new.t)
+            # The step's state with the stepper's next h (and t_end exactly on the last step);
+            # built directly (dataclasses.replace costs ~20 us per call).
+            state = State(t_end if last else new.t, new.q, new.v, new.a, new.qdd, new.lam, h, new.extras)
             if on_step is not None:
                 on_step(state)
             if not last:
