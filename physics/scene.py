@@ -30,6 +30,13 @@ class ConstraintConflictError(PhysicsError, ValueError):
     """Two supports or drivers prescribe the same coordinate differently."""
 
 
+def check_finite_coordinates(q: np.ndarray) -> None:
+    """Raise NonFiniteStateError naming the first NaN or Inf in q."""
+    # q . q is finite when every q is (one pass); only if not, look closer (it may overflow).
+    if not math.isfinite(q.dot(q)) and not np.all(np.isfinite(q)):
+        raise NonFiniteStateError(f"coordinates contain NaN or Inf (first at index {int(np.flatnonzero(~np.isfinite(q))[0])})")
+
+
 @dataclass
 class ForceEvaluation:
     """Forces of a scene at one state.
@@ -326,10 +333,14 @@ class Scene:
 
     # ---- evaluation -----------------------------------------------------------------------
     def internal_force_bodies(self) -> list:
-        """[(body, dofs, moduli)]: the bodies with internal forces, their (E, 27) global element
-        coordinates, and the Kelvin-Voigt moduli (tau D, tau_b D_kap) folded into their force
-        pass, or None (see evaluate)."""
-        return [(body, dofs, self._body_damping.get(id(body))) for body, dofs in self._internal]
+        """[(body, dofs, moduli, positions)]: the bodies with internal forces, their (E, 27) global
+        element coordinates, the Kelvin-Voigt moduli (tau D, tau_b D_kap) folded into their force
+        pass or None (see evaluate), and the pattern positions of their element tangent blocks."""
+        return [(body, dofs, self._body_damping.get(id(body)), pos) for (body, dofs), pos in zip(self._internal, self._internal_positions)]
+
+    def effect_positions(self, effect) -> list:
+        """The pattern positions of each of the effect's tangent block arrays (its couplings)."""
+        return [pos for eff, _, pos in self._effect_positions if eff is effect]
 
     def is_folded(self, effect) -> bool:
         """Whether the effect's force is evaluated inside a body's force pass (not by itself)."""
@@ -343,9 +354,7 @@ class Scene:
         of K and D apart, what an integrator's iteration matrix needs; a plate's Kelvin-Voigt
         damping then joins its elastic tangent kernel (one pass).
         """
-        # q . q is finite when every q is (one pass); only if not, look closer (it may overflow).
-        if not math.isfinite(ctx.q.dot(ctx.q)) and not np.all(np.isfinite(ctx.q)):
-            raise NonFiniteStateError(f"coordinates contain NaN or Inf (first at index {int(np.flatnonzero(~np.isfinite(ctx.q))[0])})")
+        check_finite_coordinates(ctx.q)
         weighted = want_tangent and tangent_weights is not None
         a, b, c = (tuple(tangent_weights) + (0.0,))[:3] if weighted else (1.0, 0.0, 0.0)
         residual = np.zeros(self.n_coordinates)

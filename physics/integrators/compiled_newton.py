@@ -26,8 +26,9 @@ from numba import njit
 from physics.effects.base import EvaluationContext
 from physics.effects.contact import GroundContact, _ground_kernel
 from physics.effects.loads import Gravity
-from physics.elements.kernels import _forces_range
-from physics.solvers.sparse import scatter_vectors
+from physics.elements.kernels import _forces_range, _tangents_range
+from physics.scene import ForceEvaluation, check_finite_coordinates
+from physics.solvers.sparse import scatter_blocks, scatter_vectors
 
 # Outcomes of _iterate.
 CONVERGED, NOT_CONVERGED, REFACTOR, NONFINITE_RESIDUAL, NONFINITE_SOLVE, KERNEL_FAILURE = 0, 1, 2, 3, 4, 5
@@ -165,6 +166,41 @@ def _iterate(
         it += 1
 
 
+@njit(cache=True)
+def _tangent_pass(
+    q, v, t, a, b, m,
+    p_dofs, phi, weights, kind, params, thickness, Dm, Db, viscous, Dvf, Dbvf, fe, Ke, energy, status, positions,
+    load,
+    contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions, cK, cD, c_block_positions, damped,
+    mass_data, residual, applied, combined,
+):
+    """Scene.evaluate's weighted tangent pass for the compiled scenes: combined = m M + a K + b D
+    (the plate's weighted tangent with its folded Kelvin-Voigt velocity tangent, then the contact's
+    a K_c and b D_c) and residual = plate forces - (loads + contact forces), in Scene.evaluate's
+    order. status: the plate kernel's element codes (the caller raises)."""
+    E = p_dofs.shape[0]
+    for k in range(combined.size):
+        combined[k] = m * mass_data[k] if m != 0.0 else 0.0
+    residual[:] = 0.0
+    Dv = b * Dvf
+    Dbv = b * Dbvf
+    _tangents_range(q, p_dofs, phi, weights, kind, params, thickness, Dm, Db, fe, Ke, energy, status, 0, E, a, Dv, Dbv, viscous, v, Dvf, Dbvf)
+    for e in range(E):
+        if status[e] != 0:
+            return
+    scatter_blocks(Ke, positions, combined)
+    scatter_vectors(fe, p_dofs, residual)
+    applied[:] = load
+    if contact:
+        _ground_kernel(q, v, t, c_dofs, c_weights, c_points, mu_s, mu_k, plane, anchors, prev, True, applied, cK, cD, c_states, c_forces, c_positions)
+    for i in range(residual.size):
+        residual[i] -= applied[i]
+    if contact:
+        scatter_blocks(cK, c_block_positions, combined, a)
+        if damped:
+            scatter_blocks(cD, c_block_positions, combined, b)
+
+
 class CompiledIterations:
     """The compiled iterations of one scene (see the module docstring); build with `of`.
 
@@ -172,9 +208,10 @@ class CompiledIterations:
     (contact history, friction coefficients) at each call.
     """
 
-    def __init__(self, scene, plate, plate_dofs, moduli, load, contact, mass_rows):
+    def __init__(self, scene, plate, plate_dofs, moduli, positions, load, contact, mass_rows):
         self.scene = scene
         self.plate = plate
+        self._positions = positions
         self._plate = (plate_dofs,) + plate.kernel_data()
         self._viscous = moduli is not None
         self._moduli = moduli if moduli is not None else (np.zeros((3, 3)), np.zeros((3, 3)))
@@ -182,16 +219,24 @@ class CompiledIterations:
         self.contact = contact
         if contact is not None:
             self._contact = contact.kernel_data(scene)
+            self._contact_positions = scene.effect_positions(contact)[0]
+            self._contact_damped = contact.normal_damping > 0.0 or contact.tangential_damping > 0.0
             P = contact.n_points
         else:
             self._contact = (np.zeros((0, 3), dtype=np.int64), np.zeros((0, 1)), np.zeros((5, 0)), np.zeros((3, 3)))
+            self._contact_positions = np.zeros((0, 3, 3), dtype=np.int64)
+            self._contact_damped = False
             P = 0
+        width = self._contact[0].shape[1]
+        self._contact_blocks = (np.zeros((P, width, width)), np.zeros((P, width, width)))
         self._contact_out = (np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)))
         self._no_history = (np.zeros((0, 3)), np.zeros(0, dtype=np.int64))
         self._mass = (mass_rows.indptr, mass_rows.indices, mass_rows.data)
         E = plate_dofs.shape[0]
         n, n_u = scene.n_coordinates, scene.unknowns.size
         self._plate_out = (np.empty((E, 27)), np.empty(E), np.zeros(E, dtype=np.int64))
+        self._Ke = np.empty((E, 27, 27))
+        self._mass_data = scene.mass_data
         self.residual = np.empty(n)
         self._work = (np.empty(n), np.empty(n_u), np.empty(n_u), np.empty(n_u))
 
@@ -206,7 +251,7 @@ class CompiledIterations:
         bodies = scene.internal_force_bodies()
         if len(bodies) != 1 or not isinstance(bodies[0][0], Plate):
             return None
-        plate, dofs, moduli = bodies[0]
+        plate, dofs, moduli, positions = bodies[0]
         load = np.zeros(scene.n_coordinates)
         contact = None
         for effect in scene.effects:
@@ -220,7 +265,7 @@ class CompiledIterations:
                 return None
         if contact is not None and any(type(e) is Gravity for e in scene.effects[scene.effects.index(contact) :]):
             return None  # the loads must come before the contact, as the Python loop adds them
-        return cls(scene, plate, np.ascontiguousarray(dofs), moduli, load, contact, mass_rows)
+        return cls(scene, plate, np.ascontiguousarray(dofs), moduli, positions, load, contact, mass_rows)
 
     def run(self, q, v, qdd, t, extras, coefficients, tolerances, it0, max_iterations, refactor_contraction, last_rnorm, factor, history):
         """Iterations it0, ... on `factor` ((U, order, scale_order), Factorization.band_cholesky),
@@ -231,11 +276,7 @@ class CompiledIterations:
         for the contraction test (-1: none). self.residual holds the last iterate's forces.
         """
         c = self.contact
-        if c is not None:
-            h = extras[c.history_key]
-            anchors, prev, mu_s, mu_k = h.anchor, h.state, c.mu_s, c.mu_k
-        else:
-            (anchors, prev), mu_s, mu_k = self._no_history, 0.0, 0.0
+        anchors, prev, mu_s, mu_k = self._contact_state(extras)
         beta_p, gamma_p, scale_rows = coefficients
         dofs, phi, weights, kind, params, thickness, Dm, Db = self._plate
         U, order, scale_order = factor
@@ -249,6 +290,36 @@ class CompiledIterations:
             U, order, scale_order,
             self.residual, applied, inertia, r, b, history,
         )
+
+    def _contact_state(self, extras):
+        """(anchors, last states, mu_s, mu_k) of the contact at a state (its history in extras)."""
+        c = self.contact
+        if c is None:
+            return self._no_history + (0.0, 0.0)
+        h = extras[c.history_key]
+        return h.anchor, h.state, c.mu_s, c.mu_k
+
+    def tangent_evaluation(self, q, v, t, extras, weights) -> ForceEvaluation:
+        """Scene.evaluate(ctx, True, tangent_weights=weights) at (q, v, t, extras), bitwise: the
+        same kernels, scatters and sums in the same order, in one compiled call (weights (a, b, c)
+        as Scene.evaluate's, c the mass weight). Raises the plate's errors as the scene does."""
+        c = self.contact
+        anchors, prev, mu_s, mu_k = self._contact_state(extras)
+        a, b, m = (tuple(weights) + (0.0,))[:3]
+        dofs, phi, w, kind, params, thickness, Dm, Db = self._plate
+        fe, energy, status = self._plate_out
+        residual, combined = np.empty(self.scene.n_coordinates), np.empty(self._mass_data.size)
+        applied = self._work[0]
+        Dvf, Dbvf = self._moduli
+        _tangent_pass(
+            q, v, float(t), float(a), float(b), float(m),
+            dofs, phi, w, kind, params, thickness, Dm, Db, self._viscous, Dvf, Dbvf, fe, self._Ke, energy, status, self._positions,
+            self._load,
+            c is not None, *self._contact, mu_s, mu_k, anchors, prev, *self._contact_out, *self._contact_blocks, self._contact_positions, self._contact_damped,
+            self._mass_data, residual, applied, combined,
+        )
+        self.plate.check_kernel_outputs(status, energy)
+        return ForceEvaluation(residual, None, None, float(energy.sum()), combined)
 
     def raise_kernel_failure(self) -> None:
         """The plate's own error for a KERNEL_FAILURE outcome (its element status and energies)."""

@@ -286,7 +286,7 @@ class GeneralizedAlpha:
             ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
             # The first iteration always needs the tangent; later ones first test convergence on
             # the forces alone (the same forces), so a converged step never forms an unused tangent.
-            ev = sc.evaluate(ctx, want_tangent=not reuse and it == 0, tangent_weights=weights)
+            ev = self._evaluate(ctx, not reuse and it == 0, weights)
             # r = (M qdd)[u] + residual[u] and the squared norms in one compiled pass; a diverging
             # iterate can overflow them to inf, caught just below (the step is then cut).
             rr, ii, ff = dynamic_residual(mass_u.indptr, mass_u.indices, mass_u.data, qdd, ev.residual, u, inertia, r)
@@ -314,7 +314,7 @@ class GeneralizedAlpha:
             if not reuse:
                 t0 = _time.perf_counter()
                 if ev.combined is None:
-                    ev = sc.evaluate(ctx, want_tangent=True, tangent_weights=weights)
+                    ev = self._evaluate(ctx, True, weights)
                 data = ev.combined  # the iteration matrix (iteration_weights)
                 if constrained:
                     sc.constraint_matrix(q, lam_s, data)
@@ -358,6 +358,13 @@ class GeneralizedAlpha:
         if sc.history_effects:
             extras = sc.commit_history(EvaluationContext(sc, q, v, t1, 1.0, extras))
         return State(t=t1, q=q, v=v, a=a1, qdd=qdd, lam=lam_s / scale_rows, h=state.h, extras=extras)
+
+    def _evaluate(self, ctx: EvaluationContext, want_tangent: bool, weights):
+        """The scene's forces (and iteration matrix) at ctx: the compiled tangent pass where the
+        scene has compiled iterations (bitwise the scene's own evaluation), else Scene.evaluate."""
+        if want_tangent and self._compiled is not None:
+            return self._compiled.tangent_evaluation(ctx.q, ctx.v, ctx.t, ctx.extras, weights)
+        return self.scene.evaluate(ctx, want_tangent=want_tangent, tangent_weights=weights)
 
     def iteration_weights(self, h: float) -> tuple[float, float, float]:
         """(beta h^2, gamma h, (1 - am)/(1 - af)): Scene.evaluate's tangent_weights for the

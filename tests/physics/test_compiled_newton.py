@@ -154,3 +154,20 @@ def test_the_compiled_load_is_the_scene_gravity():
     f = np.zeros(sc.n_coordinates)
     sc.effects[0].add_force(EvaluationContext(sc, sc.reference, None, 0.0, 1.0, {}), f)
     assert np.array_equal(it._load, f)
+
+
+def test_the_compiled_tangent_pass_is_the_scene_evaluation_bitwise():
+    """CompiledIterations.tangent_evaluation against Scene.evaluate with the integrator's weights,
+    on the treadmill scene mid-run (points free, sticking and slipping): residual, iteration matrix
+    and strain energy bitwise equal (the same kernels, scatters and sums in the same order)."""
+    scene = _treadmill_scene()
+    settings = IntegratorSettings(rho_inf=0.8, newton="per-step", h_max=2e-3, h_min=1e-6, rtol=1e-6, atol=1e-10)
+    integ, state = _run(scene, settings, 0.09)
+    states = np.bincount(state.extras[scene.history_effects[0].history_key].state, minlength=3)
+    assert states[1] > 0 and states[2] > 0  # sticking and slipping points
+    weights = integ.iteration_weights(2e-3)
+    ours = integ._compiled.tangent_evaluation(state.q, state.v, state.t, state.extras, weights)
+    theirs = scene.evaluate(EvaluationContext(scene, state.q, state.v, state.t, 1.0, state.extras), True, tangent_weights=weights)
+    assert np.array_equal(ours.residual, theirs.residual)
+    assert np.array_equal(ours.combined, theirs.combined)
+    assert ours.strain_energy == theirs.strain_energy
