@@ -87,6 +87,35 @@ def _band_solve(U, b):
 
 
 @njit(cache=True)
+def _forces(
+    q, v, t, p_dofs, phi, weights, kind, params, thickness, Dm, Db, viscous, Dvf, Dbvf, fe, energy, status,
+    load, contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions, residual, applied,
+):
+    """residual = the plate's forces (with its Kelvin-Voigt force if `viscous`) - applied, applied =
+    the constant loads plus the contact forces (if `contact`), as Scene.evaluate sums them. False
+    (residual incomplete) if an element failed (status) or an energy is not finite."""
+    E = p_dofs.shape[0]
+    residual[:] = 0.0
+    _forces_range(q, p_dofs, phi, weights, kind, params, thickness, Dm, Db, fe, energy, status, 0, E, viscous, v, Dvf, Dbvf)
+    total = 0.0
+    for e in range(E):
+        if status[e] != 0:
+            return False
+        total += energy[e]
+    if not math.isfinite(total):  # as Plate.check_kernel_outputs: the sum may overflow
+        for e in range(E):
+            if not math.isfinite(energy[e]):
+                return False
+    scatter_vectors(fe, p_dofs, residual)
+    applied[:] = load
+    if contact:
+        _ground_kernel(q, v, t, c_dofs, c_weights, c_points, mu_s, mu_k, plane, anchors, prev, False, applied, np.empty((0, 0, 0)), np.empty((0, 0, 0)), c_states, c_forces, c_positions)
+    for i in range(residual.size):
+        residual[i] -= applied[i]
+    return True
+
+
+@njit(cache=True)
 def _iterate(
     q, v, qdd, t, unknowns, beta_p, gamma_p, scale_rows, rtol, atol, it0, max_iterations, refactor_contraction, last_rnorm,
     p_dofs, phi, weights, kind, params, thickness, Dm, Db, viscous, Dvf, Dbvf, fe, energy, status,
@@ -94,7 +123,7 @@ def _iterate(
     contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions,
     m_indptr, m_indices, m_data,
     U, order, scale_order,
-    residual, applied, inertia, r, b, history,
+    residual, applied, inertia, r, b, history, forces_given,
 ):
     """Newton iterations it0, it0 + 1, ... on the factorisation (U, order, scale_order), as
     GeneralizedAlpha.step's loop: returns (outcome, it, rnorm, scale) at the last iteration.
@@ -106,33 +135,20 @@ def _iterate(
     else the solve and the update of q, v, qdd; REFACTOR (the caller refactorises at it + 1) if
     |r| > refactor_contraction times the previous iteration's (last_rnorm at it0).
     NONFINITE_RESIDUAL, NONFINITE_SOLVE and KERNEL_FAILURE (an element's status or energy) stop
-    at once. residual then holds the forces of the last evaluated iterate.
+    at once. residual then holds the forces of the last evaluated iterate; forces_given: iteration
+    it0 takes the forces already in residual (evaluated with the tangent) instead of evaluating them.
     """
     n_u = unknowns.size
-    E = p_dofs.shape[0]
     previous = last_rnorm
     it = it0
     while True:
-        residual[:] = 0.0
-        _forces_range(q, p_dofs, phi, weights, kind, params, thickness, Dm, Db, fe, energy, status, 0, E, viscous, v, Dvf, Dbvf)
-        total = 0.0
-        failed = False
-        for e in range(E):
-            if status[e] != 0:
-                failed = True
-            total += energy[e]
-        if not math.isfinite(total):  # as Plate.check_kernel_outputs: the sum may overflow
-            for e in range(E):
-                if not math.isfinite(energy[e]):
-                    failed = True
-        if failed:
-            return KERNEL_FAILURE, it, 0.0, 0.0
-        scatter_vectors(fe, p_dofs, residual)
-        applied[:] = load
-        if contact:
-            _ground_kernel(q, v, t, c_dofs, c_weights, c_points, mu_s, mu_k, plane, anchors, prev, False, applied, np.empty((0, 0, 0)), np.empty((0, 0, 0)), c_states, c_forces, c_positions)
-        for i in range(residual.size):
-            residual[i] -= applied[i]
+        if not (forces_given and it == it0):
+            ok = _forces(
+                q, v, t, p_dofs, phi, weights, kind, params, thickness, Dm, Db, viscous, Dvf, Dbvf, fe, energy, status,
+                load, contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions, residual, applied,
+            )
+            if not ok:
+                return KERNEL_FAILURE, it, 0.0, 0.0
         rr, ii, ff = dynamic_residual(m_indptr, m_indices, m_data, qdd, residual, unknowns, inertia, r)
         rnorm = math.sqrt(rr)
         scale = math.sqrt(ii) + math.sqrt(ff)
@@ -267,13 +283,14 @@ class CompiledIterations:
             return None  # the loads must come before the contact, as the Python loop adds them
         return cls(scene, plate, np.ascontiguousarray(dofs), moduli, positions, load, contact, mass_rows)
 
-    def run(self, q, v, qdd, t, extras, coefficients, tolerances, it0, max_iterations, refactor_contraction, last_rnorm, factor, history):
+    def run(self, q, v, qdd, t, extras, coefficients, tolerances, it0, max_iterations, refactor_contraction, last_rnorm, factor, history, forces_given=False):
         """Iterations it0, ... on `factor` ((U, order, scale_order), Factorization.band_cholesky),
         updating q, v, qdd in place; returns (outcome, it, rnorm, scale) of _iterate.
 
         coefficients: (beta', gamma', beta h^2); tolerances: (rtol, atol); history: (max_iterations
         + 1,) residual norms by iteration, filled from it0; last_rnorm: the norm of iteration it0 - 1
-        for the contraction test (-1: none). self.residual holds the last iterate's forces.
+        for the contraction test (-1: none). self.residual holds the last iterate's forces; with
+        forces_given, iteration it0 starts from the forces already there.
         """
         c = self.contact
         anchors, prev, mu_s, mu_k = self._contact_state(extras)
@@ -288,7 +305,7 @@ class CompiledIterations:
             c is not None, *self._contact, mu_s, mu_k, anchors, prev, *self._contact_out,
             *self._mass,
             U, order, scale_order,
-            self.residual, applied, inertia, r, b, history,
+            self.residual, applied, inertia, r, b, history, forces_given,
         )
 
     def _contact_state(self, extras):
