@@ -57,14 +57,16 @@ def dynamic_residual(indptr, indices, data, qdd, residual, unknowns, inertia, r)
     return rr, ii, ff
 
 
-@njit(cache=True, fastmath={"reassoc", "nsz"})
+@njit(cache=True)
 def _band_solve(U, b):
     """b <- A^-1 b for A = U^T U, U upper triangular in LAPACK's upper band storage (kl + 1, n):
     U[i, j] = U_band[kl + i - j, j] for j - kl <= i <= j (the dpbtrf factor).
 
     Both sweeps run down contiguous columns of U: U^T y = b as dot products, U x = y as axpy
-    updates. Reassociation lets LLVM vectorise the dot products (a linear solve has no exact
-    cancellation to keep; the result differs from LAPACK's dpbtrs at round-off, 3x faster here).
+    updates (which LLVM vectorises). The dot products sum four interleaved partial sums in a fixed
+    order: the independent chains run as fast as a vectorised sum, and unlike a reassociated one
+    the result cannot depend on where the arrays happen to be aligned (results must be bitwise
+    reproducible from run to run). The result differs from LAPACK's dpbtrs at round-off.
     """
     kl = U.shape[0] - 1
     n = b.size
@@ -72,10 +74,19 @@ def _band_solve(U, b):
         m = min(j, kl)
         col = U[kl - m : kl, j]  # U[j - m : j, j], contiguous
         seg = b[j - m : j]
-        acc = 0.0
-        for k in range(m):
-            acc += col[k] * seg[k]
-        b[j] = (b[j] - acc) / U[kl, j]
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        a3 = 0.0
+        m4 = m - m % 4
+        for k in range(0, m4, 4):
+            a0 += col[k] * seg[k]
+            a1 += col[k + 1] * seg[k + 1]
+            a2 += col[k + 2] * seg[k + 2]
+            a3 += col[k + 3] * seg[k + 3]
+        for k in range(m4, m):
+            a0 += col[k] * seg[k]
+        b[j] = (b[j] - ((a0 + a1) + (a2 + a3))) / U[kl, j]
     for j in range(n - 1, -1, -1):  # U x = y, column by column
         x = b[j] / U[kl, j]
         b[j] = x
