@@ -2,18 +2,20 @@
 
 After the iteration that forms and factorises the iteration matrix, per-step and modified Newton
 repeat: the forces at the iterate, the dynamic residual and its norms, the convergence test, a
-solve with the factorisation, the update. Done in Python, each of these iterations costs about
-as much in interpreter and kernel-dispatch time as in the kernels themselves (~70 us of ~140 us
-at the fast fin's 306 unknowns, docs/performance.md). `CompiledIterations.run` does them in one
-numba call, for the scenes whose every force has a compiled kernel: one plate (its Kelvin-Voigt
-damping folded into its force pass), driven reference nodes, constant loads (gravity) and ground
-contact with one slave set, without constraints, on a banded-Cholesky factorisation. Any other
-scene keeps the Python loop of GeneralizedAlpha.step, which stays the reference.
+solve with the factorisation, the update. Done in Python, each of these iterations cost about as
+much in interpreter and kernel-dispatch time as in the kernels themselves (~140 us against ~60 us
+compiled at the fast fin's 306 unknowns, docs/performance.md). `CompiledIterations` does the
+tangent pass in one numba call and the iterations on each factorisation in another, for the
+scenes whose every force has a compiled kernel: one plate (its Kelvin-Voigt damping folded into
+its force pass), driven reference nodes, constant loads (gravity) and ground contact with one
+slave set, without constraints, on a banded factorisation (Cholesky or LU). Any other scene or
+factorisation keeps the Python loop of GeneralizedAlpha.step, which stays the reference.
 
-The iterations evaluate what the Python loop evaluates, with the same kernels in the same order
-(plate forces, scatter, applied loads then contact, residual and norms, update). The triangular
-solves with the band factor are this module's own instead of LAPACK's dpbtrs, so the two paths
-agree to round-off (tested), not bitwise; each path is deterministic.
+The tangent pass is bitwise Scene.evaluate's. The iterations evaluate what the Python loop
+evaluates, with the same kernels in the same order (plate forces, scatter, applied loads then
+contact, residual and norms, update); the triangular sweeps with the band factors are this
+module's own instead of LAPACK's dpbtrs/dgbtrs, so the two paths agree to round-off (tested), not
+bitwise. The sweeps sum in a fixed order, so each path is bitwise reproducible from run to run.
 """
 
 from __future__ import annotations
@@ -98,6 +100,35 @@ def _band_solve(U, b):
 
 
 @njit(cache=True)
+def _band_lu_solve(ab, piv, kl, ku, b):
+    """b <- A^-1 b from LAPACK's banded LU (dgbtrf's ab (2 kl + ku + 1, n), piv 0-based), as
+    dgbtrs does it: the row interchanges and L's multipliers column by column, then U (bandwidth
+    kl + ku) by columns; every sweep an axpy down a contiguous column (no reassociated sums)."""
+    n = b.size
+    kd = kl + ku
+    for j in range(n - 1):
+        lm = min(kl, n - j - 1)
+        p = piv[j]
+        if p != j:
+            x = b[p]
+            b[p] = b[j]
+            b[j] = x
+        x = b[j]
+        col = ab[kd + 1 : kd + lm + 1, j]
+        seg = b[j + 1 : j + lm + 1]
+        for k in range(lm):
+            seg[k] -= x * col[k]
+    for j in range(n - 1, -1, -1):
+        x = b[j] / ab[kd, j]
+        b[j] = x
+        m = min(j, kd)
+        col = ab[kd - m : kd, j]
+        seg = b[j - m : j]
+        for k in range(m):
+            seg[k] -= x * col[k]
+
+
+@njit(cache=True)
 def _forces(
     q, v, t, p_dofs, phi, weights, kind, params, thickness, Dm, Db, viscous, Dvf, Dbvf, fe, energy, status,
     load, contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions, residual, applied,
@@ -133,11 +164,12 @@ def _iterate(
     load,
     contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions,
     m_indptr, m_indices, m_data,
-    U, order, scale_order,
+    ab, piv, kl, ku, order, scale_order,
     residual, applied, inertia, r, b, history, forces_given,
 ):
-    """Newton iterations it0, it0 + 1, ... on the factorisation (U, order, scale_order), as
-    GeneralizedAlpha.step's loop: returns (outcome, it, rnorm, scale) at the last iteration.
+    """Newton iterations it0, it0 + 1, ... on a banded factorisation (ab, piv, kl, ku, order,
+    scale_order: Factorization.band_factor, Cholesky if ku < 0, else LU), as GeneralizedAlpha.step's
+    loop: returns (outcome, it, rnorm, scale) at the last iteration.
 
     Each iteration: the plate's forces (with its Kelvin-Voigt force if `viscous`) scattered into
     residual (n_global,), minus applied = the constant loads `load` plus the contact forces
@@ -173,7 +205,10 @@ def _iterate(
         for k in range(n_u):
             p = order[k]
             b[k] = (scale_rows * r[p]) * scale_order[k]
-        _band_solve(U, b)
+        if ku < 0:
+            _band_solve(ab, b)
+        else:
+            _band_lu_solve(ab, piv, kl, ku, b)
         finite = True
         for k in range(n_u):
             b[k] = b[k] * scale_order[k]
@@ -295,7 +330,7 @@ class CompiledIterations:
         return cls(scene, plate, np.ascontiguousarray(dofs), moduli, positions, load, contact, mass_rows)
 
     def run(self, q, v, qdd, t, extras, coefficients, tolerances, it0, max_iterations, refactor_contraction, last_rnorm, factor, history, forces_given=False):
-        """Iterations it0, ... on `factor` ((U, order, scale_order), Factorization.band_cholesky),
+        """Iterations it0, ... on `factor` (Factorization.band_factor),
         updating q, v, qdd in place; returns (outcome, it, rnorm, scale) of _iterate.
 
         coefficients: (beta', gamma', beta h^2); tolerances: (rtol, atol); history: (max_iterations
@@ -307,7 +342,7 @@ class CompiledIterations:
         anchors, prev, mu_s, mu_k = self._contact_state(extras)
         beta_p, gamma_p, scale_rows = coefficients
         dofs, phi, weights, kind, params, thickness, Dm, Db = self._plate
-        U, order, scale_order = factor
+        ab, piv, kl, ku, order, scale_order = factor
         applied, inertia, r, b = self._work
         return _iterate(
             q, v, qdd, float(t), self.scene.unknowns, beta_p, gamma_p, scale_rows, tolerances[0], tolerances[1], it0, max_iterations, refactor_contraction, last_rnorm,
@@ -315,7 +350,7 @@ class CompiledIterations:
             self._load,
             c is not None, *self._contact, mu_s, mu_k, anchors, prev, *self._contact_out,
             *self._mass,
-            U, order, scale_order,
+            ab, piv, kl, ku, order, scale_order,
             self.residual, applied, inertia, r, b, history, forces_given,
         )
 

@@ -94,8 +94,8 @@ class IntegratorSettings:
             update's error against a third-order expansion) [m for positions, 1 for slopes]; a step
             above it is rejected and halved like a non-converged one. None: no error control (a
             step is accepted once Newton converges).
-        compiled_iterations: run the iterations that reuse a banded-Cholesky factorisation in one
-            compiled call where the scene allows it (physics/integrators/compiled_newton.py: the
+        compiled_iterations: run the tangent pass and the iterations on a banded factorisation
+            in compiled calls where the scene allows it (physics/integrators/compiled_newton.py: the
             same iterations, results equal to round-off); False: always the Python loop.
     """
 
@@ -256,7 +256,7 @@ class GeneralizedAlpha:
                 and abs(self._factor[0] - h) <= 1e-6 * h
                 and not (it == 0 and s.newton == "per-step")
             )
-            band = self._factor[1].band_cholesky() if reuse and self._compiled is not None else None
+            band = self._factor[1].band_factor() if reuse and self._compiled is not None else None
             if band is not None:
                 # The iterations on this factorisation in one compiled call (compiled_newton.py).
                 converged, it = self._compiled_iterations(q, v, qdd, t1, h, extras, (beta_p, gamma_p, scale_rows), it, history, band, False)
@@ -313,7 +313,7 @@ class GeneralizedAlpha:
                 self.stats.factorizations += 1
                 if s.newton != "full":
                     self._factor = (h, fact)
-                    band = fact.band_cholesky() if self._compiled is not None else None
+                    band = fact.band_factor() if self._compiled is not None else None
                     if band is not None:
                         # This iteration's solve and the next iterations on the new factorisation
                         # in one compiled call, from the forces just evaluated.

@@ -267,6 +267,9 @@ def _banded_cholesky(plan: _BandPlan, data: np.ndarray, tol: float, what: str):
     return (factor, scale) if info == 0 else None
 
 
+_NO_PIVOTS = np.zeros(0, dtype=np.int32)
+
+
 class Factorization:
     """A factorised Newton matrix, Jacobi-scaled: dense LU up to DENSE_LIMIT unknowns; for narrow
     bands (reverse Cuthill-McKee order) banded Cholesky if symmetric positive definite, else banded
@@ -382,14 +385,19 @@ class Factorization:
         # definite, a wide band, multipliers: the general path.
         return cls(pattern.matrix(data), what, n_multipliers, symmetric_approximation)
 
-    def band_cholesky(self):
-        """(U, order, scale_order) of a banded-Cholesky factorisation, else None: U the (kl + 1, n)
-        upper band factor (LAPACK storage, Fortran order) of the Jacobi-scaled matrix in band order,
-        order (n,) the band order, scale_order (n,) the Jacobi scale in that order; solve(b) is
-        x[order] = scale_order * U^-1 U^-T (scale_order * b[order])."""
-        if self.method != "banded-cholesky":
-            return None
-        return self._lu[0], self._order, self._scale_order
+    def band_factor(self):
+        """(ab, piv, kl, ku, order, scale_order) of a banded factorisation, else None.
+
+        banded-cholesky: ab the (kl + 1, n) upper band factor U (LAPACK's dpbtrf storage, Fortran
+        order), piv empty, ku = -1; banded LU: ab, piv, kl, ku of LAPACK's dgbtrf (piv 0-based).
+        Both in the band order `order` (n,) of the Jacobi-scaled matrix, scale_order (n,) the scale
+        in that order: solve(b) is x[order] = scale_order * A_band^-1 (scale_order * b[order])."""
+        if self.method == "banded-cholesky":
+            return self._lu[0], _NO_PIVOTS, self._lu[0].shape[0] - 1, -1, self._order, self._scale_order
+        if self.method == "banded":
+            lub, piv, kl, ku = self._lu
+            return lub, piv, kl, ku, self._order, self._scale_order
+        return None
 
     @staticmethod
     def _check_pivots(pivots: np.ndarray, what: str) -> None:

@@ -76,9 +76,8 @@ def test_compiled_iterations_follow_the_python_loop_on_a_treadmill(newton):
     settings = IntegratorSettings(rho_inf=0.8, newton=newton, h_max=2e-3, h_min=1e-6, rtol=1e-6, atol=1e-10)
     compiled, a = _run(scene, settings, 0.2)
     python, b = _run(scene, replace(settings, compiled_iterations=False), 0.2)
-    # The compiled path ran (on banded-Cholesky factorisations; the banded-LU ones of strongly
-    # asymmetric slip tangents keep the Python loop, so both paths mix within the run).
-    assert compiled.stats.compiled_iterations > 0
+    # The compiled path ran (on banded Cholesky and, for strongly asymmetric slip tangents, banded LU).
+    assert compiled.stats.compiled_iterations > compiled.stats.steps
     assert python.stats.compiled_iterations == 0
     assert compiled.stats.steps == python.stats.steps and abs(compiled.stats.iterations - python.stats.iterations) <= 2
     assert np.abs(a.q - b.q).max() <= 1e-10 * np.abs(b.q).max()
@@ -171,3 +170,28 @@ def test_the_compiled_tangent_pass_is_the_scene_evaluation_bitwise():
     assert np.array_equal(ours.residual, theirs.residual)
     assert np.array_equal(ours.combined, theirs.combined)
     assert ours.strain_energy == theirs.strain_energy
+
+
+def test_band_lu_solve_matches_lapack():
+    """_band_lu_solve against scipy's dgbtrs on a random non-symmetric band that needs pivoting
+    (n 306, kl = ku = 62), to 1e-12 of the solution's largest entry (both backward stable)."""
+    from physics.integrators.compiled_newton import _band_lu_solve
+
+    n, kl = 306, 62
+    rng = np.random.default_rng(1)
+    A = np.zeros((n, n))
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + kl + 1)):
+            A[i, j] = rng.standard_normal()
+    A += 2.0 * np.eye(n)
+    ab = np.zeros((3 * kl + 1, n))
+    for j in range(n):
+        for i in range(max(0, j - kl), min(n, j + kl + 1)):
+            ab[2 * kl + i - j, j] = A[i, j]
+    lub, piv, info = scipy.linalg.lapack.dgbtrf(ab, kl, kl)
+    assert info == 0 and np.any(piv != np.arange(n))  # rows were interchanged
+    b = rng.standard_normal(n)
+    x_ref, _ = scipy.linalg.lapack.dgbtrs(lub, kl, kl, b, piv)
+    x = b.copy()
+    _band_lu_solve(lub, piv, kl, kl, x)
+    assert np.abs(x - x_ref).max() <= 1e-12 * np.abs(x_ref).max()
