@@ -60,6 +60,20 @@ def dynamic_residual(indptr, indices, data, qdd, residual, unknowns, inertia, r)
 
 
 @njit(cache=True)
+def _upper_band_solve(ab, kd, b):
+    """b <- U^-1 b for U upper triangular with bandwidth kd in LAPACK band storage, U[i, j] =
+    ab[kd + i - j, j]: column by column, an axpy down each contiguous column."""
+    for j in range(b.size - 1, -1, -1):
+        x = b[j] / ab[kd, j]
+        b[j] = x
+        m = min(j, kd)
+        col = ab[kd - m : kd, j]
+        seg = b[j - m : j]
+        for k in range(m):
+            seg[k] -= col[k] * x
+
+
+@njit(cache=True)
 def _band_solve(U, b):
     """b <- A^-1 b for A = U^T U, U upper triangular in LAPACK's upper band storage (kl + 1, n):
     U[i, j] = U_band[kl + i - j, j] for j - kl <= i <= j (the dpbtrf factor).
@@ -89,14 +103,7 @@ def _band_solve(U, b):
         for k in range(m4, m):
             a0 += col[k] * seg[k]
         b[j] = (b[j] - ((a0 + a1) + (a2 + a3))) / U[kl, j]
-    for j in range(n - 1, -1, -1):  # U x = y, column by column
-        x = b[j] / U[kl, j]
-        b[j] = x
-        m = min(j, kl)
-        col = U[kl - m : kl, j]
-        seg = b[j - m : j]
-        for k in range(m):
-            seg[k] -= col[k] * x
+    _upper_band_solve(U, kl, b)  # U x = y
 
 
 @njit(cache=True)
@@ -118,14 +125,7 @@ def _band_lu_solve(ab, piv, kl, ku, b):
         seg = b[j + 1 : j + lm + 1]
         for k in range(lm):
             seg[k] -= x * col[k]
-    for j in range(n - 1, -1, -1):
-        x = b[j] / ab[kd, j]
-        b[j] = x
-        m = min(j, kd)
-        col = ab[kd - m : kd, j]
-        seg = b[j - m : j]
-        for k in range(m):
-            seg[k] -= x * col[k]
+    _upper_band_solve(ab, kd, b)
 
 
 @njit(cache=True)
