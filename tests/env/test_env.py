@@ -119,6 +119,32 @@ def test_same_seed_same_actions_bitwise_identical(env_id):
     assert ra == rb
 
 
+_EPISODE = """
+import sys, gymnasium as gym, numpy as np, fufgym
+env = gym.make("fufgym/FinCrawl-v0")
+obs, info = env.reset(seed=123)
+env.action_space.seed(7)
+out = [obs]
+for _ in range(6):
+    obs, r, *_ = env.step(env.action_space.sample())
+    out.append(obs)
+    out.append(np.array([r, info["friction"]]))
+sys.stdout.write(np.concatenate([np.asarray(x, dtype=np.float64).ravel() for x in out]).tobytes().hex())
+"""
+
+
+def test_same_seed_same_actions_bitwise_identical_across_processes():
+    """Two fresh processes (as two SubprocVecEnv workers are) give bitwise the same observations
+    and rewards. Each process lays its arrays out anew in memory, so a sum whose order depends on
+    alignment (a reassociated, vectorised reduction) can differ here, never within one process:
+    in session 5 such a band sweep gave a different episode (by 3e-15) in one of two processes."""
+    import subprocess
+    import sys
+
+    runs = [subprocess.run([sys.executable, "-c", _EPISODE], capture_output=True, text=True, timeout=600, check=True).stdout for _ in range(2)]
+    assert runs[0] and runs[0] == runs[1]
+
+
 def test_friction_drawn_from_np_random_or_fixed_by_option():
     env = gym.make("fufgym/FinCrawl-v0", randomization={"friction": [0.2, 0.9]})
     for seed in (0, 1, 2):
