@@ -17,6 +17,7 @@ from physics.bodies.plate import Plate
 from physics.bodies.reference_node import PoseGroup, ReferenceNode
 from physics.effects.base import EvaluationContext
 from physics.effects.loads import Gravity
+from physics.integrators.compiled_newton import dynamic_residual
 from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff
 from physics.mesh import annular_sector_mesh
 from physics.rays import RayCommands, RayKinematics, _smootherstep
@@ -123,17 +124,6 @@ def _ray_poses(x: np.ndarray, height: float, theta: np.ndarray, dtheta: np.ndarr
     return P
 
 
-@njit(cache=True)
-def _rows_residual(indptr, indices, data, qdd, forces, coordinates, out):
-    """out[k] = forces[c_k] + (M qdd)[c_k] for the coordinates c_k (K,), given M's rows for them
-    (CSR indptr, indices, data) [N, N m]."""
-    for k in range(coordinates.size):
-        acc = 0.0
-        for j in range(indptr[k], indptr[k + 1]):
-            acc += data[j] * qdd[indices[j]]
-        out[k] = forces[coordinates[k]] + acc
-
-
 def carriage_motion(carriage, t: float) -> tuple[float, float, float]:
     """(x, v, a) along X at time t of a carriage moving with constant acceleration from
     carriage = (t0, x0, v0, a0) [s, m, m/s, m/s^2] (one coupling interval of a rail)."""
@@ -162,8 +152,8 @@ class Fin:
         self.mesh = annular_sector_mesh(r_in, r_in + spec.width, self.phi, spec.n_radial, (N - 1) * spec.n_per_bay)
         self.plate = Plate(self.mesh, spec.material_law(), spec.thickness, spec.density, spec.quadrature, name="fin")
         self.kinematics = RayKinematics(N, spec.nominal_commands(), ramp_time=spec.ramp_periods / max(spec.frequency, 1e-9))
-        # The N ray poses of one prescribed_motion(t) read the same angles: the last (kinematics,
-        # filter state, t, poses of all rays) is kept so they are computed once (extras are
+        # The last (kinematics, filter state, t, poses of all rays) is kept: a ray node asked for
+        # its pose alone (PoseGroup.member) and repeated calls at one time reuse it (extras are
         # immutable values).
         self._angle_memo = (None, None, None, None)
         self._kinematics_memo = (None, None, None, None)
@@ -371,8 +361,8 @@ class Fin:
             ev = sc.evaluate(EvaluationContext(sc, q, v, t, 1.0, extras), want_tangent=False)
             forces = ev.residual
         indptr, indices, data, coordinates = self._tie_mass
-        residual = np.empty(coordinates.size)
-        _rows_residual(indptr, indices, data, qdd, forces, coordinates, residual)
+        inertia, residual = np.empty(coordinates.size), np.empty(coordinates.size)
+        dynamic_residual(indptr, indices, data, qdd, forces, coordinates, inertia, residual)  # f + M qdd at the tied rows
         out = np.empty((len(self.ties), 9))
         tied_reactions(self._tie_T, residual, self._tie_ray, out)
         return out, ev

@@ -265,15 +265,6 @@ class Scene:
             else:
                 self._single_pose_nodes.append(k)
         self._pose_groups = list(pose_groups.values())
-        # The common case, one group whose members are the driven nodes in order (the fin's rays):
-        # its (N, 3, n) poses fill the driven nodes' columns in one assignment.
-        self._whole_pose_group = None
-        if len(self._pose_groups) == 1 and not self._single_pose_nodes:
-            group, nodes, members = self._pose_groups[0]
-            widths = {b.n_coordinates for b in self._driven_nodes}
-            if nodes == members == list(range(len(self._driven_nodes))) and len(widths) == 1:
-                first = self._driven_node_columns[0].start
-                self._whole_pose_group = (group, slice(first, first + len(nodes) * widths.pop()))
         groups: dict = {}
         for tie in self._driven_ties:
             n_rows = tie.T.shape[0] * tie.T.shape[1]
@@ -297,26 +288,21 @@ class Scene:
         extras = extras or {}
         motion = np.empty((3, self._prescribed_order.size))
         motion[:, : self._support_motion.shape[1]] = self._support_motion
-        if self._whole_pose_group is not None:
-            group, cols = self._whole_pose_group
-            poses = group.poses(t, extras)  # (N, 3, n) [e; e_dot; e_ddot] of each driven node
-            motion[:, cols] = poses.transpose(1, 0, 2).reshape(3, -1)
-        else:
-            poses = [None] * len(self._driven_nodes)  # (3, n) [e; e_dot; e_ddot] of each driven node
-            for group, nodes, members in self._pose_groups:
-                P = group.poses(t, extras)
-                for k, i in zip(nodes, members):
-                    poses[k] = P[i]
-            for k in self._single_pose_nodes:
-                node = self._driven_nodes[k]
-                pose = np.empty((3, node.n_coordinates))
-                pose[0], pose[1], pose[2] = node.pose(t, extras)
-                poses[k] = pose
-            for pose, cols in zip(poses, self._driven_node_columns):
-                motion[:, cols] = pose
+        poses = [None] * len(self._driven_nodes)  # (3, n) [e; e_dot; e_ddot] of each driven node
+        for group, nodes, members in self._pose_groups:
+            P = group.poses(t, extras)
+            for k, i in zip(nodes, members):
+                poses[k] = P[i]
+        for k in self._single_pose_nodes:
+            node = self._driven_nodes[k]
+            pose = np.empty((3, node.n_coordinates))
+            pose[0], pose[1], pose[2] = node.pose(t, extras)
+            poses[k] = pose
+        for pose, cols in zip(poses, self._driven_node_columns):
+            motion[:, cols] = pose
         for T, nodes, rows, cols in self._driven_tie_groups:
             # q_k = T_k e_R for every tied coordinate, q, v and a at once: (rows, 3, slots) -> (3, cols).
-            E = poses[nodes] if self._whole_pose_group is not None else np.stack([poses[k] for k in nodes])
+            E = np.stack([poses[k] for k in nodes])
             if isinstance(cols, slice):
                 tied_motion(T, E, rows, motion[:, cols])
             else:

@@ -261,7 +261,7 @@ def _commit_points(states, forces, positions, anchor_prev, normal, belt, t, kt, 
                 anchor[p, c] = positions[p, c] - belt[c] * t
             elif s == SLIP:
                 anchor[p, c] -= belt[c] * t
-            else:
+            else:  # kept; through the world frame and back, as the anchor was always computed
                 anchor[p, c] = (anchor_prev[p, c] + belt[c] * t) - belt[c] * t
 
 

@@ -129,6 +129,17 @@ def _band_lu_solve(ab, piv, kl, ku, b):
 
 
 @njit(cache=True)
+def _subtract_applied(q, v, t, load, contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, want_tangent, cK, cD, c_states, c_forces, c_positions, residual, applied):
+    """applied = the constant loads plus the contact forces (if `contact`; its tangent blocks into
+    cK, cD if want_tangent), then residual -= applied: Scene.evaluate's order of the sums."""
+    applied[:] = load
+    if contact:
+        _ground_kernel(q, v, t, c_dofs, c_weights, c_points, mu_s, mu_k, plane, anchors, prev, want_tangent, applied, cK, cD, c_states, c_forces, c_positions)
+    for i in range(residual.size):
+        residual[i] -= applied[i]
+
+
+@njit(cache=True)
 def _forces(
     q, v, t, p_dofs, phi, weights, kind, params, thickness, Dm, Db, viscous, Dvf, Dbvf, fe, energy, status,
     load, contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions, residual, applied,
@@ -149,11 +160,7 @@ def _forces(
             if not math.isfinite(energy[e]):
                 return False
     scatter_vectors(fe, p_dofs, residual)
-    applied[:] = load
-    if contact:
-        _ground_kernel(q, v, t, c_dofs, c_weights, c_points, mu_s, mu_k, plane, anchors, prev, False, applied, np.empty((0, 0, 0)), np.empty((0, 0, 0)), c_states, c_forces, c_positions)
-    for i in range(residual.size):
-        residual[i] -= applied[i]
+    _subtract_applied(q, v, t, load, contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, False, np.empty((0, 0, 0)), np.empty((0, 0, 0)), c_states, c_forces, c_positions, residual, applied)
     return True
 
 
@@ -169,7 +176,7 @@ def _iterate(
 ):
     """Newton iterations it0, it0 + 1, ... on a banded factorisation (ab, piv, kl, ku, order,
     scale_order: Factorization.band_factor, Cholesky if ku < 0, else LU), as GeneralizedAlpha.step's
-    loop: returns (outcome, it, rnorm, scale) at the last iteration.
+    loop: returns (outcome, it) at the last iteration.
 
     Each iteration: the plate's forces (with its Kelvin-Voigt force if `viscous`) scattered into
     residual (n_global,), minus applied = the constant loads `load` plus the contact forces
@@ -191,17 +198,17 @@ def _iterate(
                 load, contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions, residual, applied,
             )
             if not ok:
-                return KERNEL_FAILURE, it, 0.0, 0.0
+                return KERNEL_FAILURE, it
         rr, ii, ff = dynamic_residual(m_indptr, m_indices, m_data, qdd, residual, unknowns, inertia, r)
         rnorm = math.sqrt(rr)
         scale = math.sqrt(ii) + math.sqrt(ff)
         history[it] = rnorm
         if not math.isfinite(rnorm):
-            return NONFINITE_RESIDUAL, it, rnorm, scale
+            return NONFINITE_RESIDUAL, it
         if rnorm <= rtol * scale + atol and it > 0:
-            return CONVERGED, it, rnorm, scale
+            return CONVERGED, it
         if it == max_iterations:
-            return NOT_CONVERGED, it, rnorm, scale
+            return NOT_CONVERGED, it
         for k in range(n_u):
             p = order[k]
             b[k] = (scale_rows * r[p]) * scale_order[k]
@@ -215,7 +222,7 @@ def _iterate(
             if not math.isfinite(b[k]):
                 finite = False
         if not finite:
-            return NONFINITE_SOLVE, it, rnorm, scale
+            return NONFINITE_SOLVE, it
         for k in range(n_u):
             d = b[k]
             i = unknowns[order[k]]
@@ -223,7 +230,7 @@ def _iterate(
             v[i] -= gamma_p * d
             qdd[i] -= beta_p * d
         if previous >= 0.0 and rnorm > refactor_contraction * previous:
-            return REFACTOR, it, rnorm, scale
+            return REFACTOR, it
         previous = rnorm
         it += 1
 
@@ -252,11 +259,7 @@ def _tangent_pass(
             return
     scatter_blocks(Ke, positions, combined)
     scatter_vectors(fe, p_dofs, residual)
-    applied[:] = load
-    if contact:
-        _ground_kernel(q, v, t, c_dofs, c_weights, c_points, mu_s, mu_k, plane, anchors, prev, True, applied, cK, cD, c_states, c_forces, c_positions)
-    for i in range(residual.size):
-        residual[i] -= applied[i]
+    _subtract_applied(q, v, t, load, contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, True, cK, cD, c_states, c_forces, c_positions, residual, applied)
     if contact:
         scatter_blocks(cK, c_block_positions, combined, a)
         if damped:
@@ -331,7 +334,7 @@ class CompiledIterations:
 
     def run(self, q, v, qdd, t, extras, coefficients, tolerances, it0, max_iterations, refactor_contraction, last_rnorm, factor, history, forces_given=False):
         """Iterations it0, ... on `factor` (Factorization.band_factor),
-        updating q, v, qdd in place; returns (outcome, it, rnorm, scale) of _iterate.
+        updating q, v, qdd in place; returns (outcome, it) of _iterate.
 
         coefficients: (beta', gamma', beta h^2); tolerances: (rtol, atol); history: (max_iterations
         + 1,) residual norms by iteration, filled from it0; last_rnorm: the norm of iteration it0 - 1
@@ -364,11 +367,11 @@ class CompiledIterations:
 
     def tangent_evaluation(self, q, v, t, extras, weights) -> ForceEvaluation:
         """Scene.evaluate(ctx, True, tangent_weights=weights) at (q, v, t, extras), bitwise: the
-        same kernels, scatters and sums in the same order, in one compiled call (weights (a, b, c)
-        as Scene.evaluate's, c the mass weight). Raises the plate's errors as the scene does."""
+        same kernels, scatters and sums in the same order, in one compiled call (weights: the
+        three (a, b, c) of GeneralizedAlpha.iteration_weights, c the mass weight). Raises the plate's errors as the scene does."""
         c = self.contact
         anchors, prev, mu_s, mu_k = self._contact_state(extras)
-        a, b, m = (tuple(weights) + (0.0,))[:3]
+        a, b, m = weights
         dofs, phi, w, kind, params, thickness, Dm, Db = self._plate
         fe, energy, status = self._plate_out
         residual, combined = np.empty(self.scene.n_coordinates), np.empty(self._mass_data.size)

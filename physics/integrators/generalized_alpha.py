@@ -259,11 +259,9 @@ class GeneralizedAlpha:
             band = self._factor[1].band_factor() if reuse and self._compiled is not None else None
             if band is not None:
                 # The iterations on this factorisation in one compiled call (compiled_newton.py).
-                converged, it = self._compiled_iterations(q, v, qdd, t1, h, extras, (beta_p, gamma_p, scale_rows), it, history, band, False)
-                if converged:
-                    residual = self._compiled.residual.copy()
+                residual, it = self._compiled_iterations(q, v, qdd, t1, h, extras, (beta_p, gamma_p, scale_rows), it, history, band, False)
+                if residual is not None:
                     break
-                it += 1  # convergence slowed: the next iteration refactorises
                 continue
             t0 = _time.perf_counter()
             ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
@@ -318,11 +316,9 @@ class GeneralizedAlpha:
                         # This iteration's solve and the next iterations on the new factorisation
                         # in one compiled call, from the forces just evaluated.
                         self._compiled.residual[:] = ev.residual
-                        converged, it = self._compiled_iterations(q, v, qdd, t1, h, extras, (beta_p, gamma_p, scale_rows), it, history, band, True)
-                        if converged:
-                            residual = self._compiled.residual.copy()
+                        residual, it = self._compiled_iterations(q, v, qdd, t1, h, extras, (beta_p, gamma_p, scale_rows), it, history, band, True)
+                        if residual is not None:
                             break
-                        it += 1
                         continue
             else:
                 fact = self._factor[1]
@@ -357,19 +353,20 @@ class GeneralizedAlpha:
         """Newton iterations it, it + 1, ... on the banded factorisation `band` in one compiled call
         (CompiledIterations.run), q, v, qdd updated in place and their residual norms appended to
         history; forces_given: iteration it's forces are those in self._compiled.residual (and its
-        norm is already in history). Returns (converged, last iteration); not converged means the
-        convergence slowed and the factorisation is dropped. Raises what the Python loop raises."""
+        norm is already in history). Returns (the converged forces (n_global,), last iteration), or
+        (None, next iteration) when the convergence slowed: the factorisation is then dropped and
+        the next iteration refactorises. Raises what the Python loop raises."""
         s = self.settings
         t0 = _time.perf_counter()
         buf = self._compiled_history
         first = it
         previous = history[-1] if history and not forces_given else -1.0  # the contraction test's reference
-        outcome, it, _, _ = self._compiled.run(q, v, qdd, t1, extras, coefficients, (s.rtol, s.atol), it, s.max_iterations, REFACTOR_CONTRACTION, previous, band, buf, forces_given)
+        outcome, it = self._compiled.run(q, v, qdd, t1, extras, coefficients, (s.rtol, s.atol), it, s.max_iterations, REFACTOR_CONTRACTION, previous, band, buf, forces_given)
         history.extend(buf[first + 1 if forces_given else first : it + 1].tolist())
         self.stats.compiled_seconds += _time.perf_counter() - t0
         self.stats.compiled_iterations += it + 1 - first
         if outcome == compiled_newton.CONVERGED:
-            return True, it
+            return self._compiled.residual.copy(), it
         if outcome == compiled_newton.NONFINITE_RESIDUAL:
             raise NonFiniteStateError(f"non-finite residual at t = {t1:.6g} s")
         if outcome == compiled_newton.NONFINITE_SOLVE:
@@ -379,7 +376,7 @@ class GeneralizedAlpha:
         self._factor = None
         if outcome == compiled_newton.NOT_CONVERGED:
             raise _not_converged(s.max_iterations, t1, h, history)
-        return False, it
+        return None, it + 1
 
     def _evaluate(self, ctx: EvaluationContext, want_tangent: bool, weights):
         """The scene's forces (and iteration matrix) at ctx: the compiled tangent pass where the
