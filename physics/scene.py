@@ -254,7 +254,11 @@ class Scene:
         for b in self._driven_nodes:
             self._driven_node_columns.append(slice(col, col + b.n_coordinates))
             col += b.n_coordinates
-        # Driven nodes whose poses are members of one PoseGroup are asked together, once per time.
+        # Driven nodes whose poses are members of one PoseGroup are asked together, once per time:
+        # per group (group, its driven nodes, their member indices, block), block the slice of
+        # columns its members fill in node order when they are consecutive and of one width (the
+        # fin's rays: one assignment), else None. _pose_source[k]: (group number, member index)
+        # of driven node k, or (-1, -1) for a node with its own pose callable.
         pose_groups: dict = {}
         self._single_pose_nodes = []
         for k, b in enumerate(self._driven_nodes):
@@ -264,7 +268,15 @@ class Scene:
                 pose_groups[id(b.pose.group)][2].append(b.pose.index)
             else:
                 self._single_pose_nodes.append(k)
-        self._pose_groups = list(pose_groups.values())
+        self._pose_groups = []
+        self._pose_source = [(-1, -1)] * len(self._driven_nodes)
+        for number, (group, nodes, members) in enumerate(pose_groups.values()):
+            spans = [self._driven_node_columns[k] for k in nodes]
+            consecutive = all(a.stop == b.start for a, b in zip(spans, spans[1:])) and len({sp.stop - sp.start for sp in spans}) == 1
+            block = slice(spans[0].start, spans[-1].stop) if consecutive else None
+            self._pose_groups.append((group, nodes, np.array(members), block))
+            for k, i in zip(nodes, members):
+                self._pose_source[k] = (number, i)
         groups: dict = {}
         for tie in self._driven_ties:
             n_rows = tie.T.shape[0] * tie.T.shape[1]
@@ -278,7 +290,12 @@ class Scene:
             nodes, cols = np.concatenate(nodes), np.concatenate(cols)
             used, rows = np.unique(nodes, return_inverse=True)
             contiguous = bool(np.all(np.diff(cols) == 1))
-            self._driven_tie_groups.append((np.concatenate(T), used, rows, slice(cols[0], cols[-1] + 1) if contiguous else cols))
+            # The reference nodes' poses come from one group's array when they all belong to it.
+            sources = {self._pose_source[k][0] for k in used}
+            source = None
+            if len(sources) == 1 and -1 not in sources:
+                source = (sources.pop(), np.array([self._pose_source[k][1] for k in used]))
+            self._driven_tie_groups.append((np.concatenate(T), used, rows, slice(cols[0], cols[-1] + 1) if contiguous else cols, source))
 
     def prescribed_motion(self, t: float, extras: dict | None):
         """(q, v, a) of the prescribed coordinates (ordered as `self.prescribed`) at time t."""
@@ -288,21 +305,30 @@ class Scene:
         extras = extras or {}
         motion = np.empty((3, self._prescribed_order.size))
         motion[:, : self._support_motion.shape[1]] = self._support_motion
-        poses = [None] * len(self._driven_nodes)  # (3, n) [e; e_dot; e_ddot] of each driven node
-        for group, nodes, members in self._pose_groups:
+        group_poses = []  # (members, 3, n) [e; e_dot; e_ddot] of each group's nodes
+        for group, nodes, members, block in self._pose_groups:
             P = group.poses(t, extras)
-            for k, i in zip(nodes, members):
-                poses[k] = P[i]
+            group_poses.append(P)
+            if block is not None:
+                motion[:, block] = P[members].transpose(1, 0, 2).reshape(3, -1)
+            else:
+                for k, i in zip(nodes, members):
+                    motion[:, self._driven_node_columns[k]] = P[i]
+        single = {}
         for k in self._single_pose_nodes:
             node = self._driven_nodes[k]
             pose = np.empty((3, node.n_coordinates))
             pose[0], pose[1], pose[2] = node.pose(t, extras)
-            poses[k] = pose
-        for pose, cols in zip(poses, self._driven_node_columns):
-            motion[:, cols] = pose
-        for T, nodes, rows, cols in self._driven_tie_groups:
+            single[k] = pose
+            motion[:, self._driven_node_columns[k]] = pose
+
+        def pose_of(k):
+            number, i = self._pose_source[k]
+            return single[k] if number < 0 else group_poses[number][i]
+
+        for T, nodes, rows, cols, source in self._driven_tie_groups:
             # q_k = T_k e_R for every tied coordinate, q, v and a at once: (rows, 3, slots) -> (3, cols).
-            E = np.stack([poses[k] for k in nodes])
+            E = group_poses[source[0]][source[1]] if source is not None else np.stack([pose_of(k) for k in nodes])
             if isinstance(cols, slice):
                 tied_motion(T, E, rows, motion[:, cols])
             else:

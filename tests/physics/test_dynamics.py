@@ -433,3 +433,29 @@ def test_reference_node_rejects_impossible_inertia():
     with pytest.raises(ValueError):
         ReferenceNode("full", mass=1.5, inertia=np.diag([0.02, 0.05, 0.08]))
 
+
+
+def test_prescribed_motion_of_pose_groups_equals_each_nodes_own_pose():
+    """Scene.prescribed_motion asks a PoseGroup once for all its members: with members out of node
+    order (no single block of columns) and a node with its own pose callable between them, the
+    result equals each node's own pose callable, bitwise (the same values, only gathered)."""
+    from physics.bodies.reference_node import PoseGroup
+    from physics.scene import Scene
+
+    def poses(t, extras):
+        P = np.empty((2, 3, 12))
+        P[:, 0] = np.arange(24.0).reshape(2, 12) * t
+        P[:, 1] = 1.0 + t
+        P[:, 2] = 2.0 * t
+        return P
+
+    group = PoseGroup(poses, 2)
+    own = lambda t, extras: (np.full(12, 3.0 * t), np.full(12, 4.0), np.full(12, 5.0 * t))  # noqa: E731
+    nodes = [ReferenceNode("full", pose=group.member(1), name="a"), ReferenceNode("full", pose=own, name="b"), ReferenceNode("full", pose=group.member(0), name="c")]
+    scene = Scene(nodes, [])
+    q, v, a = scene.prescribed_motion(0.5, {})
+    expected = np.zeros((3, scene.n_coordinates))
+    for node in nodes:
+        expected[:, scene.offset(node) + np.arange(12)] = np.array(node.pose(0.5, {}))
+    order = scene.prescribed
+    assert np.array_equal(q, expected[0, order]) and np.array_equal(v, expected[1, order]) and np.array_equal(a, expected[2, order])
