@@ -9,9 +9,13 @@ The scene is configs/experiments/crawl.yaml (the tethered fin, paper-like gait a
 contact with mu = 0.6, Kelvin-Voigt damping) with the mesh overridden:
 1. contact overhead: from one state in the crawl (t = 6 s, points in contact), the same fixed-step
    window integrated with and without the contact effect in the scene, interleaved, min of rounds;
-2. steps per second and real-time factor of the crawl with adaptive steps (h_max 5 ms) over the
-   window 4..6 s (contact active) for three meshes;
-3. accuracy and its cost: the mean thrust over the second gait period (4..8 s) per mesh and
+2. steps per second and real-time factor of the crawl with the config's adaptive steps (h_max
+   and rtol of crawl.yaml) over the window 4..6 s (contact active) for three meshes, and on the
+   coarse mesh for each Newton mode at the config's rtol and at 1e-6;
+3. the solver settings' own error: the last-cycle mean thrust and marker M over the whole crawl
+   (3 periods) for several (Newton mode, rtol, h_max) against full Newton at rtol 1e-8 and
+   h 2.5 ms on the same mesh, with wall times (coarse and medium; --quick: coarse only);
+4. accuracy and its cost: the mean thrust over the second gait period (4..8 s) per mesh and
    largest step, against the finest run (finest mesh, smallest step), with its wall time.
 """
 
@@ -39,11 +43,12 @@ RTF_WINDOW = (4.0, 6.0)
 THRUST_WINDOW = (4.0, 8.0)  # the second gait period at 0.25 Hz
 
 
-def _config(step=5e-3):
+def _config(step=None):
+    """The crawl config (configs/experiments/crawl.yaml), with its largest step replaced if given."""
     from fufgym.experiments.contact import load_config
 
     cfg = load_config("crawl")
-    return dataclasses.replace(cfg, dynamics=dataclasses.replace(cfg.dynamics, step=step))
+    return cfg if step is None else dataclasses.replace(cfg, dynamics=dataclasses.replace(cfg.dynamics, step=step))
 
 
 def _run(fin, q0, extras, t0, t1, step, on_step=None, fixed=False, v0=None, newton=None, rtol=None):
@@ -83,7 +88,7 @@ def overhead(mesh, rounds):
     label, nr, nb = mesh
     fin, contact = _fin(nr, nb)
     q0 = fin.form(0.0)
-    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, OVERHEAD_START, 5e-3)
+    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, OVERHEAD_START, _config().dynamics.step)
     air, _ = _fin(nr, nb, with_contact=False)
     c = _config().contact
     tau = _config().dynamics.retardation_time
@@ -106,35 +111,71 @@ def overhead(mesh, rounds):
     return label, fin.scene.unknowns.size, n_active, best
 
 
-def real_time(mesh):
+def real_time(mesh, rounds):
+    """(label, unknowns, steps, rejected, steps/s, real-time factor) of the RTF window with the
+    config's settings, the fastest of `rounds` runs from the same state (the same steps each run)."""
     label, nr, nb = mesh
     fin, _ = _fin(nr, nb)
     q0 = fin.form(0.0)
-    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, RTF_WINDOW[0], 5e-3)
-    wall, integ, _ = _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], 5e-3, v0=state.v)
-    span = RTF_WINDOW[1] - RTF_WINDOW[0]
-    return label, fin.scene.unknowns.size, integ.stats.steps, integ.stats.rejected, integ.stats.steps / wall, span / wall
+    h = _config().dynamics.step
+    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, RTF_WINDOW[0], h)
+
+    def run():
+        wall, integ, _ = _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], h, v0=state.v)
+        return wall, integ.stats.steps, integ.stats.rejected
+
+    wall, steps, rejected = interleaved_min({"crawl": run}, rounds)["crawl"]
+    return label, fin.scene.unknowns.size, steps, rejected, steps / wall, (RTF_WINDOW[1] - RTF_WINDOW[0]) / wall
 
 
 def newton_modes(mesh, rounds):
     """Real-time factor and Newton statistics of the RTF window for each Newton mode and two
-    tolerances (the config's and 1e-3), interleaved rounds, fastest kept."""
+    tolerances (the config's and 1e-6, the config's until session 6) at the config's h_max,
+    interleaved rounds, fastest kept."""
     label, nr, nb = mesh
     fin, _ = _fin(nr, nb)
     q0 = fin.form(0.0)
-    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, RTF_WINDOW[0], 5e-3)
+    h = _config().dynamics.step
+    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, RTF_WINDOW[0], h)
     span = RTF_WINDOW[1] - RTF_WINDOW[0]
 
     def window(newton, rtol):
         def run():
-            wall, integ, _ = _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], 5e-3, v0=state.v, newton=newton, rtol=rtol)
+            wall, integ, _ = _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], h, v0=state.v, newton=newton, rtol=rtol)
             S = integ.stats
             return wall, span / wall, S.iterations / S.steps, S.factorizations / S.steps, S.rejected
 
         return run
 
-    variants = {(n, r): window(n, r) for n in ("modified", "per-step") for r in (_config().dynamics.rtol, 1e-3)}
+    variants = {(n, r): window(n, r) for n in ("modified", "per-step") for r in (_config().dynamics.rtol, 1e-6)}
     return label, fin.scene.unknowns.size, interleaved_min(variants, rounds)
+
+
+# (newton, rtol, h_max) of the solver-settings table; the first is the reference.
+SOLVER_REFERENCE = ("full", 1e-8, 2.5e-3)
+SOLVER_VARIANTS = (("modified", 1e-6, 5e-3), ("modified", 1e-4, 1e-2), ("modified", 1e-3, 5e-3), ("modified", 1e-3, 1e-2), ("per-step", 1e-3, 1e-2))
+
+
+def solver_error(mesh):
+    """{(newton, rtol, h_max): (last-cycle mean thrust [N], max |M - M_ref| over 4..12 s [m], wall
+    [s], steps, rejected)} of the whole crawl (config.periods) on one mesh, for SOLVER_REFERENCE
+    and SOLVER_VARIANTS: the error the solver settings add on that mesh."""
+    import numpy as np
+
+    from fufgym.experiments.contact import crawl_summary, simulate_crawl
+
+    label, nr, nb = mesh
+    cfg = _config()
+    grid = np.linspace(1.0 / cfg.fin["frequency"], cfg.periods / cfg.fin["frequency"], 2001)  # after the ramp
+    out = {}
+    for newton, rtol, h in (SOLVER_REFERENCE,) + SOLVER_VARIANTS:
+        c = dataclasses.replace(cfg, dynamics=dataclasses.replace(cfg.dynamics, newton=newton, rtol=rtol, step=h))
+        run = simulate_crawl(c, progress=False, n_radial=nr, n_per_bay=nb)
+        M = np.stack([np.interp(grid, run["t"], run["marker_M"][:, k]) for k in range(3)], axis=1)
+        summary = crawl_summary(run)
+        out[(newton, rtol, h)] = (summary["mean_thrust_N"], M, run["wall"], run["steps"], run["rejected"])
+    ref_M = out[SOLVER_REFERENCE][1]
+    return {k: (T, float(np.abs(M - ref_M).max()), wall, steps, rej) for k, (T, M, wall, steps, rej) in out.items()}
 
 
 def mean_thrust(mesh, step):
@@ -161,7 +202,7 @@ def main(argv=None) -> int:
     if code is not None:
         return code
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="two meshes, two step sizes, fewer rounds")
+    parser.add_argument("--quick", action="store_true", help="two meshes, two step sizes, fewer rounds, the solver-settings table on the coarse mesh only")
     parser.add_argument("--markdown", type=Path, help="also write the tables to this file")
     args = parser.parse_args(argv)
     meshes = QUICK_MESHES if args.quick else MESHES
@@ -185,9 +226,11 @@ def main(argv=None) -> int:
 
     rows = []
     for mesh in meshes:
-        label, n, nsteps, rej, sps, rtf = real_time(mesh)
+        label, n, nsteps, rej, sps, rtf = real_time(mesh, rounds=2 if args.quick else 3)
         rows.append([label, n, nsteps, rej, f"{sps:.0f}", f"{rtf:.2f}"])
-    block = [f"Crawl real-time factor (adaptive, h_max 5 ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s)"] + table(
+    d = _config().dynamics
+    settings = f"the config: {d.newton} Newton, rtol {d.rtol:g}, adaptive steps up to {1e3 * d.step:g} ms"
+    block = [f"Crawl real-time factor ({settings}; window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s, fastest of {2 if args.quick else 3} runs)"] + table(
         ["mesh", "unknowns", "steps", "rejected", "steps/s", "real-time factor"], rows
     )
     print("\n".join(block), flush=True)
@@ -195,11 +238,24 @@ def main(argv=None) -> int:
 
     label, n, best = newton_modes(meshes[0], rounds=1 if args.quick else 2)
     rows = [[label, n, newton, f"{rtol:.0e}", f"{rtf:.2f}", f"{its:.2f}", f"{facts:.2f}", rej] for (newton, rtol), (_, rtf, its, facts, rej) in best.items()]
-    block = [f"Newton modes on the crawl ({label} mesh, adaptive, h_max 5 ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; the config: modified, rtol {_config().dynamics.rtol:g})"] + table(
+    block = [f"Newton modes on the crawl ({label} mesh, adaptive steps up to {1e3 * d.step:g} ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings})"] + table(
         ["mesh", "unknowns", "newton", "rtol", "real-time factor", "it/step", "fact/step", "rejected"], rows
     )
     print("\n".join(block), flush=True)
     lines += block + [""]
+
+    for mesh in meshes[:1] if args.quick else meshes[:2]:
+        errors = solver_error(mesh)
+        ref_T = errors[SOLVER_REFERENCE][0]
+        rows = [
+            [mesh[0], newton, f"{rtol:.0e}", f"{1e3 * h:g}", f"{T:.5f}", "reference" if (newton, rtol, h) == SOLVER_REFERENCE else f"{100 * (T - ref_T) / abs(ref_T):+.2f}", f"{1e3 * dM:.3f}", steps, rej, f"{wall:.1f}", f"{_config().periods / _config().fin['frequency'] / wall:.2f}"]
+            for (newton, rtol, h), (T, dM, wall, steps, rej) in errors.items()
+        ]
+        block = [f"Solver settings against full Newton at rtol 1e-8, h 2.5 ms on the same mesh ({mesh[0]}): last-cycle mean thrust and max marker M distance after the ramp, whole crawl"] + table(
+            ["mesh", "newton", "rtol", "h_max ms", "thrust N", "thrust error %", "M error mm", "steps", "rejected", "wall s", "real-time factor"], rows
+        )
+        print("\n".join(block), flush=True)
+        lines += block + [""]
 
     results = {}
     for mesh in meshes:

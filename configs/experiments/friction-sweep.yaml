@@ -32,9 +32,12 @@ contact:
 dynamics:
   retardation_time: 0.01    # Kelvin-Voigt damping of the rubber [s] (assumed; damps flapping)
   rho_inf: 0.8
-  step: 5.0e-3
+  step: 1.0e-2              # largest step [s]; adaptive below it (stick-slip events cut it)
   min_step: 1.0e-6
-  rtol: 1.0e-6
+  rtol: 1.0e-3              # Newton tolerance relative to the force terms
+  # step and rtol (5 ms and 1e-6 until session 6): against full Newton at rtol 1e-8 and 2.5 ms on
+  # the same mesh, the last-cycle thrust moves by <= 0.13 % (coarse) and <= 0.30 % (medium) and
+  # marker M by <= 0.23 mm, for 1.5-1.8x less time; docs/performance.md, "Session 6".
   atol: 1.0e-8
   newton: modified
 periods: 3.0                # one ramp period and two steady ones; means use the last

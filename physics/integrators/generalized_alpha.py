@@ -265,9 +265,12 @@ class GeneralizedAlpha:
                 continue
             t0 = _time.perf_counter()
             ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
-            # The first iteration always needs the tangent; later ones first test convergence on
-            # the forces alone (the same forces), so a converged step never forms an unused tangent.
-            ev = self._evaluate(ctx, not reuse and it == 0, weights)
+            # The first iteration always needs the tangent. Later ones (after convergence slowed)
+            # first test convergence on the forces alone in the Python loop, so a converged step
+            # never forms an unused tangent; the compiled tangent pass evaluates the same forces
+            # with the tangent for less than the Python force evaluation costs, and convergence
+            # right after a slowed iteration is rare, so compiled scenes take the tangent at once.
+            ev = self._evaluate(ctx, not reuse and (it == 0 or self._compiled is not None), weights)
             # r = (M qdd)[u] + residual[u] and the squared norms in one compiled pass; a diverging
             # iterate can overflow them to inf, caught just below (the step is then cut).
             rr, ii, ff = dynamic_residual(mass_u.indptr, mass_u.indices, mass_u.data, qdd, ev.residual, u, inertia, r)
