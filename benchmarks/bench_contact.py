@@ -10,8 +10,8 @@ contact with mu = 0.6, Kelvin-Voigt damping) with the mesh overridden:
 1. contact overhead: from one state in the crawl (t = 6 s, points in contact), the same fixed-step
    window integrated with and without the contact effect in the scene, interleaved, min of rounds;
 2. steps per second and real-time factor of the crawl with the config's adaptive steps (h_max
-   and rtol of crawl.yaml) over the window 4..6 s (contact active) for three meshes, and on the
-   coarse mesh for each Newton mode at the config's rtol and at 1e-6;
+   and rtol of crawl.yaml) over its last gait period (8..12 s) and each half of it, for three
+   meshes, and on the coarse mesh for each Newton mode at the config's rtol and at 1e-6;
 3. the solver settings' own error: the last-cycle mean thrust and marker M over the whole crawl
    (3 periods) for several (Newton mode, rtol, h_max) against full Newton at rtol 1e-8 and
    h 2.5 ms on the same mesh, with wall times (coarse and medium; --quick: coarse only);
@@ -39,7 +39,12 @@ STEPS = (1e-2, 5e-3, 2.5e-3)
 QUICK_STEPS = (1e-2, 5e-3)
 OVERHEAD_START = 6.0  # [s] (the second period, M in contact around 8 s; several points at 6 s)
 OVERHEAD_WINDOW = 0.25  # [s]
-RTF_WINDOW = (4.0, 6.0)
+# The real-time factor is measured over the last gait period of the crawl (the one its means use):
+# a whole period, because its cost is uneven. The half in which M and its neighbours touch down
+# (10..12 s) takes 2-3x the steps' time of the other (8..10 s), through stick-slip switching
+# (refactorisations and rejected steps); until session 6 this benchmark timed 4..6 s, an easy
+# half, which overstated the factor by ~1.8x (docs/performance.md, "Session 6").
+RTF_WINDOW = (8.0, 12.0)
 THRUST_WINDOW = (4.0, 8.0)  # the second gait period at 0.25 Hz
 
 
@@ -112,20 +117,25 @@ def overhead(mesh, rounds):
 
 
 def real_time(mesh, rounds):
-    """(label, unknowns, steps, rejected, steps/s, real-time factor) of the RTF window with the
-    config's settings, the fastest of `rounds` runs from the same state (the same steps each run)."""
+    """(label, unknowns, steps, rejected, steps/s, real-time factor over RTF_WINDOW, and over its
+    first and second halves) with the config's settings, the fastest of `rounds` runs from the
+    same state (the same steps each run)."""
     label, nr, nb = mesh
     fin, _ = _fin(nr, nb)
     q0 = fin.form(0.0)
     h = _config().dynamics.step
     _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, RTF_WINDOW[0], h)
+    middle = 0.5 * (RTF_WINDOW[0] + RTF_WINDOW[1])
 
     def run():
-        wall, integ, _ = _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], h, v0=state.v)
-        return wall, integ.stats.steps, integ.stats.rejected
+        first, integ, mid = _run(fin, state.q, state.extras, state.t, middle, h, v0=state.v)
+        second, integ2, _ = _run(fin, mid.q, mid.extras, mid.t, RTF_WINDOW[1], mid.h, v0=mid.v)
+        steps = integ.stats.steps + integ2.stats.steps
+        return first + second, first, second, steps, integ.stats.rejected + integ2.stats.rejected
 
-    wall, steps, rejected = interleaved_min({"crawl": run}, rounds)["crawl"]
-    return label, fin.scene.unknowns.size, steps, rejected, steps / wall, (RTF_WINDOW[1] - RTF_WINDOW[0]) / wall
+    wall, first, second, steps, rejected = interleaved_min({"crawl": run}, rounds)["crawl"]
+    half = 0.5 * (RTF_WINDOW[1] - RTF_WINDOW[0])
+    return label, fin.scene.unknowns.size, steps, rejected, steps / wall, 2 * half / wall, half / first, half / second
 
 
 def newton_modes(mesh, rounds):
@@ -226,12 +236,13 @@ def main(argv=None) -> int:
 
     rows = []
     for mesh in meshes:
-        label, n, nsteps, rej, sps, rtf = real_time(mesh, rounds=2 if args.quick else 3)
-        rows.append([label, n, nsteps, rej, f"{sps:.0f}", f"{rtf:.2f}"])
+        label, n, nsteps, rej, sps, rtf, rtf_first, rtf_second = real_time(mesh, rounds=2 if args.quick else 3)
+        rows.append([label, n, nsteps, rej, f"{sps:.0f}", f"{rtf:.2f}", f"{rtf_first:.2f}", f"{rtf_second:.2f}"])
     d = _config().dynamics
     settings = f"the config: {d.newton} Newton, rtol {d.rtol:g}, adaptive steps up to {1e3 * d.step:g} ms"
-    block = [f"Crawl real-time factor ({settings}; window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s, fastest of {2 if args.quick else 3} runs)"] + table(
-        ["mesh", "unknowns", "steps", "rejected", "steps/s", "real-time factor"], rows
+    mid = 0.5 * (RTF_WINDOW[0] + RTF_WINDOW[1])
+    block = [f"Crawl real-time factor ({settings}; the last gait period {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s and its halves, fastest of {2 if args.quick else 3} runs)"] + table(
+        ["mesh", "unknowns", "steps", "rejected", "steps/s", "real-time factor", f"{RTF_WINDOW[0]:g}..{mid:g} s", f"{mid:g}..{RTF_WINDOW[1]:g} s"], rows
     )
     print("\n".join(block), flush=True)
     lines += block + [""]
