@@ -38,14 +38,14 @@ BANDED_LIMIT = 128
 CHOLESKY = True
 SYMMETRY_TOL = 1e-13  # max |A - A^T| relative to max |A| (Jacobi-scaled) that counts as symmetric
 # symmetric_approximation factorises the symmetric part only up to this asymmetry (the same
-# measure); beyond it the exact banded LU. The slipping friction points make the crawl's
-# iteration matrix non-symmetric by up to 0.13 (coarse mesh, window 4..6 s). With 1e-2, 72 % of
-# its factorisations went to banded LU, 4-5x the cost of Cholesky (dgbtrf 425 us against a
-# whole Cholesky factorisation of 115 us at 306 unknowns); with 0.2 none do, and modified
-# Newton takes 7.01 instead of 6.56 iterations per step at rtol 1e-6 (6.04 instead of 5.49 at
-# 1e-3, h 10 ms) for 8-20 % less time per step (session 6, docs/performance.md). Until session 6
-# this was 1e-2, chosen at a time when the iterations on a banded LU ran in the Python loop.
-APPROXIMATION_ASYMMETRY = 0.2
+# measure); beyond it the exact banded LU. In the crawl's stick-slip window the slipping points'
+# tangent made modified Newton need 9.13 iterations per step with the symmetric part and 7.08
+# with the exact matrix; 1e-2 gives 7.08 there, and in the fast env it sends 3 % of the
+# factorisations to LU with the same 3.49 iterations per step (docs/performance.md). Session 6
+# tried 0.2 (the crawl's matrices reach 0.13, so no LU at all): 10-20 % faster in the crawl's
+# quiet half-period, but over a whole period 10-15 % slower, as the touch-down phase then
+# rejected 39 instead of 28 steps (54 instead of 28 at rtol 1e-6); 1e-3 and 5e-2 time as 1e-2.
+APPROXIMATION_ASYMMETRY = 1e-2
 
 # A Jacobi-scaled pivot below this (relative to the unit diagonal) means the matrix is singular
 # to working precision: a free rigid-body mode, a coordinate nothing acts on, or conflicting ties.

@@ -319,11 +319,9 @@ def test_factorization_of_pattern_equals_the_general_constructor():
         assert fast.method == general.method == "banded-cholesky"
         assert np.array_equal(fast.scale, general.scale) and np.array_equal(fast._lu[0], general._lu[0])
         assert np.array_equal(fast.solve(b), general.solve(b))
-    # Not symmetric and no approximation asked, or an asymmetry beyond what the approximation
-    # accepts (off the mirror by 12 x APPROXIMATION_ASYMMETRY on a diagonal of 5-6: at least twice
-    # APPROXIMATION_ASYMMETRY after scaling): banded LU through the general path, exact solve.
-    off = 12.0 * sparse_module.APPROXIMATION_ASYMMETRY
-    A = (spd + sp.csr_matrix(([off], ([10], [11])), shape=(n, n))).tocsr()
+    # Not symmetric and no approximation asked, or an asymmetry (0.3: ~5e-2 scaled) beyond what the
+    # approximation accepts: banded LU through the general path, exact solve.
+    A = (spd + sp.csr_matrix(([0.3], ([10], [11])), shape=(n, n))).tocsr()
     for approximate in (False, True):
         f = sparse_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=approximate)
         assert f.method == "banded"
