@@ -7,7 +7,9 @@ The checks are physical statements, not pixels:
 - the thrust grows with mu (the paper's friction sweep);
 - marker M's X motion is periodic with the gait: its dominant frequency is a whole multiple of the
   ray frequency, and not the ray frequency itself (the paper's figure 8 puts it at 2 f; our fin
-  gives 3 f, see docs/contact.md).
+  gives 3 f, see docs/contact.md);
+- the config's solver settings (rtol 1e-3, steps up to 10 ms) stay within 1 % of the thrust of a
+  tight solve on the same mesh.
 """
 
 import dataclasses
@@ -52,3 +54,15 @@ def test_thrust_grows_with_friction(config, nominal):
     low, high = friction_sweep_runs(dataclasses.replace(config, frictions=(0.2, 1.0)), progress=False)
     thrust = np.array([low["mean_thrust_N"], nominal["mean_thrust_N"], high["mean_thrust_N"]])  # mu 0.2, 0.6, 1.0
     assert np.all(np.diff(thrust) > 0), thrust
+
+
+def test_the_configs_solver_settings_cost_little_accuracy(config, nominal):
+    # The crawl config's Newton tolerance and largest step (rtol 1e-3, 10 ms; docs/performance.md,
+    # "Session 6") against full Newton at rtol 1e-8 with 2.5 ms steps on the same coarse mesh, same
+    # run. Tolerance 1 % of the thrust: the settings' error measured over the whole crawl was
+    # 0.13 % at mu 0.6 and at most 0.8 % over mu 0.2..1.0, against the coarse mesh's own 12.7 %;
+    # this two-period run gives -0.10 % (0.22095 against 0.22116 N).
+    tight = dataclasses.replace(config, dynamics=dataclasses.replace(config.dynamics, newton="full", rtol=1e-8, step=2.5e-3))
+    reference = crawl_summary(simulate_crawl(tight, progress=False))
+    assert config.dynamics.rtol >= 1e-3 and config.dynamics.step >= 1e-2  # the settings under test
+    assert abs(nominal["mean_thrust_N"] - reference["mean_thrust_N"]) <= 0.01 * abs(reference["mean_thrust_N"]), (nominal["mean_thrust_N"], reference["mean_thrust_N"])
