@@ -30,10 +30,14 @@ from physics.effects.contact import GroundContact, _ground_kernel
 from physics.effects.loads import Gravity
 from physics.elements.kernels import _forces_range, _tangents_range
 from physics.scene import ForceEvaluation, check_finite_coordinates
+
+# The stall test's span and ratio (generalized_alpha.STALL_SPAN, STALL_RATIO; that module imports this one).
+STALL_SPAN = 4
+STALL_RATIO = 0.5
 from physics.solvers.sparse import scatter_blocks, scatter_vectors
 
 # Outcomes of _iterate.
-CONVERGED, NOT_CONVERGED, REFACTOR, NONFINITE_RESIDUAL, NONFINITE_SOLVE, KERNEL_FAILURE = 0, 1, 2, 3, 4, 5
+CONVERGED, NOT_CONVERGED, REFACTOR, NONFINITE_RESIDUAL, NONFINITE_SOLVE, KERNEL_FAILURE, STALLED = 0, 1, 2, 3, 4, 5, 6
 
 
 @njit(cache=True)
@@ -166,7 +170,7 @@ def _forces(
 
 @njit(cache=True)
 def _iterate(
-    q, v, qdd, t, unknowns, beta_p, gamma_p, scale_rows, rtol, atol, it0, max_iterations, refactor_contraction, last_rnorm,
+    q, v, qdd, t, unknowns, beta_p, gamma_p, scale_rows, rtol, atol, it0, max_iterations, stall_after, refactor_contraction, last_rnorm,
     p_dofs, phi, weights, kind, params, thickness, Dm, Db, viscous, Dvf, Dbvf, fe, energy, status,
     load,
     contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions,
@@ -182,6 +186,7 @@ def _iterate(
     residual (n_global,), minus applied = the constant loads `load` plus the contact forces
     (if `contact`); r = (M qdd)[u] + residual[u] and its norms (history[it] = |r|); CONVERGED if
     |r| <= rtol (|M qdd| + |residual|) + atol and it > 0; NOT_CONVERGED at it = max_iterations;
+    STALLED by IntegratorSettings.stall_after's test (history[0 .. it0 - 1] filled by the caller);
     else the solve and the update of q, v, qdd; REFACTOR (the caller refactorises at it + 1) if
     |r| > refactor_contraction times the previous iteration's (last_rnorm at it0).
     NONFINITE_RESIDUAL, NONFINITE_SOLVE and KERNEL_FAILURE (an element's status or energy) stop
@@ -209,6 +214,8 @@ def _iterate(
             return CONVERGED, it
         if it == max_iterations:
             return NOT_CONVERGED, it
+        if stall_after > 0 and it >= stall_after and (rnorm > history[0] or rnorm > STALL_RATIO * history[it - STALL_SPAN]):
+            return STALLED, it  # generalized_alpha.stalled, on the same norms
         for k in range(n_u):
             p = order[k]
             b[k] = (scale_rows * r[p]) * scale_order[k]
@@ -332,7 +339,7 @@ class CompiledIterations:
             return None  # the loads must come before the contact, as the Python loop adds them
         return cls(scene, plate, np.ascontiguousarray(dofs), moduli, positions, load, contact, mass_rows)
 
-    def run(self, q, v, qdd, t, extras, coefficients, tolerances, it0, max_iterations, refactor_contraction, last_rnorm, factor, history, forces_given=False):
+    def run(self, q, v, qdd, t, extras, coefficients, tolerances, it0, max_iterations, stall_after, refactor_contraction, last_rnorm, factor, history, forces_given=False):
         """Iterations it0, ... on `factor` (Factorization.band_factor),
         updating q, v, qdd in place; returns (outcome, it) of _iterate.
 
@@ -348,7 +355,7 @@ class CompiledIterations:
         ab, piv, kl, ku, order, scale_order = factor
         applied, inertia, r, b = self._work
         return _iterate(
-            q, v, qdd, float(t), self.scene.unknowns, beta_p, gamma_p, scale_rows, tolerances[0], tolerances[1], it0, max_iterations, refactor_contraction, last_rnorm,
+            q, v, qdd, float(t), self.scene.unknowns, beta_p, gamma_p, scale_rows, tolerances[0], tolerances[1], it0, max_iterations, stall_after, refactor_contraction, last_rnorm,
             dofs, phi, weights, kind, params, thickness, Dm, Db, self._viscous, self._moduli[0], self._moduli[1], *self._plate_out,
             self._load,
             c is not None, *self._contact, mu_s, mu_k, anchors, prev, *self._contact_out,

@@ -33,6 +33,20 @@ def _newton_update(unknowns, dq, gamma_p, beta_p, q, v, qdd):
         qdd[i] -= beta_p * d
 
 
+def stalled(history, it: int, stall_after: int) -> bool:
+    """The stall test of IntegratorSettings.stall_after at iteration it (history[k]: the residual
+    norm of iteration k)."""
+    return stall_after > 0 and it >= stall_after and (history[it] > history[0] or history[it] > STALL_RATIO * history[it - STALL_SPAN])
+
+
+def _stalled(t: float, h: float, it: int, history: list) -> ConvergenceError:
+    return ConvergenceError(
+        f"generalised-alpha Newton stalled: |r| = {history[it]:.3g} at iteration {it} against {history[0]:.3g} at the first and "
+        f"{history[it - STALL_SPAN]:.3g} {STALL_SPAN} iterations earlier",
+        time=t, step_size=h, iterations=it, residual_history=history,
+    )
+
+
 def _not_converged(max_iterations: int, t: float, h: float, history: list) -> ConvergenceError:
     return ConvergenceError(
         f"generalised-alpha Newton did not converge in {max_iterations} iterations", time=t, step_size=h, iterations=max_iterations, residual_history=history
@@ -42,6 +56,11 @@ def _not_converged(max_iterations: int, t: float, h: float, history: list) -> Co
 # Modified Newton refactorises when an iteration with a reused factorisation reduces the residual
 # norm by less than this factor.
 REFACTOR_CONTRACTION = 0.5
+
+# The stall test (IntegratorSettings.stall_after): the residual norm must halve every STALL_SPAN
+# iterations.
+STALL_SPAN = 4
+STALL_RATIO = 0.5
 
 NEWTON_MODES = ("full", "modified", "per-step")
 
@@ -87,6 +106,12 @@ class IntegratorSettings:
         rtol, atol: |r| <= rtol * (sum of the norms of the force terms) + atol [N].
         constraint_tol: |C| <= constraint_tol (constraint units: m, or 1 for rigidity).
         max_iterations: Newton iterations per attempt.
+        stall_after: from this iteration on, an attempt whose residual norm exceeds the first
+            iteration's, or more than half the norm STALL_SPAN iterations earlier (a contraction
+            worse than 0.84 per iteration), stops at once and the step is cut, as it would be
+            after max_iterations (0: never). Stick-slip switching makes such attempts cycle
+            until max_iterations; stopping them at iteration 7 made the crawl 10-14 % faster
+            (docs/performance.md, "Session 6").
         h_min, h_max: step-size bounds of the adaptive stepper [s].
         grow_after: successful steps at one size before it doubles (up to h_max).
         error_tolerance: optional bound on the local error estimate of a converged step,
@@ -105,6 +130,7 @@ class IntegratorSettings:
     atol: float = 1e-10
     constraint_tol: float = 1e-10
     max_iterations: int = 15
+    stall_after: int = 7
     h_min: float = 1e-7
     h_max: float = 1e-2
     grow_after: int = 4
@@ -120,6 +146,8 @@ class IntegratorSettings:
             raise ValueError(f"need 0 < h_min <= h_max, got h_min={self.h_min!r}, h_max={self.h_max!r}")
         if self.max_iterations < 1 or self.grow_after < 1:
             raise ValueError("max_iterations and grow_after must be >= 1")
+        if self.stall_after != 0 and self.stall_after < STALL_SPAN:
+            raise ValueError(f"stall_after must be 0 (off) or >= {STALL_SPAN}, got {self.stall_after!r}")
         if self.error_tolerance is not None and not (math.isfinite(self.error_tolerance) and self.error_tolerance > 0.0):
             raise ValueError(f"error_tolerance must be None or a finite number > 0, got {self.error_tolerance!r}")
 
@@ -295,6 +323,9 @@ class GeneralizedAlpha:
             if it == s.max_iterations:
                 self._factor = None
                 raise _not_converged(s.max_iterations, t1, h, history)
+            if stalled(history, it, s.stall_after):
+                self._factor = None
+                raise _stalled(t1, h, it, history)
             if not reuse:
                 t0 = _time.perf_counter()
                 if ev.combined is None:
@@ -362,9 +393,10 @@ class GeneralizedAlpha:
         s = self.settings
         t0 = _time.perf_counter()
         buf = self._compiled_history
+        buf[: len(history)] = history  # the stall test reads the step's earlier norms
         first = it
         previous = history[-1] if history and not forces_given else -1.0  # the contraction test's reference
-        outcome, it = self._compiled.run(q, v, qdd, t1, extras, coefficients, (s.rtol, s.atol), it, s.max_iterations, REFACTOR_CONTRACTION, previous, band, buf, forces_given)
+        outcome, it = self._compiled.run(q, v, qdd, t1, extras, coefficients, (s.rtol, s.atol), it, s.max_iterations, s.stall_after, REFACTOR_CONTRACTION, previous, band, buf, forces_given)
         history.extend(buf[first + 1 if forces_given else first : it + 1].tolist())
         self.stats.compiled_seconds += _time.perf_counter() - t0
         self.stats.compiled_iterations += it + 1 - first
@@ -379,6 +411,8 @@ class GeneralizedAlpha:
         self._factor = None
         if outcome == compiled_newton.NOT_CONVERGED:
             raise _not_converged(s.max_iterations, t1, h, history)
+        if outcome == compiled_newton.STALLED:
+            raise _stalled(t1, h, it, history)
         return None, it + 1
 
     def _evaluate(self, ctx: EvaluationContext, want_tangent: bool, weights):

@@ -22,7 +22,7 @@ from physics.effects.material_damping import KelvinVoigtDamping
 from physics.effects.springs import MassDamping
 from physics.errors import ConvergenceError
 from physics.integrators.compiled_newton import CompiledIterations, _band_solve
-from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, stalled
 from physics.materials import NeoHookean
 from physics.mesh import rectangle_mesh
 from physics.scene import Scene
@@ -144,6 +144,38 @@ def test_a_step_that_does_not_converge_fails_alike_in_both_paths():
     assert str(a) == str(b) and a.iterations == b.iterations == 2 and a.time == b.time
     np.testing.assert_allclose(a.residual_history, b.residual_history, rtol=1e-8, atol=0.0)
     assert len(a.residual_history) == 3
+
+
+def test_a_stalled_step_stops_early_alike_in_both_paths():
+    """rtol 1e-14 with no atol is below the round-off floor: the residual stops falling, and the
+    stall test (IntegratorSettings.stall_after = 4) stops both paths at the same iteration, long
+    before max_iterations, with the same residual history (to 1e-8 relative)."""
+    scene = _treadmill_scene()
+    errors = []
+    for compiled in (True, False):
+        settings = IntegratorSettings(newton="per-step", h_max=2e-3, h_min=1e-3, rtol=1e-14, atol=0.0, max_iterations=40, stall_after=4, compiled_iterations=compiled)
+        integ = GeneralizedAlpha(scene, settings)
+        with pytest.raises(ConvergenceError, match="stalled") as info:
+            integ.step(integ.initial_state(h=2e-3), 2e-3)
+        errors.append(info.value)
+    a, b = errors
+    assert a.iterations == b.iterations and 4 <= a.iterations < 40 and a.time == b.time
+    np.testing.assert_allclose(a.residual_history, b.residual_history, rtol=1e-8, atol=0.0)
+    h = a.residual_history
+    assert h[-1] > h[0] or h[-1] > 0.5 * h[-5]  # what the test stopped on
+
+
+def test_the_stall_test():
+    # Halving every iteration never stalls; a residual above the first, or one that fell by less
+    # than half over 4 iterations, does from stall_after on; 0 switches the test off.
+    halving = [0.5**k for k in range(12)]
+    assert not any(stalled(halving, it, 4) for it in range(12))
+    slow = [1.0, 0.9, 0.8, 0.7, 0.6, 0.5]  # 0.5 > 0.5 * 0.9
+    assert stalled(slow, 5, 4) and not stalled(slow, 5, 6) and not stalled(slow, 5, 0)
+    rising = [1.0, 0.01, 0.001, 1e-4, 2.0]
+    assert stalled(rising, 4, 4)
+    with pytest.raises(ValueError, match="stall_after"):
+        IntegratorSettings(stall_after=2)
 
 
 def test_the_compiled_load_is_the_scene_gravity():
