@@ -217,7 +217,7 @@ def crawl_summary(run: dict) -> dict:
         "thrust_along_wave": bool(mean_friction[0] * wave_direction > 0),
         "M_x_dominant_frequency_Hz": dominant_frequency(run["t"], run["marker_M"][:, 0], ramp_end),
         "ray_frequency_Hz": f,
-        "M_contact_fraction": float(np.mean(run["in_contact_M"][run["t"] >= run["t"][-1] - period])),
+        "M_contact_fraction": float(last_cycle_mean(run["t"], run["in_contact_M"].astype(float), period)),  # a time share, not a share of the (adaptive) steps
         "wall_s": run["wall"],
         "real_time_factor": float(run["t"][-1] / run["wall"]),
         "steps": run["steps"],
