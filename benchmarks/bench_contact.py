@@ -116,15 +116,21 @@ def overhead(mesh, rounds):
     return label, fin.scene.unknowns.size, n_active, best
 
 
+def _window_start(mesh):
+    """(fin, the crawl's state at RTF_WINDOW[0], the config's h_max) on one mesh."""
+    _, nr, nb = mesh
+    fin, _ = _fin(nr, nb)
+    h = _config().dynamics.step
+    _, _, state = _run(fin, fin.form(0.0), fin.initial_extras(), 0.0, RTF_WINDOW[0], h)
+    return fin, state, h
+
+
 def real_time(mesh, rounds):
     """(label, unknowns, steps, rejected, steps/s, real-time factor over RTF_WINDOW, and over its
     first and second halves) with the config's settings, the fastest of `rounds` runs from the
     same state (the same steps each run)."""
-    label, nr, nb = mesh
-    fin, _ = _fin(nr, nb)
-    q0 = fin.form(0.0)
-    h = _config().dynamics.step
-    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, RTF_WINDOW[0], h)
+    label = mesh[0]
+    fin, state, h = _window_start(mesh)
     middle = 0.5 * (RTF_WINDOW[0] + RTF_WINDOW[1])
 
     def run():
@@ -142,11 +148,8 @@ def newton_modes(mesh, rounds):
     """Real-time factor and Newton statistics of the RTF window for each Newton mode and two
     tolerances (the config's and 1e-6, the config's until session 6) at the config's h_max,
     interleaved rounds, fastest kept."""
-    label, nr, nb = mesh
-    fin, _ = _fin(nr, nb)
-    q0 = fin.form(0.0)
-    h = _config().dynamics.step
-    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, RTF_WINDOW[0], h)
+    label = mesh[0]
+    fin, state, h = _window_start(mesh)
     span = RTF_WINDOW[1] - RTF_WINDOW[0]
 
     def window(newton, rtol):
@@ -255,11 +258,12 @@ def main(argv=None) -> int:
     print("\n".join(block), flush=True)
     lines += block + [""]
 
+    crawl_seconds = _config().periods / _config().fin["frequency"]
     for mesh in meshes[:1] if args.quick else meshes[:2]:
         errors = solver_error(mesh)
         ref_T = errors[SOLVER_REFERENCE][0]
         rows = [
-            [mesh[0], newton, f"{rtol:.0e}", f"{1e3 * h:g}", f"{T:.5f}", "reference" if (newton, rtol, h) == SOLVER_REFERENCE else f"{100 * (T - ref_T) / abs(ref_T):+.2f}", f"{1e3 * dM:.3f}", steps, rej, f"{wall:.1f}", f"{_config().periods / _config().fin['frequency'] / wall:.2f}"]
+            [mesh[0], newton, f"{rtol:.0e}", f"{1e3 * h:g}", f"{T:.5f}", "reference" if (newton, rtol, h) == SOLVER_REFERENCE else f"{100 * (T - ref_T) / abs(ref_T):+.2f}", f"{1e3 * dM:.3f}", steps, rej, f"{wall:.1f}", f"{crawl_seconds / wall:.2f}"]
             for (newton, rtol, h), (T, dM, wall, steps, rej) in errors.items()
         ]
         block = [f"Solver settings against full Newton at rtol 1e-8, h 2.5 ms on the same mesh ({mesh[0]}): last-cycle mean thrust and max marker M distance after the ramp, whole crawl"] + table(

@@ -30,14 +30,24 @@ from physics.effects.contact import GroundContact, _ground_kernel
 from physics.effects.loads import Gravity
 from physics.elements.kernels import _forces_range, _tangents_range
 from physics.scene import ForceEvaluation, check_finite_coordinates
-
-# The stall test's span and ratio (generalized_alpha.STALL_SPAN, STALL_RATIO; that module imports this one).
-STALL_SPAN = 4
-STALL_RATIO = 0.5
 from physics.solvers.sparse import scatter_blocks, scatter_vectors
 
 # Outcomes of _iterate.
 CONVERGED, NOT_CONVERGED, REFACTOR, NONFINITE_RESIDUAL, NONFINITE_SOLVE, KERNEL_FAILURE, STALLED = 0, 1, 2, 3, 4, 5, 6
+
+# The stall test (IntegratorSettings.stall_after): the residual norm must halve every STALL_SPAN
+# iterations.
+STALL_SPAN = 4
+STALL_RATIO = 0.5
+
+
+@njit(cache=True)
+def stalled(history, it, stall_after):
+    """The stall test at iteration it, for the Python loop and the compiled iterations alike
+    (history (>= it + 1,): the residual norm of each iteration of the attempt): from iteration
+    stall_after on (0: never), a norm above the first iteration's, or above STALL_RATIO times the
+    one STALL_SPAN iterations earlier."""
+    return stall_after > 0 and it >= stall_after and (history[it] > history[0] or history[it] > STALL_RATIO * history[it - STALL_SPAN])
 
 
 @njit(cache=True)
@@ -214,8 +224,8 @@ def _iterate(
             return CONVERGED, it
         if it == max_iterations:
             return NOT_CONVERGED, it
-        if stall_after > 0 and it >= stall_after and (rnorm > history[0] or rnorm > STALL_RATIO * history[it - STALL_SPAN]):
-            return STALLED, it  # generalized_alpha.stalled, on the same norms
+        if stalled(history, it, stall_after):
+            return STALLED, it
         for k in range(n_u):
             p = order[k]
             b[k] = (scale_rows * r[p]) * scale_order[k]

@@ -18,7 +18,7 @@ from numba import njit
 from physics.effects.base import EvaluationContext
 from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError
 from physics.integrators import compiled_newton
-from physics.integrators.compiled_newton import CompiledIterations, dynamic_residual
+from physics.integrators.compiled_newton import STALL_SPAN, CompiledIterations, dynamic_residual, stalled
 from physics.solvers.sparse import Factorization
 
 
@@ -31,12 +31,6 @@ def _newton_update(unknowns, dq, gamma_p, beta_p, q, v, qdd):
         q[i] -= d
         v[i] -= gamma_p * d
         qdd[i] -= beta_p * d
-
-
-def stalled(history, it: int, stall_after: int) -> bool:
-    """The stall test of IntegratorSettings.stall_after at iteration it (history[k]: the residual
-    norm of iteration k)."""
-    return stall_after > 0 and it >= stall_after and (history[it] > history[0] or history[it] > STALL_RATIO * history[it - STALL_SPAN])
 
 
 def _stalled(t: float, h: float, it: int, history: list) -> ConvergenceError:
@@ -56,11 +50,6 @@ def _not_converged(max_iterations: int, t: float, h: float, history: list) -> Co
 # Modified Newton refactorises when an iteration with a reused factorisation reduces the residual
 # norm by less than this factor.
 REFACTOR_CONTRACTION = 0.5
-
-# The stall test (IntegratorSettings.stall_after): the residual norm must halve every STALL_SPAN
-# iterations.
-STALL_SPAN = 4
-STALL_RATIO = 0.5
 
 NEWTON_MODES = ("full", "modified", "per-step")
 
@@ -107,7 +96,7 @@ class IntegratorSettings:
         constraint_tol: |C| <= constraint_tol (constraint units: m, or 1 for rigidity).
         max_iterations: Newton iterations per attempt.
         stall_after: from this iteration on, an attempt whose residual norm exceeds the first
-            iteration's, or more than half the norm STALL_SPAN iterations earlier (a contraction
+            iteration's, or more than half the norm STALL_SPAN iterations earlier (compiled_newton.stalled; a contraction
             worse than 0.84 per iteration), stops at once and the step is cut, as it would be
             after max_iterations (0: never). Stick-slip switching makes such attempts cycle
             until max_iterations; stopping them at iteration 7 made the crawl 10-14 % faster
@@ -323,7 +312,7 @@ class GeneralizedAlpha:
             if it == s.max_iterations:
                 self._factor = None
                 raise _not_converged(s.max_iterations, t1, h, history)
-            if stalled(history, it, s.stall_after):
+            if s.stall_after and it >= s.stall_after and stalled(np.asarray(history), it, s.stall_after):
                 self._factor = None
                 raise _stalled(t1, h, it, history)
             if not reuse:

@@ -21,8 +21,8 @@ from physics.effects.loads import Gravity
 from physics.effects.material_damping import KelvinVoigtDamping
 from physics.effects.springs import MassDamping
 from physics.errors import ConvergenceError
-from physics.integrators.compiled_newton import CompiledIterations, _band_solve
-from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, stalled
+from physics.integrators.compiled_newton import CompiledIterations, _band_solve, stalled
+from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 from physics.materials import NeoHookean
 from physics.mesh import rectangle_mesh
 from physics.scene import Scene
@@ -168,11 +168,11 @@ def test_a_stalled_step_stops_early_alike_in_both_paths():
 def test_the_stall_test():
     # Halving every iteration never stalls; a residual above the first, or one that fell by less
     # than half over 4 iterations, does from stall_after on; 0 switches the test off.
-    halving = [0.5**k for k in range(12)]
+    halving = np.array([0.5**k for k in range(12)])
     assert not any(stalled(halving, it, 4) for it in range(12))
-    slow = [1.0, 0.9, 0.8, 0.7, 0.6, 0.5]  # 0.5 > 0.5 * 0.9
+    slow = np.array([1.0, 0.9, 0.8, 0.7, 0.6, 0.5])  # 0.5 > 0.5 * 0.9
     assert stalled(slow, 5, 4) and not stalled(slow, 5, 6) and not stalled(slow, 5, 0)
-    rising = [1.0, 0.01, 0.001, 1e-4, 2.0]
+    rising = np.array([1.0, 0.01, 0.001, 1e-4, 2.0])
     assert stalled(rising, 4, 4)
     with pytest.raises(ValueError, match="stall_after"):
         IntegratorSettings(stall_after=2)
