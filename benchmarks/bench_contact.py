@@ -11,7 +11,9 @@ contact with mu = 0.6, Kelvin-Voigt damping) with the mesh overridden:
    window integrated with and without the contact effect in the scene, interleaved, min of rounds;
 2. steps per second and real-time factor of the crawl with the config's adaptive steps (h_max
    and rtol of crawl.yaml) over its last gait period (8..12 s) and each half of it, for three
-   meshes, and on the coarse mesh for each Newton mode at the config's rtol and at 1e-6;
+   meshes, and on the coarse mesh for each Newton mode at the config's rtol and at 1e-6, and for
+   the linear-solver paths (the factorisations by path, their cost against banded LU, and the
+   period with and without the skew correction);
 3. the solver settings' own error: the last-cycle mean thrust and marker M over the whole crawl
    (3 periods) for several (Newton mode, rtol, h_max) against full Newton at rtol 1e-8 and
    h 2.5 ms on the same mesh, with wall times (coarse and medium; --quick: coarse only);
@@ -164,6 +166,72 @@ def newton_modes(mesh, rounds):
     return label, fin.scene.unknowns.size, interleaved_min(variants, rounds)
 
 
+def solver_paths(mesh, rounds, sample=20):
+    """The linear-solver paths of the crawl's RTF window (physics.solvers.sparse.Factorization, as
+    the integrator calls it): {method: (count, ms per factorisation on that path, ms for banded LU
+    of the same matrices)} over up to `sample` recorded matrices per method (fastest of 3 x 5
+    calls each), and the window's real-time factor with the skew correction and without it
+    (SKEW_RANK_FRACTION = 0: banded LU where the symmetric part is not enough), interleaved rounds,
+    fastest kept: {label: (wall, real-time factor, factorisation seconds, steps, rejected)}."""
+    from physics.solvers import sparse
+
+    fin, state, h = _window_start(mesh)
+    span = RTF_WINDOW[1] - RTF_WINDOW[0]
+    recorded: dict = {}
+    integrators_call = sparse.Factorization.__dict__["of_pattern"]
+
+    def recording(cls, pattern, data, *args, **kwargs):
+        f = integrators_call.__func__(cls, pattern, data, *args, **kwargs)
+        recorded.setdefault(f.method, []).append((pattern, data.copy(), args, kwargs))
+        return f
+
+    sparse.Factorization.of_pattern = classmethod(recording)
+    try:
+        _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], h, v0=state.v)
+    finally:
+        sparse.Factorization.of_pattern = integrators_call
+
+    def best_ms(call):
+        out = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for _ in range(5):
+                call()
+            out = min(out, (time.perf_counter() - t0) / 5)
+        return 1e3 * out
+
+    def banded_lu(pattern, data):
+        cholesky = sparse.CHOLESKY
+        sparse.CHOLESKY = False
+        try:
+            return sparse.Factorization(pattern.matrix(data))
+        finally:
+            sparse.CHOLESKY = cholesky
+
+    paths = {}
+    for method, calls in recorded.items():
+        chosen = calls[:: max(1, len(calls) // sample)][:sample]
+        own = [best_ms(lambda c=c: sparse.Factorization.of_pattern(c[0], c[1], *c[2], **c[3])) for c in chosen]
+        lu = [best_ms(lambda c=c: banded_lu(c[0], c[1])) for c in chosen]
+        paths[method] = (len(calls), sum(own) / len(own), sum(lu) / len(lu))
+
+    def window(fraction):
+        def run():
+            kept = sparse.SKEW_RANK_FRACTION
+            sparse.SKEW_RANK_FRACTION = fraction
+            try:
+                wall, integ, _ = _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], h, v0=state.v)
+            finally:
+                sparse.SKEW_RANK_FRACTION = kept
+            S = integ.stats
+            return wall, span / wall, S.factorization_seconds, S.steps, S.rejected
+
+        return run
+
+    windows = interleaved_min({f"skew correction (SKEW_RANK_FRACTION {sparse.SKEW_RANK_FRACTION:g})": window(sparse.SKEW_RANK_FRACTION), "banded LU instead (0)": window(0.0)}, rounds)
+    return mesh[0], fin.scene.unknowns.size, paths, windows
+
+
 # (newton, rtol, h_max) of the solver-settings table; the first is the reference.
 SOLVER_REFERENCE = ("full", 1e-8, 2.5e-3)
 SOLVER_VARIANTS = (("modified", 1e-6, 5e-3), ("modified", 1e-4, 1e-2), ("modified", 1e-3, 5e-3), ("modified", 1e-3, 1e-2), ("per-step", 1e-3, 1e-2))
@@ -254,6 +322,19 @@ def main(argv=None) -> int:
     rows = [[label, n, newton, f"{rtol:.0e}", f"{rtf:.2f}", f"{its:.2f}", f"{facts:.2f}", rej] for (newton, rtol), (_, rtf, its, facts, rej) in best.items()]
     block = [f"Newton modes on the crawl ({label} mesh, adaptive steps up to {1e3 * d.step:g} ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings})"] + table(
         ["mesh", "unknowns", "newton", "rtol", "real-time factor", "it/step", "fact/step", "rejected"], rows
+    )
+    print("\n".join(block), flush=True)
+    lines += block + [""]
+
+    label, n, paths, windows = solver_paths(meshes[0], rounds=1 if args.quick else 2)
+    total = sum(count for count, _, _ in paths.values())
+    rows = [[label, n, method, count, f"{100 * count / total:.0f}", f"{own:.3f}", f"{lu:.3f}", f"{lu / own:.2f}"] for method, (count, own, lu) in sorted(paths.items())]
+    block = [f"Linear-solver paths in the crawl ({label} mesh, {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings}): Factorization.of_pattern as the integrator calls it, against banded LU of the same matrices (up to 20 per path, fastest of 3 x 5 calls)"] + table(
+        ["mesh", "unknowns", "path", "factorisations", "share %", "ms each", "banded LU ms", "LU/path"], rows
+    )
+    rows = [[label, name, f"{rtf:.2f}", f"{fact:.3f}", steps, rej] for name, (_, rtf, fact, steps, rej) in windows.items()]
+    block += ["", f"The same window with and without the skew correction (interleaved, fastest of {1 if args.quick else 2})"] + table(
+        ["mesh", "factorisation", "real-time factor", "factorisation s", "steps", "rejected"], rows
     )
     print("\n".join(block), flush=True)
     lines += block + [""]

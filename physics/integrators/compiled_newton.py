@@ -8,13 +8,14 @@ compiled at the fast fin's 306 unknowns, docs/performance.md). `CompiledIteratio
 tangent pass in one numba call and the iterations on each factorisation in another, for the
 scenes whose every force has a compiled kernel: one plate (its Kelvin-Voigt damping folded into
 its force pass), driven reference nodes, constant loads (gravity) and ground contact with one
-slave set, without constraints, on a banded factorisation (Cholesky or LU). Any other scene or
-factorisation keeps the Python loop of GeneralizedAlpha.step, which stays the reference.
+slave set, without constraints, on a banded factorisation (Cholesky, with or without the skew
+correction, or LU). Any other scene or factorisation keeps the Python loop of
+GeneralizedAlpha.step, which stays the reference.
 
 The tangent pass is bitwise Scene.evaluate's. The iterations evaluate what the Python loop
 evaluates, with the same kernels in the same order (plate forces, scatter, applied loads then
-contact, residual and norms, update); the triangular sweeps with the band factors are this
-module's own instead of LAPACK's dpbtrs/dgbtrs, so the two paths agree to round-off (tested), not
+contact, residual and norms, update); the triangular sweeps with the band factors are
+physics.solvers.sparse's compiled ones instead of LAPACK's dpbtrs/dgbtrs, so the two paths agree to round-off (tested), not
 bitwise. The sweeps sum in a fixed order, so each path is bitwise reproducible from run to run.
 """
 
@@ -30,7 +31,7 @@ from physics.effects.contact import GroundContact, _ground_kernel
 from physics.effects.loads import Gravity
 from physics.elements.kernels import _forces_range, _tangents_range
 from physics.scene import ForceEvaluation, check_finite_coordinates
-from physics.solvers.sparse import scatter_blocks, scatter_vectors
+from physics.solvers.sparse import _band_lu_solve, _band_solve, _skew_correct, scatter_blocks, scatter_vectors
 
 # Outcomes of _iterate.
 CONVERGED, NOT_CONVERGED, REFACTOR, NONFINITE_RESIDUAL, NONFINITE_SOLVE, KERNEL_FAILURE, STALLED = 0, 1, 2, 3, 4, 5, 6
@@ -71,75 +72,6 @@ def dynamic_residual(indptr, indices, data, qdd, residual, unknowns, inertia, r)
         ii += acc * acc
         ff += f * f
     return rr, ii, ff
-
-
-@njit(cache=True)
-def _upper_band_solve(ab, kd, b):
-    """b <- U^-1 b for U upper triangular with bandwidth kd in LAPACK band storage, U[i, j] =
-    ab[kd + i - j, j]: column by column, an axpy down each contiguous column."""
-    for j in range(b.size - 1, -1, -1):
-        x = b[j] / ab[kd, j]
-        b[j] = x
-        m = min(j, kd)
-        col = ab[kd - m : kd, j]
-        seg = b[j - m : j]
-        for k in range(m):
-            seg[k] -= col[k] * x
-
-
-@njit(cache=True)
-def _band_solve(U, b):
-    """b <- A^-1 b for A = U^T U, U upper triangular in LAPACK's upper band storage (kl + 1, n):
-    U[i, j] = U_band[kl + i - j, j] for j - kl <= i <= j (the dpbtrf factor).
-
-    Both sweeps run down contiguous columns of U: U^T y = b as dot products, U x = y as axpy
-    updates (which LLVM vectorises). The dot products sum four interleaved partial sums in a fixed
-    order: the independent chains run as fast as a vectorised sum, and unlike a reassociated one
-    the result cannot depend on where the arrays happen to be aligned (results must be bitwise
-    reproducible from run to run). The result differs from LAPACK's dpbtrs at round-off.
-    """
-    kl = U.shape[0] - 1
-    n = b.size
-    for j in range(n):  # U^T y = b
-        m = min(j, kl)
-        col = U[kl - m : kl, j]  # U[j - m : j, j], contiguous
-        seg = b[j - m : j]
-        a0 = 0.0
-        a1 = 0.0
-        a2 = 0.0
-        a3 = 0.0
-        m4 = m - m % 4
-        for k in range(0, m4, 4):
-            a0 += col[k] * seg[k]
-            a1 += col[k + 1] * seg[k + 1]
-            a2 += col[k + 2] * seg[k + 2]
-            a3 += col[k + 3] * seg[k + 3]
-        for k in range(m4, m):
-            a0 += col[k] * seg[k]
-        b[j] = (b[j] - ((a0 + a1) + (a2 + a3))) / U[kl, j]
-    _upper_band_solve(U, kl, b)  # U x = y
-
-
-@njit(cache=True)
-def _band_lu_solve(ab, piv, kl, ku, b):
-    """b <- A^-1 b from LAPACK's banded LU (dgbtrf's ab (2 kl + ku + 1, n), piv 0-based), as
-    dgbtrs does it: the row interchanges and L's multipliers column by column, then U (bandwidth
-    kl + ku) by columns; every sweep an axpy down a contiguous column (no reassociated sums)."""
-    n = b.size
-    kd = kl + ku
-    for j in range(n - 1):
-        lm = min(kl, n - j - 1)
-        p = piv[j]
-        if p != j:
-            x = b[p]
-            b[p] = b[j]
-            b[j] = x
-        x = b[j]
-        col = ab[kd + 1 : kd + lm + 1, j]
-        seg = b[j + 1 : j + lm + 1]
-        for k in range(lm):
-            seg[k] -= x * col[k]
-    _upper_band_solve(ab, kd, b)
 
 
 @njit(cache=True)
@@ -185,11 +117,12 @@ def _iterate(
     load,
     contact, c_dofs, c_weights, c_points, plane, mu_s, mu_k, anchors, prev, c_states, c_forces, c_positions,
     m_indptr, m_indices, m_data,
-    ab, piv, kl, ku, order, scale_order,
+    ab, piv, kl, ku, order, scale_order, skew_index, skew_gain,
     residual, applied, inertia, r, b, history, forces_given,
 ):
     """Newton iterations it0, it0 + 1, ... on a banded factorisation (ab, piv, kl, ku, order,
-    scale_order: Factorization.band_factor, Cholesky if ku < 0, else LU), as GeneralizedAlpha.step's
+    scale_order, skew_index, skew_gain: Factorization.band_factor, Cholesky if ku < 0, with the
+    skew correction if skew_index is not empty, else LU), as GeneralizedAlpha.step's
     loop: returns (outcome, it) at the last iteration.
 
     Each iteration: the plate's forces (with its Kelvin-Voigt force if `viscous`) scattered into
@@ -231,6 +164,8 @@ def _iterate(
             b[k] = (scale_rows * r[p]) * scale_order[k]
         if ku < 0:
             _band_solve(ab, b)
+            if skew_index.size:
+                _skew_correct(b, skew_index, skew_gain)
         else:
             _band_lu_solve(ab, piv, kl, ku, b)
         finite = True
@@ -362,7 +297,6 @@ class CompiledIterations:
         anchors, prev, mu_s, mu_k = self._contact_state(extras)
         beta_p, gamma_p, scale_rows = coefficients
         dofs, phi, weights, kind, params, thickness, Dm, Db = self._plate
-        ab, piv, kl, ku, order, scale_order = factor
         applied, inertia, r, b = self._work
         return _iterate(
             q, v, qdd, float(t), self.scene.unknowns, beta_p, gamma_p, scale_rows, tolerances[0], tolerances[1], it0, max_iterations, stall_after, refactor_contraction, last_rnorm,
@@ -370,7 +304,7 @@ class CompiledIterations:
             self._load,
             c is not None, *self._contact, mu_s, mu_k, anchors, prev, *self._contact_out,
             *self._mass,
-            ab, piv, kl, ku, order, scale_order,
+            *factor,
             self.residual, applied, inertia, r, b, history, forces_given,
         )
 

@@ -34,7 +34,8 @@ BANDED_LIMIT = 128
 # iteration matrix of the fin while no contact point slips: mass, damping and stiffness blocks are
 # symmetric) are factorised by banded Cholesky (LAPACK pbtrf: 83 us against 0.40 ms for gbtrf at
 # 306 unknowns; the whole Factorization 0.25 against 0.46 ms, docs/performance.md); the others
-# by banded LU. False: always banded LU.
+# by banded Cholesky of the symmetric part with a low-rank correction (SKEW_RANK_FRACTION) or by
+# banded LU. False: always banded LU.
 CHOLESKY = True
 SYMMETRY_TOL = 1e-13  # max |A - A^T| relative to max |A| (Jacobi-scaled) that counts as symmetric
 # symmetric_approximation factorises the symmetric part only up to this asymmetry (the same
@@ -46,6 +47,14 @@ SYMMETRY_TOL = 1e-13  # max |A - A^T| relative to max |A| (Jacobi-scaled) that c
 # quiet half-period, but over a whole period 10-15 % slower, as the touch-down phase then
 # rejected 39 instead of 28 steps (54 instead of 28 at rtol 1e-6); 1e-3 and 5e-2 time as 1e-2.
 APPROXIMATION_ASYMMETRY = 1e-2
+# Beyond the accepted asymmetry, a matrix whose skew part (A - A^T)/2 couples at most this fraction
+# of the half-bandwidth's unknowns is solved exactly by the Cholesky factor of its symmetric part
+# and a low-rank (Woodbury) correction (_skew_correction, method banded-cholesky+skew): k band
+# solves against banded LU's ~4x Cholesky's work. In the crawl each slipping contact point adds
+# its 3 coordinates (k = 3-24, mostly 3 or 6); the whole factorisation then took ~0.2 ms against
+# ~0.6 ms for banded LU through the general path (docs/performance.md).
+SKEW_RANK_FRACTION = 0.5
+SKEW_CONDITION_LIMIT = 1e10  # the correction's k x k capacitance matrix, beyond this: banded LU
 
 # A Jacobi-scaled pivot below this (relative to the unit diagonal) means the matrix is singular
 # to working precision: a free rigid-body mode, a coordinate nothing acts on, or conflicting ties.
@@ -74,6 +83,88 @@ def scatter_vectors(vectors, indices, out):
             p = indices[e, i]
             if p >= 0:
                 out[p] += vectors[e, i]
+
+
+# ---- triangular sweeps with the band factors (the compiled iterations' solve, compiled_newton.py) ----
+@njit(cache=True)
+def _upper_band_solve(ab, kd, b):
+    """b <- U^-1 b for U upper triangular with bandwidth kd in LAPACK band storage, U[i, j] =
+    ab[kd + i - j, j]: column by column, an axpy down each contiguous column."""
+    for j in range(b.size - 1, -1, -1):
+        x = b[j] / ab[kd, j]
+        b[j] = x
+        m = min(j, kd)
+        col = ab[kd - m : kd, j]
+        seg = b[j - m : j]
+        for k in range(m):
+            seg[k] -= col[k] * x
+
+
+@njit(cache=True)
+def _band_solve(U, b):
+    """b <- A^-1 b for A = U^T U, U upper triangular in LAPACK's upper band storage (kl + 1, n):
+    U[i, j] = U_band[kl + i - j, j] for j - kl <= i <= j (the dpbtrf factor).
+
+    Both sweeps run down contiguous columns of U: U^T y = b as dot products, U x = y as axpy
+    updates (which LLVM vectorises). The dot products sum four interleaved partial sums in a fixed
+    order: the independent chains run as fast as a vectorised sum, and unlike a reassociated one
+    the result cannot depend on where the arrays happen to be aligned (results must be bitwise
+    reproducible from run to run). The result differs from LAPACK's dpbtrs at round-off.
+    """
+    kl = U.shape[0] - 1
+    n = b.size
+    for j in range(n):  # U^T y = b
+        m = min(j, kl)
+        col = U[kl - m : kl, j]  # U[j - m : j, j], contiguous
+        seg = b[j - m : j]
+        a0 = 0.0
+        a1 = 0.0
+        a2 = 0.0
+        a3 = 0.0
+        m4 = m - m % 4
+        for k in range(0, m4, 4):
+            a0 += col[k] * seg[k]
+            a1 += col[k + 1] * seg[k + 1]
+            a2 += col[k + 2] * seg[k + 2]
+            a3 += col[k + 3] * seg[k + 3]
+        for k in range(m4, m):
+            a0 += col[k] * seg[k]
+        b[j] = (b[j] - ((a0 + a1) + (a2 + a3))) / U[kl, j]
+    _upper_band_solve(U, kl, b)  # U x = y
+
+
+@njit(cache=True)
+def _skew_correct(y, index, gain):
+    """y <- y - gain^T y[index] (index (k,), gain (k, n)): Factorization's banded-cholesky+skew
+    solve after the Cholesky solve y (sparse._skew_correction), one axpy per row of gain."""
+    t = y[index]
+    for j in range(index.size):
+        c = t[j]
+        g = gain[j]
+        for i in range(y.size):
+            y[i] -= c * g[i]
+
+
+@njit(cache=True)
+def _band_lu_solve(ab, piv, kl, ku, b):
+    """b <- A^-1 b from LAPACK's banded LU (dgbtrf's ab (2 kl + ku + 1, n), piv 0-based), as
+    dgbtrs does it: the row interchanges and L's multipliers column by column, then U (bandwidth
+    kl + ku) by columns; every sweep an axpy down a contiguous column (no reassociated sums)."""
+    n = b.size
+    kd = kl + ku
+    for j in range(n - 1):
+        lm = min(kl, n - j - 1)
+        p = piv[j]
+        if p != j:
+            x = b[p]
+            b[p] = b[j]
+            b[j] = x
+        x = b[j]
+        col = ab[kd + 1 : kd + lm + 1, j]
+        seg = b[j + 1 : j + lm + 1]
+        for k in range(lm):
+            seg[k] -= x * col[k]
+    _upper_band_solve(ab, kd, b)
 
 
 class SparsePattern:
@@ -150,15 +241,20 @@ _BAND_OK, _BAND_NONFINITE, _BAND_ZERO_DIAGONAL, _BAND_NOT_SYMMETRIC = 0, 1, 2, 3
 
 
 @njit(cache=True)
-def _scaled_symmetric_band(values, diagonal, rows, cols, upper, upper_slots, lower, lower_slots, tol, band, scale):
+def _scaled_symmetric_band(values, diagonal, rows, cols, upper, upper_slots, lower, lower_slots, tol, band, scale, drop, skew_slots, skew_values):
     """The banded Cholesky path's preparation from the CSR values of a square matrix A without
     multipliers: the finiteness and zero-diagonal checks, the Jacobi scale
     (scale_i = |A_ii|^-1/2, into `scale` (n,)) and LAPACK's upper band storage of the scaled
     matrix's symmetric part, 0.5 (upper + lower), into `band` (the (kl + 1, n)
     Fortran-ordered array, flat). The entry lists are a _BandPlan's (diagonal: -1 where none is stored).
 
-    Returns (outcome, index): _BAND_OK; _BAND_NONFINITE; _BAND_ZERO_DIAGONAL with the first such
-    unknown; _BAND_NOT_SYMMETRIC if max |A - A^T| > tol max |A| (scaled), `band` then incomplete.
+    The skew part (A - A^T)/2 of the scaled matrix, where it exceeds drop max |A|: its entries below
+    the diagonal (band order), as the band slot of their mirror (skew_slots) and the value
+    (skew_values; both (lower.size,), the first `count` filled).
+
+    Returns (outcome, count): _BAND_OK; _BAND_NONFINITE; _BAND_ZERO_DIAGONAL with the first such
+    unknown as count; _BAND_NOT_SYMMETRIC if max |A - A^T| > tol max |A| (scaled). `band` holds
+    the whole symmetric part after _BAND_OK and _BAND_NOT_SYMMETRIC.
     """
     for i in range(diagonal.size):
         if diagonal[i] < 0:
@@ -181,6 +277,7 @@ def _scaled_symmetric_band(values, diagonal, rows, cols, upper, upper_slots, low
         if a > big:
             big = a
     diff = 0.0
+    count = 0
     for u in range(lower.size):  # each lower entry meets its upper mirror
         k = lower[u]
         x = values[k] * scale[rows[k]] * scale[cols[k]]
@@ -191,10 +288,14 @@ def _scaled_symmetric_band(values, diagonal, rows, cols, upper, upper_slots, low
         d = abs(t - x)
         if d > diff:
             diff = d
+        if d > drop * big:
+            skew_slots[count] = s
+            skew_values[count] = 0.5 * (x - t)
+            count += 1
         band[s] = 0.5 * (t + x)
     if not diff <= tol * big:
-        return _BAND_NOT_SYMMETRIC, 0
-    return _BAND_OK, 0
+        return _BAND_NOT_SYMMETRIC, count
+    return _BAND_OK, count
 
 
 class _BandPlan:
@@ -252,31 +353,124 @@ _PLAN_CACHE: dict = {}
 
 
 def _banded_cholesky(plan: _BandPlan, data: np.ndarray, tol: float, what: str):
-    """(U (kl + 1, n) upper band Cholesky factor of the Jacobi-scaled symmetric part, scale (n,)),
-    or None where it does not apply: a zero diagonal, an asymmetry above tol (max |A - A^T| over
-    max |A|, scaled), not positive definite. data: the CSR values of plan's structure."""
+    """(U (kl + 1, n) upper band Cholesky factor of the Jacobi-scaled symmetric part, scale (n,),
+    skew), or None where it does not apply: a zero diagonal, not positive definite, or an asymmetry
+    above tol (max |A - A^T| over max |A|, scaled) that _skew_correction cannot take. skew: None
+    where the symmetric part is the factorisation (asymmetry at most tol), else _skew_correction's
+    (index, gain) that makes the solve exact. data: the CSR values of plan's structure."""
     if not plan.structurally_symmetric:
         return None
     n, kl = plan.order.size, plan.half_band
     flat = np.empty((kl + 1) * n)
     scale = np.empty(n)
-    outcome, _ = _scaled_symmetric_band(data, plan.diagonal, plan.rows, plan.cols, plan.upper, plan.upper_slots, plan.lower, plan.lower_slots, tol, flat, scale)
+    skew_slots = np.empty(plan.lower.size, dtype=np.int64)
+    skew_values = np.empty(plan.lower.size)
+    outcome, count = _scaled_symmetric_band(
+        data, plan.diagonal, plan.rows, plan.cols, plan.upper, plan.upper_slots, plan.lower, plan.lower_slots, tol, flat, scale, SYMMETRY_TOL, skew_slots, skew_values
+    )
     if outcome == _BAND_NONFINITE:
         raise NonFiniteStateError(f"{what} contains NaN or Inf")
-    if outcome != _BAND_OK:
+    if outcome == _BAND_ZERO_DIAGONAL:
+        return None
+    if outcome == _BAND_NOT_SYMMETRIC and not _skew_index_fits(skew_slots[:count], kl, n):
         return None
     # A Fortran-ordered view of the band: pbtrf works on it in place, no copy.
     factor, info = scipy.linalg.lapack.dpbtrf(flat.reshape((kl + 1, n), order="F"), lower=0, overwrite_ab=True)
-    return (factor, scale) if info == 0 else None
+    if info != 0:
+        return None
+    if outcome == _BAND_OK:
+        return factor, scale, None
+    skew = _skew_correction(factor, kl, skew_slots[:count], skew_values[:count])
+    return None if skew is None else (factor, scale, skew)
+
+
+@njit(cache=True)
+def _skew_coupled(slots, kl, n):
+    """(n,) mask of the unknowns (band order) the skew entries couple: those whose mirrors sit at
+    these slots of the (kl + 1, n) upper band, slot = column (kl + 1) + kl + row - column for the
+    mirror at row < column (the skew entry itself is at (column, row))."""
+    coupled = np.zeros(n, dtype=np.bool_)
+    for s in slots:
+        column = s // (kl + 1)
+        coupled[column] = True
+        coupled[column + s % (kl + 1) - kl] = True
+    return coupled
+
+
+def _skew_index_fits(slots: np.ndarray, kl: int, n: int) -> bool:
+    """Whether the unknowns the skew part couples are few enough for _skew_correction (at most
+    SKEW_RANK_FRACTION of the half-bandwidth kl, and fewer than n)."""
+    return int(np.count_nonzero(_skew_coupled(slots, kl, n))) <= min(SKEW_RANK_FRACTION * kl, n - 1)
+
+
+@njit(cache=True)
+def _skew_gain(U, slots, values, condition_limit):
+    """_skew_correction's (conditioned, index (k,), gain (k, n)) from the Cholesky factor U
+    ((kl + 1, n) upper band) and the skew entries below the diagonal; conditioned False (gain
+    not computed) if cond(C) > condition_limit."""
+    kl = U.shape[0] - 1
+    n = U.shape[1]
+    index = np.flatnonzero(_skew_coupled(slots, kl, n))
+    k = index.size
+    at = np.full(n, -1, dtype=np.int64)
+    for j in range(k):
+        at[index[j]] = j
+    N_k = np.zeros((k, k))
+    for e in range(slots.size):
+        column = slots[e] // (kl + 1)
+        row = column + slots[e] % (kl + 1) - kl
+        N_k[at[column], at[row]] += values[e]
+        N_k[at[row], at[column]] -= values[e]
+    Yt = np.zeros((k, n))  # Yt[j] = S^-1 e_index[j]
+    for j in range(k):
+        Yt[j, index[j]] = 1.0
+        _band_solve(U, Yt[j])
+    C = np.eye(k)
+    Pt = np.zeros((k, n))
+    for i in range(k):
+        for j in range(k):
+            c = 0.0
+            for l in range(k):
+                c += Yt[l, index[i]] * N_k[l, j]  # (E^T Y N_k)[i, j], Y[index[i], l] = Yt[l, index[i]]
+            C[i, j] += c
+            nji = N_k[j, i]
+            if nji != 0.0:
+                for m in range(n):
+                    Pt[i, m] += nji * Yt[j, m]  # P^T[i] = sum_j N_k[j, i] Y[:, j]
+    if not np.linalg.cond(C) <= condition_limit:
+        return False, index, Pt
+    return True, index, np.linalg.solve(C.T, Pt)  # Z^T = C^-T P^T
+
+
+def _skew_correction(factor: np.ndarray, kl: int, slots: np.ndarray, values: np.ndarray):
+    """The low-rank correction that turns the Cholesky factor U of the symmetric part S of a scaled
+    matrix A = S + N (N = (A - A^T)/2, nonzero only on the k unknowns `index`) into A's exact
+    inverse (Sherman-Morrison-Woodbury): with N = E N_k E^T (E the n x k columns of the identity at
+    `index`), Y = S^-1 E and C = I + (E^T Y) N_k,
+
+        A^-1 b = y - Z y[index],   y = S^-1 b,   Z = Y N_k C^-1 (n x k),
+
+    since A (y - Y N_k z) = b + E N_k (y[index] - C z) = b for z = C^-1 y[index]; C is singular
+    exactly when A is. Costs k band solves and O(n k^2), against banded LU's ~4x Cholesky's work.
+
+    slots, values: the skew entries below the diagonal (_scaled_symmetric_band). Returns
+    (index (k,) int64, gain = Z^T (k, n)), all in band order, or None if C is ill-conditioned
+    (cond > SKEW_CONDITION_LIMIT: the general path's LU then decides)."""
+    conditioned, index, gain = _skew_gain(factor, slots, values, SKEW_CONDITION_LIMIT)
+    return (index, gain) if conditioned else None
 
 
 _NO_PIVOTS = np.zeros(0, dtype=np.int32)
+_NO_INDEX = np.zeros(0, dtype=np.int64)
 
 
 class Factorization:
     """A factorised Newton matrix, Jacobi-scaled: dense LU up to DENSE_LIMIT unknowns; for narrow
-    bands (reverse Cuthill-McKee order) banded Cholesky if symmetric positive definite, else banded
-    LU; SuperLU otherwise. `method` names the path: dense, banded-cholesky, banded or sparse.
+    bands (reverse Cuthill-McKee order) banded Cholesky if symmetric positive definite, banded
+    Cholesky of the symmetric part with an exact low-rank correction if the skew part couples few
+    unknowns and the symmetric part is positive definite (_skew_correction), else banded LU;
+    SuperLU otherwise. `method` names the path: dense, banded-cholesky, banded-cholesky+skew,
+    banded or sparse.
 
     symmetric_approximation: on the banded path, factorise the symmetric part (A + A^T)/2 by
     Cholesky even when A is not symmetric (if it is positive definite and its asymmetry is at most
@@ -322,6 +516,7 @@ class Factorization:
             if plan.half_band <= BANDED_LIMIT:
                 self.method = "banded"
         self.dense = self.method == "dense"
+        self._skew = None
         if self.dense:
             scaled = sp.csr_matrix((values, csr.indices, csr.indptr), shape=csr.shape)
             self._lu = scipy.linalg.lu_factor(scaled.toarray(), check_finite=False)
@@ -337,8 +532,7 @@ class Factorization:
                 tol = APPROXIMATION_ASYMMETRY if symmetric_approximation else SYMMETRY_TOL
                 cholesky = _banded_cholesky(plan, csr.data, tol, what)
             if cholesky is not None:
-                self.method = "banded-cholesky"
-                self._lu = (cholesky[0],)
+                self._set_cholesky(cholesky)
                 pivots = cholesky[0][kl] ** 2  # A = U^T U: LU's pivots without pivoting are U_ii^2
             else:
                 ab = np.zeros((2 * kl + ku + 1, n))
@@ -376,30 +570,41 @@ class Factorization:
                 cholesky = _banded_cholesky(plan, data, tol, what)
                 if cholesky is not None:
                     self = cls.__new__(cls)
-                    factor, self.scale = cholesky
-                    self.method = "banded-cholesky"
+                    self.scale = cholesky[1]
                     self.dense = False
                     self._order = plan.order
                     self._scale_order = self.scale[plan.order]
-                    self._lu = (factor,)
-                    self._check_pivots(factor[plan.half_band] ** 2, what)
+                    self._set_cholesky(cholesky)
+                    self._check_pivots(cholesky[0][plan.half_band] ** 2, what)
                     return self
         # A zero diagonal (the general constructor words that error), not symmetric, not positive
         # definite, a wide band, multipliers: the general path.
         return cls(pattern.matrix(data), what, n_multipliers, symmetric_approximation)
 
-    def band_factor(self):
-        """(ab, piv, kl, ku, order, scale_order) of a banded factorisation, else None.
+    def _set_cholesky(self, cholesky) -> None:
+        """Take _banded_cholesky's (U, scale, skew): banded-cholesky, or banded-cholesky+skew with
+        the skew part's exact low-rank correction."""
+        self._lu = (cholesky[0],)
+        self._skew = cholesky[2]
+        self.method = "banded-cholesky" if self._skew is None else "banded-cholesky+skew"
 
-        banded-cholesky: ab the (kl + 1, n) upper band factor U (LAPACK's dpbtrf storage, Fortran
-        order), piv empty, ku = -1; banded LU: ab, piv, kl, ku of LAPACK's dgbtrf (piv 0-based).
-        Both in the band order `order` (n,) of the Jacobi-scaled matrix, scale_order (n,) the scale
-        in that order: solve(b) is x[order] = scale_order * A_band^-1 (scale_order * b[order])."""
-        if self.method == "banded-cholesky":
-            return self._lu[0], _NO_PIVOTS, self._lu[0].shape[0] - 1, -1, self._order, self._scale_order
+    def band_factor(self):
+        """(ab, piv, kl, ku, order, scale_order, skew_index, skew_gain) of a banded factorisation,
+        else None.
+
+        banded-cholesky(+skew): ab the (kl + 1, n) upper band factor U (LAPACK's dpbtrf storage,
+        Fortran order), piv empty, ku = -1; banded LU: ab, piv, kl, ku of LAPACK's dgbtrf (piv
+        0-based). Both in the band order `order` (n,) of the Jacobi-scaled matrix, scale_order (n,)
+        the scale in that order: solve(b) is x[order] = scale_order * A_band^-1 (scale_order *
+        b[order]). skew_index (k,), skew_gain (k, n): the +skew correction (_skew_correction), k = 0
+        without one: A_band^-1 c = y - skew_gain^T y[skew_index], y = (U^T U)^-1 c."""
+        n = self._scale_order.size if self.method.startswith("banded") else 0
+        index, gain = self._skew if self.method == "banded-cholesky+skew" else (_NO_INDEX, np.zeros((0, n)))
+        if self.method.startswith("banded-cholesky"):
+            return self._lu[0], _NO_PIVOTS, self._lu[0].shape[0] - 1, -1, self._order, self._scale_order, index, gain
         if self.method == "banded":
             lub, piv, kl, ku = self._lu
-            return lub, piv, kl, ku, self._order, self._scale_order
+            return lub, piv, kl, ku, self._order, self._scale_order, index, gain
         return None
 
     @staticmethod
@@ -412,11 +617,14 @@ class Factorization:
             )
 
     def solve(self, rhs: np.ndarray) -> np.ndarray:
-        if self.method in ("banded-cholesky", "banded"):
+        if self.method.startswith("banded"):
             # Scaling in the band order: the same products as scaling before and after permuting.
             b = rhs[self._order] * self._scale_order
-            if self.method == "banded-cholesky":
+            if self.method.startswith("banded-cholesky"):
                 yp, _ = scipy.linalg.lapack.dpbtrs(self._lu[0], b, lower=0)
+                if self._skew is not None:
+                    index, gain = self._skew
+                    yp = yp - gain.T @ yp[index]
             else:
                 lub, piv, kl, ku = self._lu
                 yp, _ = scipy.linalg.lapack.dgbtrs(lub, kl, ku, b, piv)

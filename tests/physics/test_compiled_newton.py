@@ -21,11 +21,12 @@ from physics.effects.loads import Gravity
 from physics.effects.material_damping import KelvinVoigtDamping
 from physics.effects.springs import MassDamping
 from physics.errors import ConvergenceError
-from physics.integrators.compiled_newton import CompiledIterations, _band_solve, stalled
+from physics.integrators.compiled_newton import CompiledIterations, stalled
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 from physics.materials import NeoHookean
 from physics.mesh import rectangle_mesh
 from physics.scene import Scene
+from physics.solvers.sparse import _band_solve
 
 
 def test_band_solve_matches_lapack():
@@ -207,7 +208,7 @@ def test_the_compiled_tangent_pass_is_the_scene_evaluation_bitwise():
 def test_band_lu_solve_matches_lapack():
     """_band_lu_solve against scipy's dgbtrs on a random non-symmetric band that needs pivoting
     (n 306, kl = ku = 62), to 1e-12 of the solution's largest entry (both backward stable)."""
-    from physics.integrators.compiled_newton import _band_lu_solve
+    from physics.solvers.sparse import _band_lu_solve
 
     n, kl = 306, 62
     rng = np.random.default_rng(1)

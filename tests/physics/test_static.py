@@ -291,6 +291,72 @@ def test_non_symmetric_banded_matrix_takes_banded_lu():
     np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
 
 
+def _wide_band_pattern(n: int = 400, half_band: int = 20) -> SparsePattern:
+    """A SparsePattern over n unknowns whose blocks are runs of half_band + 1 neighbours."""
+    blocks = np.arange(half_band + 1)[None, :] + np.arange(n - half_band)[:, None]
+    return SparsePattern(np.arange(n), [blocks])
+
+
+def _slipping_matrix(n: int, half_band: int, nodes, seed: int = 5) -> sp.csr_matrix:
+    """A symmetric positive definite band (diagonal 25-26, off-diagonals in [-1, 0]) plus, at each
+    "node" i of `nodes` (unknowns i, i + 1, i + 2), the one-sided block of a slipping friction point:
+    the tangential rows depend on the normal coordinate, mu k_N t n^T, not the other way round."""
+    rng = np.random.default_rng(seed)
+    offsets = list(range(1, half_band + 1))
+    lower = sp.diags([rng.uniform(-1, 0, n - d) for d in offsets], [-d for d in offsets])
+    A = (lower + lower.T + sp.diags(rng.uniform(25.0, 26.0, n))).tolil()
+    for i in nodes:
+        A[i, i + 2] += 3.0  # the x friction force against the normal gap (z)
+        A[i + 1, i + 2] -= 2.0  # y
+    return A.tocsr()
+
+
+def test_few_skew_unknowns_take_cholesky_with_an_exact_low_rank_correction():
+    # Two slipping points (6 unknowns, at most SKEW_RANK_FRACTION = 0.5 of the half-bandwidth 20):
+    # the Cholesky factor of the symmetric part with the Woodbury correction. That solve is exact
+    # (tolerance 1e-10 on the residual of a well-conditioned system; observed ~1e-15) with or
+    # without symmetric_approximation, because the asymmetry (~0.1 scaled) exceeds what that accepts.
+    from physics.solvers.sparse import _band_solve, _skew_correct
+
+    n, kl = 400, 20
+    pattern = _wide_band_pattern(n, kl)
+    A = _slipping_matrix(n, kl, nodes=(30, 200))
+    b = np.random.default_rng(1).standard_normal(n)
+    for approximate in (False, True):
+        fast = sparse_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=approximate)
+        general = sparse_module.Factorization(A, symmetric_approximation=approximate)
+        for f in (fast, general):
+            assert f.method == "banded-cholesky+skew"
+            np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
+        assert np.array_equal(fast.solve(b), general.solve(b))
+    # The compiled iterations' solve (compiled_newton._iterate): the band sweeps, then the correction.
+    U, _, _, ku, order, scale_order, index, gain = fast.band_factor()
+    assert ku == -1 and index.size == 6 and gain.shape == (6, n)
+    x = b[order] * scale_order
+    _band_solve(U, x)
+    _skew_correct(x, index, gain)
+    compiled = np.empty(n)
+    compiled[order] = x * scale_order
+    np.testing.assert_allclose(compiled, fast.solve(b), rtol=0, atol=1e-12)
+
+
+def test_many_skew_unknowns_or_an_ill_conditioned_correction_take_banded_lu(monkeypatch):
+    # Four slipping points couple 12 unknowns, more than half the half-bandwidth 20: banded LU.
+    # And a correction whose capacitance matrix is ill-conditioned (limit forced to 0) is never
+    # used. Both solves exact (tolerance as above).
+    n, kl = 400, 20
+    b = np.linspace(-1.0, 1.0, n)
+    A = _slipping_matrix(n, kl, nodes=(30, 100, 200, 300))
+    f = sparse_module.Factorization(A, symmetric_approximation=True)
+    assert f.method == "banded"
+    np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
+    monkeypatch.setattr(sparse_module, "SKEW_CONDITION_LIMIT", 0.0)
+    A = _slipping_matrix(n, kl, nodes=(30,))
+    f = sparse_module.Factorization(A, symmetric_approximation=True)
+    assert f.method == "banded"
+    np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
+
+
 def _band_test_pattern(n: int = 400) -> SparsePattern:
     """A SparsePattern over n unknowns whose blocks are neighbouring triples (half-bandwidth 2)."""
     blocks = np.stack([np.arange(n - 2), np.arange(1, n - 1), np.arange(2, n)], axis=1)
