@@ -217,7 +217,9 @@ def newton_table(quick: bool) -> list[str]:
             for method, (dl, bl, ch) in paths:
                 sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = dl, bl, ch
                 f = sparse.Factorization(A, symmetric_approximation=True)
-                if f.method != method:  # the symmetric part is not positive definite here
+                # The Cholesky column takes the symmetric part with its skew correction where the
+                # matrix is too far from symmetric for the approximation.
+                if f.method != method and not (method == "banded-cholesky" and f.method == "banded-cholesky+skew"):  # the symmetric part is not positive definite here
                     times[method] = (float("nan"), float("nan"))
                     continue
                 times[method] = (best(lambda: sparse.Factorization(A, symmetric_approximation=True)), best(lambda: f.solve(rhs), 100))
@@ -235,7 +237,7 @@ def newton_table(quick: bool) -> list[str]:
         sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = limits
     lines.append(
         f"DENSE_LIMIT = {limits[0]} unknowns, BANDED_LIMIT = half-bandwidth {limits[1]} (reverse Cuthill-McKee order); chol = banded Cholesky of the "
-        "symmetric part (symmetric_approximation, as modified and per-step Newton use it); banded = banded LU; SuperLU with MMD_AT_PLUS_A ordering; "
+        "symmetric part (symmetric_approximation, as modified and per-step Newton use it; with the exact skew correction, banded-cholesky+skew, beyond its asymmetry limit); banded = banded LU; SuperLU with MMD_AT_PLUS_A ordering; "
         "the columns time Factorization(csr matrix), the integrator calls Factorization.of_pattern (last column)"
     )
     return lines
