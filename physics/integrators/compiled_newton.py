@@ -15,8 +15,9 @@ GeneralizedAlpha.step, which stays the reference.
 The tangent pass is bitwise Scene.evaluate's. The iterations evaluate what the Python loop
 evaluates, with the same kernels in the same order (plate forces, scatter, applied loads then
 contact, residual and norms, update); the triangular sweeps with the band factors are
-physics.solvers.sparse's compiled ones instead of LAPACK's dpbtrs/dgbtrs, so the two paths agree to round-off (tested), not
-bitwise. The sweeps sum in a fixed order, so each path is bitwise reproducible from run to run.
+physics.solvers.sparse's compiled ones instead of LAPACK's dpbtrs/dgbtrs, so the two paths agree
+to round-off (tested), not bitwise. The sweeps sum in a fixed order, so each path is bitwise
+reproducible from run to run.
 """
 
 from __future__ import annotations
