@@ -50,10 +50,12 @@ APPROXIMATION_ASYMMETRY = 1e-2
 # Beyond the accepted asymmetry, a matrix whose skew part (A - A^T)/2 couples at most this fraction
 # of the half-bandwidth's unknowns is solved exactly by the Cholesky factor of its symmetric part
 # and a low-rank (Woodbury) correction (_skew_correction, method banded-cholesky+skew): k band
-# solves against banded LU's ~4x Cholesky's work. In the crawl each slipping contact point adds
-# its 3 coordinates (k = 3-24, mostly 3 or 6); the whole factorisation then took ~0.2 ms against
-# ~0.6 ms for banded LU through the general path (docs/performance.md).
-SKEW_RANK_FRACTION = 0.5
+# solves instead of banded LU. In the crawl each slipping contact point adds its 3 coordinates
+# (k = 3-24, mostly 3 or 6); the whole factorisation then took ~0.2 ms against ~0.6 ms for banded
+# LU through the general path. Each unknown adds a band solve: against banded LU of the same
+# matrix, the correction broke even at k ~ 18 of the half-bandwidth 62 (306 unknowns) and at
+# k ~ 14 of 80 (738), so the limit keeps a margin below both (docs/performance.md, "Session 7").
+SKEW_RANK_FRACTION = 0.15
 SKEW_CONDITION_LIMIT = 1e10  # the correction's k x k capacitance matrix, beyond this: banded LU
 
 # A Jacobi-scaled pivot below this (relative to the unit diagonal) means the matrix is singular

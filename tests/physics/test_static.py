@@ -298,13 +298,14 @@ def _wide_band_pattern(n: int = 400, half_band: int = 20) -> SparsePattern:
 
 
 def _slipping_matrix(n: int, half_band: int, nodes, seed: int = 5) -> sp.csr_matrix:
-    """A symmetric positive definite band (diagonal 25-26, off-diagonals in [-1, 0]) plus, at each
-    "node" i of `nodes` (unknowns i, i + 1, i + 2), the one-sided block of a slipping friction point:
-    the tangential rows depend on the normal coordinate, mu k_N t n^T, not the other way round."""
+    """A symmetric positive definite band (off-diagonals in [-1, 0], a dominant diagonal of
+    2 half_band + 5 to + 6) plus, at each "node" i of `nodes` (unknowns i, i + 1, i + 2), the
+    one-sided block of a slipping friction point: the tangential rows depend on the normal
+    coordinate, mu k_N t n^T, not the other way round."""
     rng = np.random.default_rng(seed)
     offsets = list(range(1, half_band + 1))
     lower = sp.diags([rng.uniform(-1, 0, n - d) for d in offsets], [-d for d in offsets])
-    A = (lower + lower.T + sp.diags(rng.uniform(25.0, 26.0, n))).tolil()
+    A = (lower + lower.T + sp.diags(rng.uniform(2 * half_band + 5.0, 2 * half_band + 6.0, n))).tolil()
     for i in nodes:
         A[i, i + 2] += 3.0  # the x friction force against the normal gap (z)
         A[i + 1, i + 2] -= 2.0  # y
@@ -312,13 +313,14 @@ def _slipping_matrix(n: int, half_band: int, nodes, seed: int = 5) -> sp.csr_mat
 
 
 def test_few_skew_unknowns_take_cholesky_with_an_exact_low_rank_correction():
-    # Two slipping points (6 unknowns, at most SKEW_RANK_FRACTION = 0.5 of the half-bandwidth 20):
+    # Two slipping points (6 unknowns, at most SKEW_RANK_FRACTION = 0.15 of the half-bandwidth 40):
     # the Cholesky factor of the symmetric part with the Woodbury correction. That solve is exact
     # (tolerance 1e-10 on the residual of a well-conditioned system; observed ~1e-15) with or
-    # without symmetric_approximation, because the asymmetry (~0.1 scaled) exceeds what that accepts.
+    # without symmetric_approximation, because the asymmetry (~0.035 scaled) exceeds what that
+    # accepts (1e-2).
     from physics.solvers.sparse import _band_solve, _skew_correct
 
-    n, kl = 400, 20
+    n, kl = 400, 40
     pattern = _wide_band_pattern(n, kl)
     A = _slipping_matrix(n, kl, nodes=(30, 200))
     b = np.random.default_rng(1).standard_normal(n)
@@ -341,10 +343,11 @@ def test_few_skew_unknowns_take_cholesky_with_an_exact_low_rank_correction():
 
 
 def test_many_skew_unknowns_or_an_ill_conditioned_correction_take_banded_lu(monkeypatch):
-    # Four slipping points couple 12 unknowns, more than half the half-bandwidth 20: banded LU.
+    # Four slipping points couple 12 unknowns, more than SKEW_RANK_FRACTION of the half-bandwidth 40:
+    # banded LU.
     # And a correction whose capacitance matrix is ill-conditioned (limit forced to 0) is never
     # used. Both solves exact (tolerance as above).
-    n, kl = 400, 20
+    n, kl = 400, 40
     b = np.linspace(-1.0, 1.0, n)
     A = _slipping_matrix(n, kl, nodes=(30, 100, 200, 300))
     f = sparse_module.Factorization(A, symmetric_approximation=True)
