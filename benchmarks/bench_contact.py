@@ -2,8 +2,8 @@
 
 Prints tables (no timed assertions). Run it as
 
-    fufgym bench contact [--quick] [--markdown FILE]
-    PYTHONPATH=. python benchmarks/bench_contact.py [--quick] [--markdown FILE]
+    fufgym bench contact [--quick] [--markdown FILE] [--plot FILE.png]
+    PYTHONPATH=. python benchmarks/bench_contact.py [--quick] [--markdown FILE] [--plot FILE.png]
 
 The scene is configs/experiments/crawl.yaml (the tethered fin, paper-like gait at 0.25 Hz, ground
 contact with mu = 0.6, Kelvin-Voigt damping) with the mesh overridden:
@@ -18,7 +18,8 @@ contact with mu = 0.6, Kelvin-Voigt damping) with the mesh overridden:
    (3 periods) for several (Newton mode, rtol, h_max) against full Newton at rtol 1e-8 and
    h 2.5 ms on the same mesh, with wall times (coarse and medium; --quick: coarse only);
 4. accuracy and its cost: the mean thrust over the second gait period (4..8 s) per mesh and
-   largest step, against the finest run (finest mesh, smallest step), with its wall time.
+   largest step, against the finest run (finest mesh, smallest step), with its wall time;
+   --plot draws this and the solver settings' table as error against wall time (log-log).
 """
 
 from __future__ import annotations
@@ -278,6 +279,55 @@ def mean_thrust(mesh, step):
     return float(np.trapezoid(r[:, 1], r[:, 0]) / (r[-1, 0] - r[0, 0])), wall, integ.stats.steps
 
 
+def plot_accuracy_cost(path, thrust_rows, ref_key, solver_tables) -> Path:
+    """What accuracy costs in time, as a PNG at `path`: (left) the mean-thrust error against the
+    finest run over the wall time of 0..8 s, one line per mesh through its step sizes; (right) the
+    solver settings' thrust error against the same mesh's tight solve over the whole crawl's wall
+    time, one marker per (Newton mode, rtol, h_max). Errors are drawn as |error| on a log axis
+    (an error of exactly 0 at 1e-3 %); the references themselves are left out."""
+    from fufgym.experiments.common import pyplot
+
+    plt = pyplot()
+    from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
+
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for label in dict.fromkeys(label for label, _ in thrust_rows):
+        points = [(wall, 100 * err, h) for (lab, h), (err, wall) in thrust_rows.items() if lab == label and (lab, h) != ref_key]
+        if not points:
+            continue
+        walls, errs, hs = zip(*sorted(points))
+        left.plot(walls, errs, "o-", label=label)
+        for w, e, h in points:
+            left.annotate(f"{1e3 * h:g} ms", (w, e), textcoords="offset points", xytext=(4, 4), fontsize=8)
+    left.set(xscale="log", yscale="log", xlabel="wall time for 0..8 s of crawl [s]", ylabel="|mean thrust error| vs the finest run [%]",
+             title=f"mesh and step (reference: {ref_key[0]}, {1e3 * ref_key[1]:g} ms)")
+    left.grid(True, which="both", alpha=0.3)
+    left.legend(title="mesh")
+    markers = dict(zip(SOLVER_VARIANTS, "osD^v"))
+    for colour, (mesh, rows) in enumerate(solver_tables.items()):
+        for key, (err, wall) in rows.items():
+            if key != SOLVER_REFERENCE:
+                right.plot([wall], [max(abs(err), 1e-3)], markers.get(key, "x"), color=f"C{colour}", markersize=7)
+    meshes = [right.plot([], [], "s", color=f"C{c}", label=mesh)[0] for c, mesh in enumerate(solver_tables)]
+    settings = [right.plot([], [], m, color="grey", label=f"{newton} {rtol:.0e} {1e3 * h:g} ms")[0] for (newton, rtol, h), m in markers.items()]
+    right.add_artist(right.legend(handles=meshes, title="mesh", loc="upper left", fontsize=8))
+    right.legend(handles=settings, title="newton, rtol, h_max", loc="lower right", fontsize=7)
+    right.set(xscale="log", yscale="log", xlabel="wall time for the whole 12 s crawl [s]", ylabel="|thrust error| vs full Newton, rtol 1e-8, 2.5 ms [%]",
+              title="solver settings (same mesh)")
+    right.grid(True, which="both", alpha=0.3)
+    for ax in (left, right):
+        for axis in (ax.xaxis, ax.yaxis):
+            axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            axis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+            axis.set_minor_formatter(NullFormatter())
+    fig.suptitle("What accuracy costs in time: the crawl (configs/experiments/crawl.yaml), one core")
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def main(argv=None) -> int:
     code = reexec_single_core(__file__, list(sys.argv[1:] if argv is None else argv))
     if code is not None:
@@ -285,6 +335,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="two meshes, two step sizes, fewer rounds, the solver-settings table on the coarse mesh only")
     parser.add_argument("--markdown", type=Path, help="also write the tables to this file")
+    parser.add_argument("--plot", type=Path, help="also draw what accuracy costs in time (PNG) to this file")
     args = parser.parse_args(argv)
     meshes = QUICK_MESHES if args.quick else MESHES
     steps = QUICK_STEPS if args.quick else STEPS
@@ -340,9 +391,11 @@ def main(argv=None) -> int:
     lines += block + [""]
 
     crawl_seconds = _config().periods / _config().fin["frequency"]
+    solver_tables = {}
     for mesh in meshes[:1] if args.quick else meshes[:2]:
         errors = solver_error(mesh)
         ref_T = errors[SOLVER_REFERENCE][0]
+        solver_tables[mesh[0]] = {key: (100 * (T - ref_T) / abs(ref_T), wall) for key, (T, _, wall, _, _) in errors.items()}
         rows = [
             [mesh[0], newton, f"{rtol:.0e}", f"{1e3 * h:g}", f"{T:.5f}", "reference" if (newton, rtol, h) == SOLVER_REFERENCE else f"{100 * (T - ref_T) / abs(ref_T):+.2f}", f"{1e3 * dM:.3f}", steps, rej, f"{wall:.1f}", f"{crawl_seconds / wall:.2f}"]
             for (newton, rtol, h), (T, dM, wall, steps, rej) in errors.items()
@@ -371,12 +424,15 @@ def main(argv=None) -> int:
     lines += block
     if args.markdown:
         args.markdown.write_text("```\n" + "\n".join(lines) + "\n```\n")
+    if args.plot:
+        thrust_rows = {key: (abs(thrust - ref) / abs(ref), wall) for key, (thrust, wall, _) in results.items()}
+        print(f"plot: {plot_accuracy_cost(args.plot, thrust_rows, ref_key, solver_tables)}", flush=True)
     return 0
 
 
-def run(quick: bool = False, markdown=None) -> int:
+def run(quick: bool = False, markdown=None, plot=None) -> int:
     """Entry point of `fufgym bench contact`."""
-    argv = (["--quick"] if quick else []) + (["--markdown", str(markdown)] if markdown else [])
+    argv = (["--quick"] if quick else []) + (["--markdown", str(markdown)] if markdown else []) + (["--plot", str(plot)] if plot else [])
     return main(argv)
 
 

@@ -219,12 +219,19 @@ def configure_bench(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (benchmarks/bench_<name>.py: plate, fin, env, scene (scene overhead), ties (eliminated vs constraint ties), accuracy (marker error vs step and its cost), contact (crawl: contact overhead, real-time factor, thrust accuracy vs cost), viscous (Kelvin-Voigt kernels against an older copy))")
     parser.add_argument("--quick", action="store_true", help="fewer meshes, repeats and fresh processes (about a minute)")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
+    parser.add_argument("--plot", metavar="FILE", help="also draw what accuracy costs in time as a PNG to FILE (contact only)")
+
+
+PLOTTING_BENCHMARKS = ("contact",)
 
 
 def run_bench(args: argparse.Namespace) -> int:
     import importlib
     from pathlib import Path
 
+    if args.plot and args.benchmark not in PLOTTING_BENCHMARKS:
+        print(f"fufgym bench: error: --plot is only for {', '.join(PLOTTING_BENCHMARKS)} (the {args.benchmark} benchmark prints tables only)", file=sys.stderr)
+        return EXIT_USAGE
     # The benchmarks live next to the packages in the source tree, not in the installed package.
     repo_root = str(Path(__file__).resolve().parents[1])
     if repo_root not in sys.path:
@@ -235,7 +242,7 @@ def run_bench(args: argparse.Namespace) -> int:
         print(f"fufgym bench: error: cannot import the benchmark ({exc}); run it from a source checkout", file=sys.stderr)
         return EXIT_FAILED
     try:
-        return module.run(quick=args.quick, markdown=args.markdown)
+        return module.run(quick=args.quick, markdown=args.markdown, **({"plot": args.plot} if args.plot else {}))
     except RuntimeError as exc:  # a worker process failed; its stderr is in the message
         print(f"fufgym bench: error: {exc}", file=sys.stderr)
         return EXIT_FAILED

@@ -218,6 +218,22 @@ def test_no_subcommand_is_a_usage_error(capsys):
     assert code == 2 and "usage: fufgym" in err
 
 
+def test_bench_plot_is_a_usage_error_where_the_benchmark_draws_none(capsys):
+    code, _, err = run(capsys, "bench", "plate", "--plot", "x.png")
+    assert code == 2 and "--plot is only for contact" in err
+
+
+def test_the_contact_benchmark_draws_what_accuracy_costs(tmp_path):
+    # The plot function on tables shaped as the benchmark's (values made up, no simulation).
+    sys.path.insert(0, str(REPO_ROOT))
+    from benchmarks import bench_contact
+
+    thrust_rows = {("coarse", 1e-2): (0.126, 1.2), ("coarse", 5e-3): (0.128, 1.6), ("fine", 5e-3): (0.002, 27.0), ("fine", 2.5e-3): (0.0, 28.4)}
+    solver = {"coarse": {bench_contact.SOLVER_REFERENCE: (0.0, 14.1), ("modified", 1e-3, 1e-2): (-0.11, 2.0), ("per-step", 1e-3, 1e-2): (0.0, 2.2)}}
+    path = bench_contact.plot_accuracy_cost(tmp_path / "cost.png", thrust_rows, ("fine", 2.5e-3), solver)
+    assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 10_000
+
+
 def _subprocess_env() -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = os.pathsep.join([str(REPO_ROOT)] + [p for p in [env.get("PYTHONPATH")] if p])
