@@ -290,7 +290,7 @@ def plot_accuracy_cost(path, thrust_rows, ref_key, solver_tables) -> Path:
     plt = pyplot()
     from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
-    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12.5, 4.2))
     for label in dict.fromkeys(label for label, _ in thrust_rows):
         points = [(wall, 100 * err, h) for (lab, h), (err, wall) in thrust_rows.items() if lab == label and (lab, h) != ref_key]
         if not points:
@@ -310,8 +310,8 @@ def plot_accuracy_cost(path, thrust_rows, ref_key, solver_tables) -> Path:
                 right.plot([wall], [max(abs(err), 1e-3)], markers.get(key, "x"), color=f"C{colour}", markersize=7)
     meshes = [right.plot([], [], "s", color=f"C{c}", label=mesh)[0] for c, mesh in enumerate(solver_tables)]
     settings = [right.plot([], [], m, color="grey", label=f"{newton} {rtol:.0e} {1e3 * h:g} ms")[0] for (newton, rtol, h), m in markers.items()]
-    right.add_artist(right.legend(handles=meshes, title="mesh", loc="upper left", fontsize=8))
-    right.legend(handles=settings, title="newton, rtol, h_max", loc="lower right", fontsize=7)
+    right.add_artist(right.legend(handles=meshes, title="mesh", loc="best", fontsize=8))
+    right.legend(handles=settings, title="newton, rtol, h_max", loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7)
     right.set(xscale="log", yscale="log", xlabel="wall time for the whole 12 s crawl [s]", ylabel="|thrust error| vs full Newton, rtol 1e-8, 2.5 ms [%]",
               title="solver settings (same mesh)")
     right.grid(True, which="both", alpha=0.3)
