@@ -342,6 +342,40 @@ def test_few_skew_unknowns_take_cholesky_with_an_exact_low_rank_correction():
     np.testing.assert_allclose(compiled, fast.solve(b), rtol=0, atol=1e-12)
 
 
+def test_skew_correction_is_exact_under_a_reordering():
+    # A 2D grid of 3-coordinate nodes (reverse Cuthill-McKee reorders it: the band positions are
+    # not the unknowns' numbers) with one-sided blocks at random nodes, pointing either way across
+    # the diagonal, in 20 random draws: whatever path each takes, the solve matches SuperLU's
+    # (scipy.sparse.linalg.spsolve) to 1e-9 relative, and the corrected path ran.
+    import scipy.sparse.linalg as spla
+
+    nx, ny = 14, 9
+    node = np.arange(nx * ny).reshape(nx, ny)
+    quads = np.stack([node[:-1, :-1], node[1:, :-1], node[:-1, 1:], node[1:, 1:]], axis=-1).reshape(-1, 4)
+    blocks = (3 * quads[:, :, None] + np.arange(3)).reshape(-1, 12)
+    n = 3 * nx * ny
+    pattern = SparsePattern(np.arange(n), [blocks])
+    rows = np.repeat(np.arange(n), np.diff(pattern.indptr))
+    rng = np.random.default_rng(11)
+    methods = set()
+    for _ in range(20):
+        off = rng.uniform(-1.0, 0.0, rows.size)
+        A = sp.csr_matrix((off, pattern.indices, pattern.indptr), shape=(n, n))
+        A = (A + A.T).tolil()
+        A.setdiag(np.abs(A).sum(axis=1).A.ravel() + rng.uniform(1.0, 2.0, n))  # diagonally dominant
+        for i in 3 * rng.choice(nx * ny, 2, replace=False):
+            sign = rng.choice([-1.0, 1.0])
+            A[i, i + 2] += sign * 0.3 * A[i, i]  # the friction rows follow the normal coordinate
+            A[i + 2, i + 1] -= sign * 0.2 * A[i + 2, i + 2]  # ... and the other way across
+        A = A.tocsr()
+        b = rng.standard_normal(n)
+        f = sparse_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=True)
+        methods.add(f.method)
+        reference = spla.spsolve(A.tocsc(), b)
+        np.testing.assert_allclose(f.solve(b), reference, rtol=0, atol=1e-9 * np.abs(reference).max())
+    assert "banded-cholesky+skew" in methods
+
+
 def test_many_skew_unknowns_or_an_ill_conditioned_correction_take_banded_lu(monkeypatch):
     # Four slipping points couple 12 unknowns, more than SKEW_RANK_FRACTION of the half-bandwidth 40:
     # banded LU.
