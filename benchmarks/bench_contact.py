@@ -96,10 +96,11 @@ def overhead(mesh, rounds):
     label, nr, nb = mesh
     fin, contact = _fin(nr, nb)
     q0 = fin.form(0.0)
-    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, OVERHEAD_START, _config().dynamics.step)
+    cfg = _config()
+    _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, OVERHEAD_START, cfg.dynamics.step)
     air, _ = _fin(nr, nb, with_contact=False)
-    c = _config().contact
-    tau = _config().dynamics.retardation_time
+    c = cfg.contact
+    tau = cfg.dynamics.retardation_time
     far = Fin(air.spec, extra_effects=[
         lambda f: GroundContact(Plane(point=(0.0, 0.0, -1.0)), plate_nodes(f.plate), c.normal_stiffness, c.tangential_stiffness, mu_s=c.mu_s, mu_k=c.mu_k, name="ground"),
         lambda f: KelvinVoigtDamping(f.plate, tau),
@@ -360,7 +361,8 @@ def main(argv=None) -> int:
     for mesh in meshes:
         label, n, nsteps, rej, sps, rtf, rtf_first, rtf_second = real_time(mesh, rounds=2 if args.quick else 3)
         rows.append([label, n, nsteps, rej, f"{sps:.0f}", f"{rtf:.2f}", f"{rtf_first:.2f}", f"{rtf_second:.2f}"])
-    d = _config().dynamics
+    cfg = _config()
+    d = cfg.dynamics
     settings = f"the config: {d.newton} Newton, rtol {d.rtol:g}, adaptive steps up to {1e3 * d.step:g} ms"
     mid = 0.5 * (RTF_WINDOW[0] + RTF_WINDOW[1])
     block = [f"Crawl real-time factor ({settings}; the last gait period {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s and its halves, fastest of {2 if args.quick else 3} runs)"] + table(
@@ -390,14 +392,14 @@ def main(argv=None) -> int:
     print("\n".join(block), flush=True)
     lines += block + [""]
 
-    crawl_seconds = _config().periods / _config().fin["frequency"]
-    solver_tables = {}
+    crawl_seconds = cfg.periods / cfg.fin["frequency"]
+    solver_tables = {}  # {mesh: {(newton, rtol, h_max): (thrust error %, wall s)}}, for the plot
     for mesh in meshes[:1] if args.quick else meshes[:2]:
         errors = solver_error(mesh)
         ref_T = errors[SOLVER_REFERENCE][0]
-        solver_tables[mesh[0]] = {key: (100 * (T - ref_T) / abs(ref_T), wall) for key, (T, _, wall, _, _) in errors.items()}
+        percent = solver_tables[mesh[0]] = {key: (100 * (T - ref_T) / abs(ref_T), wall) for key, (T, _, wall, _, _) in errors.items()}
         rows = [
-            [mesh[0], newton, f"{rtol:.0e}", f"{1e3 * h:g}", f"{T:.5f}", "reference" if (newton, rtol, h) == SOLVER_REFERENCE else f"{100 * (T - ref_T) / abs(ref_T):+.2f}", f"{1e3 * dM:.3f}", steps, rej, f"{wall:.1f}", f"{crawl_seconds / wall:.2f}"]
+            [mesh[0], newton, f"{rtol:.0e}", f"{1e3 * h:g}", f"{T:.5f}", "reference" if (newton, rtol, h) == SOLVER_REFERENCE else f"{percent[(newton, rtol, h)][0]:+.2f}", f"{1e3 * dM:.3f}", steps, rej, f"{wall:.1f}", f"{crawl_seconds / wall:.2f}"]
             for (newton, rtol, h), (T, dM, wall, steps, rej) in errors.items()
         ]
         block = [f"Solver settings against full Newton at rtol 1e-8, h 2.5 ms on the same mesh ({mesh[0]}): last-cycle mean thrust and max marker M distance after the ramp, whole crawl"] + table(
@@ -413,9 +415,11 @@ def main(argv=None) -> int:
             print(f"  {mesh[0]} h={h:g}: thrust {results[(mesh[0], h)][0]:.5f} N in {results[(mesh[0], h)][1]:.1f} s", flush=True)
     ref_key = (meshes[-1][0], min(steps))
     ref = results[ref_key][0]
+    thrust_rows = {}  # {(mesh, h_max): (relative thrust error, wall s)}, for the plot
     rows = []
     for (label, h), (thrust, wall, nsteps) in results.items():
         err = abs(thrust - ref) / abs(ref) if (label, h) != ref_key else 0.0
+        thrust_rows[(label, h)] = (err, wall)
         rows.append([label, f"{1e3 * h:g}", f"{thrust:.5f}", f"{100 * err:.1f}" if (label, h) != ref_key else "reference", nsteps, f"{wall:.1f}", f"{(THRUST_WINDOW[1]) / wall:.2f}"])
     block = [f"Mean thrust over {THRUST_WINDOW[0]:g}..{THRUST_WINDOW[1]:g} s (second gait period) vs the finest run ({ref_key[0]}, h = {1e3 * ref_key[1]:g} ms)"] + table(
         ["mesh", "h_max ms", "mean thrust N", "error %", "steps", "wall s (0..8 s)", "real-time factor"], rows
@@ -425,7 +429,6 @@ def main(argv=None) -> int:
     if args.markdown:
         args.markdown.write_text("```\n" + "\n".join(lines) + "\n```\n")
     if args.plot:
-        thrust_rows = {key: (abs(thrust - ref) / abs(ref), wall) for key, (thrust, wall, _) in results.items()}
         print(f"plot: {plot_accuracy_cost(args.plot, thrust_rows, ref_key, solver_tables)}", flush=True)
     return 0
 

@@ -164,6 +164,7 @@ class StepStatistics:
     solve_seconds: float = 0.0
     compiled_seconds: float = 0.0  # compiled iterations (their forces, solves and updates together)
     compiled_iterations: int = 0
+    factorization_methods: dict = field(default_factory=dict)  # {Factorization.method: count}
 
 
 class GeneralizedAlpha:
@@ -332,6 +333,7 @@ class GeneralizedAlpha:
                 )
                 self.stats.factorization_seconds += _time.perf_counter() - t0
                 self.stats.factorizations += 1
+                self.stats.factorization_methods[fact.method] = self.stats.factorization_methods.get(fact.method, 0) + 1
                 if s.newton != "full":
                     self._factor = (h, fact)
                     band = fact.band_factor() if self._compiled is not None else None

@@ -49,7 +49,7 @@ SYMMETRY_TOL = 1e-13  # max |A - A^T| relative to max |A| (Jacobi-scaled) that c
 APPROXIMATION_ASYMMETRY = 1e-2
 # Beyond the accepted asymmetry, a matrix whose skew part (A - A^T)/2 couples at most this fraction
 # of the half-bandwidth's unknowns is solved exactly by the Cholesky factor of its symmetric part
-# and a low-rank (Woodbury) correction (_skew_correction, method banded-cholesky+skew): k band
+# and a low-rank (Woodbury) correction (_skew_gain, method banded-cholesky+skew): k band
 # solves instead of banded LU. In the crawl each slipping contact point adds its 3 coordinates
 # (k = 3-24, mostly 3 or 6); the whole factorisation then took ~0.2 ms against ~0.6 ms for banded
 # LU through the general path. Each unknown adds a band solve: against banded LU of the same
@@ -138,7 +138,7 @@ def _band_solve(U, b):
 @njit(cache=True)
 def _skew_correct(y, index, gain):
     """y <- y - gain^T y[index] (index (k,), gain (k, n)): Factorization's banded-cholesky+skew
-    solve after the Cholesky solve y (sparse._skew_correction), one axpy per row of gain."""
+    solve after the Cholesky solve y (_skew_gain), one axpy per row of gain."""
     t = y[index]
     for j in range(index.size):
         c = t[j]
@@ -357,9 +357,11 @@ _PLAN_CACHE: dict = {}
 def _banded_cholesky(plan: _BandPlan, data: np.ndarray, tol: float, what: str):
     """(U (kl + 1, n) upper band Cholesky factor of the Jacobi-scaled symmetric part, scale (n,),
     skew), or None where it does not apply: a zero diagonal, not positive definite, or an asymmetry
-    above tol (max |A - A^T| over max |A|, scaled) that _skew_correction cannot take. skew: None
-    where the symmetric part is the factorisation (asymmetry at most tol), else _skew_correction's
-    (index, gain) that makes the solve exact. data: the CSR values of plan's structure."""
+    above tol (max |A - A^T| over max |A|, scaled) whose skew part couples more than
+    SKEW_RANK_FRACTION of the half-bandwidth's unknowns or gives an ill-conditioned correction.
+    skew: None where the symmetric part is the factorisation (asymmetry at most tol), else
+    (index (k,), gain (k, n)) of _skew_gain, which make the solve exact. data: the CSR values of
+    plan's structure."""
     if not plan.structurally_symmetric:
         return None
     n, kl = plan.order.size, plan.half_band
@@ -374,55 +376,66 @@ def _banded_cholesky(plan: _BandPlan, data: np.ndarray, tol: float, what: str):
         raise NonFiniteStateError(f"{what} contains NaN or Inf")
     if outcome == _BAND_ZERO_DIAGONAL:
         return None
-    if outcome == _BAND_NOT_SYMMETRIC and not _skew_index_fits(skew_slots[:count], kl, n):
-        return None
+    if outcome == _BAND_NOT_SYMMETRIC:
+        slots, values = skew_slots[:count], skew_values[:count]
+        index = np.flatnonzero(_skew_coupled(slots, kl, n))
+        if index.size > min(SKEW_RANK_FRACTION * kl, n - 1):
+            return None
     # A Fortran-ordered view of the band: pbtrf works on it in place, no copy.
     factor, info = scipy.linalg.lapack.dpbtrf(flat.reshape((kl + 1, n), order="F"), lower=0, overwrite_ab=True)
     if info != 0:
         return None
     if outcome == _BAND_OK:
         return factor, scale, None
-    skew = _skew_correction(factor, kl, skew_slots[:count], skew_values[:count])
-    return None if skew is None else (factor, scale, skew)
+    conditioned, gain = _skew_gain(factor, index, slots, values, SKEW_CONDITION_LIMIT)
+    return (factor, scale, (index, gain)) if conditioned else None
+
+
+@njit(cache=True)
+def _skew_position(slot, kl):
+    """(row, column), row > column, in band order of the skew entry whose mirror sits at `slot` of
+    the (kl + 1, n) upper band (_BandPlan: slot = row (kl + 1) + kl + column - row)."""
+    row = slot // (kl + 1)
+    return row, row + slot % (kl + 1) - kl
 
 
 @njit(cache=True)
 def _skew_coupled(slots, kl, n):
-    """(n,) mask of the unknowns (band order) the skew entries couple: those whose mirrors sit at
-    these slots of the (kl + 1, n) upper band, slot = column (kl + 1) + kl + row - column for the
-    mirror at row < column (the skew entry itself is at (column, row))."""
+    """(n,) mask of the unknowns (band order) that the skew entries at `slots` couple."""
     coupled = np.zeros(n, dtype=np.bool_)
     for s in slots:
-        column = s // (kl + 1)
+        row, column = _skew_position(s, kl)
+        coupled[row] = True
         coupled[column] = True
-        coupled[column + s % (kl + 1) - kl] = True
     return coupled
 
 
-def _skew_index_fits(slots: np.ndarray, kl: int, n: int) -> bool:
-    """Whether the unknowns the skew part couples are few enough for _skew_correction (at most
-    SKEW_RANK_FRACTION of the half-bandwidth kl, and fewer than n)."""
-    return int(np.count_nonzero(_skew_coupled(slots, kl, n))) <= min(SKEW_RANK_FRACTION * kl, n - 1)
-
-
 @njit(cache=True)
-def _skew_gain(U, slots, values, condition_limit):
-    """_skew_correction's (conditioned, index (k,), gain (k, n)) from the Cholesky factor U
-    ((kl + 1, n) upper band) and the skew entries below the diagonal; conditioned False (gain
-    not computed) if cond(C) > condition_limit."""
+def _skew_gain(U, index, slots, values, condition_limit):
+    """The low-rank correction that turns the Cholesky factor U ((kl + 1, n) upper band) of the
+    symmetric part S of a scaled matrix A = S + N (N = (A - A^T)/2, nonzero only on the k unknowns
+    `index`, band order) into A's exact inverse (Sherman-Morrison-Woodbury): with N = E N_k E^T
+    (E the n x k columns of the identity at `index`), Y = S^-1 E and C = I + (E^T Y) N_k,
+
+        A^-1 b = y - Z y[index],   y = S^-1 b,   Z = Y N_k C^-1 (n x k),
+
+    since A (y - Y N_k z) = b + E N_k (y[index] - C z) = b for z = C^-1 y[index]; C is singular
+    exactly when A is. Costs k band solves and O(n k^2), against banded LU's ~4x Cholesky's work.
+
+    slots, values: the skew entries below the diagonal (_scaled_symmetric_band). Returns
+    (conditioned, gain = Z^T (k, n)); conditioned False (gain not computed) if cond(C) >
+    condition_limit: the general path's LU then decides."""
     kl = U.shape[0] - 1
     n = U.shape[1]
-    index = np.flatnonzero(_skew_coupled(slots, kl, n))
     k = index.size
     at = np.full(n, -1, dtype=np.int64)
     for j in range(k):
         at[index[j]] = j
     N_k = np.zeros((k, k))
     for e in range(slots.size):
-        column = slots[e] // (kl + 1)
-        row = column + slots[e] % (kl + 1) - kl
-        N_k[at[column], at[row]] += values[e]
-        N_k[at[row], at[column]] -= values[e]
+        row, column = _skew_position(slots[e], kl)
+        N_k[at[row], at[column]] += values[e]
+        N_k[at[column], at[row]] -= values[e]
     Yt = np.zeros((k, n))  # Yt[j] = S^-1 e_index[j]
     for j in range(k):
         Yt[j, index[j]] = 1.0
@@ -440,37 +453,20 @@ def _skew_gain(U, slots, values, condition_limit):
                 for m in range(n):
                     Pt[i, m] += nji * Yt[j, m]  # P^T[i] = sum_j N_k[j, i] Y[:, j]
     if not np.linalg.cond(C) <= condition_limit:
-        return False, index, Pt
-    return True, index, np.linalg.solve(C.T, Pt)  # Z^T = C^-T P^T
-
-
-def _skew_correction(factor: np.ndarray, kl: int, slots: np.ndarray, values: np.ndarray):
-    """The low-rank correction that turns the Cholesky factor U of the symmetric part S of a scaled
-    matrix A = S + N (N = (A - A^T)/2, nonzero only on the k unknowns `index`) into A's exact
-    inverse (Sherman-Morrison-Woodbury): with N = E N_k E^T (E the n x k columns of the identity at
-    `index`), Y = S^-1 E and C = I + (E^T Y) N_k,
-
-        A^-1 b = y - Z y[index],   y = S^-1 b,   Z = Y N_k C^-1 (n x k),
-
-    since A (y - Y N_k z) = b + E N_k (y[index] - C z) = b for z = C^-1 y[index]; C is singular
-    exactly when A is. Costs k band solves and O(n k^2), against banded LU's ~4x Cholesky's work.
-
-    slots, values: the skew entries below the diagonal (_scaled_symmetric_band). Returns
-    (index (k,) int64, gain = Z^T (k, n)), all in band order, or None if C is ill-conditioned
-    (cond > SKEW_CONDITION_LIMIT: the general path's LU then decides)."""
-    conditioned, index, gain = _skew_gain(factor, slots, values, SKEW_CONDITION_LIMIT)
-    return (index, gain) if conditioned else None
+        return False, Pt
+    return True, np.linalg.solve(C.T, Pt)  # Z^T = C^-T P^T
 
 
 _NO_PIVOTS = np.zeros(0, dtype=np.int32)
 _NO_INDEX = np.zeros(0, dtype=np.int64)
+_NO_GAIN = np.zeros((0, 0))
 
 
 class Factorization:
     """A factorised Newton matrix, Jacobi-scaled: dense LU up to DENSE_LIMIT unknowns; for narrow
     bands (reverse Cuthill-McKee order) banded Cholesky if symmetric positive definite, banded
     Cholesky of the symmetric part with an exact low-rank correction if the skew part couples few
-    unknowns and the symmetric part is positive definite (_skew_correction), else banded LU;
+    unknowns and the symmetric part is positive definite (_skew_gain), else banded LU;
     SuperLU otherwise. `method` names the path: dense, banded-cholesky, banded-cholesky+skew,
     banded or sparse.
 
@@ -598,10 +594,9 @@ class Factorization:
         Fortran order), piv empty, ku = -1; banded LU: ab, piv, kl, ku of LAPACK's dgbtrf (piv
         0-based). Both in the band order `order` (n,) of the Jacobi-scaled matrix, scale_order (n,)
         the scale in that order: solve(b) is x[order] = scale_order * A_band^-1 (scale_order *
-        b[order]). skew_index (k,), skew_gain (k, n): the +skew correction (_skew_correction), k = 0
+        b[order]). skew_index (k,), skew_gain (k, n): the +skew correction (_skew_gain), k = 0
         without one: A_band^-1 c = y - skew_gain^T y[skew_index], y = (U^T U)^-1 c."""
-        n = self._scale_order.size if self.method.startswith("banded") else 0
-        index, gain = self._skew if self.method == "banded-cholesky+skew" else (_NO_INDEX, np.zeros((0, n)))
+        index, gain = (_NO_INDEX, _NO_GAIN) if self._skew is None else self._skew
         if self.method.startswith("banded-cholesky"):
             return self._lu[0], _NO_PIVOTS, self._lu[0].shape[0] - 1, -1, self._order, self._scale_order, index, gain
         if self.method == "banded":

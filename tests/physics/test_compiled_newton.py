@@ -14,7 +14,6 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-import physics.solvers.sparse as sparse_module
 from physics.bodies.plate import Plate
 from physics.effects.base import EvaluationContext
 from physics.effects.contact import GroundContact, Plane, plate_edge_midpoints, plate_nodes
@@ -73,23 +72,14 @@ def _run(scene, settings, t_end):
 
 
 @pytest.mark.parametrize("newton", ["per-step", "modified"])
-def test_compiled_iterations_follow_the_python_loop_on_a_treadmill(newton, monkeypatch):
+def test_compiled_iterations_follow_the_python_loop_on_a_treadmill(newton):
     scene = _treadmill_scene()
     settings = IntegratorSettings(rho_inf=0.8, newton=newton, h_max=2e-3, h_min=1e-6, rtol=1e-6, atol=1e-10)
-    methods = set()
-    integrators_call = sparse_module.Factorization.__dict__["of_pattern"]
-
-    def recording(cls, *args, **kwargs):
-        f = integrators_call.__func__(cls, *args, **kwargs)
-        methods.add(f.method)
-        return f
-
-    monkeypatch.setattr(sparse_module.Factorization, "of_pattern", classmethod(recording))
     compiled, a = _run(scene, settings, 0.2)
     python, b = _run(scene, replace(settings, compiled_iterations=False), 0.2)
     # The compiled path ran on every banded factorisation: Cholesky; for slip tangents Cholesky of
     # the symmetric part with the skew correction (few slipping points) or banded LU (many).
-    assert methods == {"banded-cholesky", "banded-cholesky+skew", "banded"}
+    assert set(compiled.stats.factorization_methods) == {"banded-cholesky", "banded-cholesky+skew", "banded"}
     assert compiled.stats.compiled_iterations > compiled.stats.steps
     assert python.stats.compiled_iterations == 0
     assert compiled.stats.steps == python.stats.steps and abs(compiled.stats.iterations - python.stats.iterations) <= 2
