@@ -96,9 +96,9 @@ class IntegratorSettings:
         constraint_tol: |C| <= constraint_tol (constraint units: m, or 1 for rigidity).
         max_iterations: Newton iterations per attempt.
         stall_after: from this iteration on, an attempt whose residual norm exceeds the first
-            iteration's, or more than half the norm STALL_SPAN iterations earlier (compiled_newton.stalled; a contraction
-            worse than 0.84 per iteration), stops at once and the step is cut, as it would be
-            after max_iterations (0: never). Stick-slip switching makes such attempts cycle
+            iteration's, or more than half the norm STALL_SPAN iterations earlier
+            (compiled_newton.stalled; a contraction worse than 0.84 per iteration), stops at once
+            and the step is cut, as it would be after max_iterations (0: never). Stick-slip switching makes such attempts cycle
             until max_iterations; stopping them at iteration 7 made the crawl 10-14 % faster
             (docs/performance.md, "Session 6").
         h_min, h_max: step-size bounds of the adaptive stepper [s].
@@ -313,6 +313,7 @@ class GeneralizedAlpha:
             if it == s.max_iterations:
                 self._factor = None
                 raise _not_converged(s.max_iterations, t1, h, history)
+            # (stalled checks the iteration itself; the guard spares the list's conversion before it)
             if s.stall_after and it >= s.stall_after and stalled(np.asarray(history), it, s.stall_after):
                 self._factor = None
                 raise _stalled(t1, h, it, history)
