@@ -20,6 +20,9 @@ way the rays are commanded):
   default), a new one every control step, seeded per episode.
 - GridSearch (agents.evaluation): the best TravelingWave over a grid of amplitude, phase lag and
   frequency, chosen per friction coefficient by the mean episode reward.
+- FixedGait: one absolute action (per-ray amplitude and phase, common frequency) held for the
+  whole episode: the open-loop gaits CMA-ES finds (agents.cmaes; OptimizedGait reads them from
+  the optimiser's results folder, one gait for all mu or one per mu).
 - AgentPolicy: a trained run (model.zip + vecnormalize.pkl), deterministic actions.
 """
 
@@ -31,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-BASELINES = ("traveling-wave", "random", "grid-search")
+BASELINES = ("traveling-wave", "random", "grid-search", "cma-es-robust", "cma-es-oracle")
 _LOADED: dict = {}  # (model path, statistics path) -> (model, VecNormalize): one load per process
 
 
@@ -156,6 +159,87 @@ class RandomPolicy:
     def act(self, obs) -> np.ndarray:
         low, high = self._space.low, self._space.high
         return self._rng.uniform(low, high).astype(np.float32)
+
+
+class FixedGait:
+    """One absolute action held for the whole episode (action.mode = absolute).
+
+    The episode starts on the env's nominal gait like every other policy; the first step's
+    command moves the rays to this gait through the env's rate-limited transition.
+
+    Args:
+        action: the (2N+1,) absolute action in [-1, 1].
+        name: label; source: where it came from (shown in the tables' gait column).
+    """
+
+    def __init__(self, action, name: str = "fixed-gait", source: str = ""):
+        self.action = tuple(float(x) for x in action)
+        self.name = name
+        self.source = source
+
+    def env_overrides(self, env_config) -> dict:
+        return {"action": {"mode": "absolute"}}
+
+    def describe(self, env_config) -> str:
+        return gait_label(self.action, env_config) + (f" ({self.source})" if self.source else "")
+
+    def reset(self, seed: int | None = None, action_space=None) -> None:
+        if action_space is not None and action_space.shape[0] != len(self.action):
+            raise ValueError(f"{self.name}: the gait has {len(self.action)} values, the env's action {action_space.shape[0]}")
+
+    def act(self, obs) -> np.ndarray:
+        return np.asarray(self.action, dtype=np.float32)
+
+
+def absolute_gait(action, env_config) -> dict:
+    """The ray commands of an absolute action: {amplitude_deg: (N,), phase_deg: (N,), frequency_hz}."""
+    from fufgym.envs.config import load_config
+    from fufgym.envs.task import ActionMapping
+
+    cfg = load_config(env_config, action={"mode": "absolute"})
+    commands = ActionMapping(cfg.scene.n_rays, cfg.action, cfg.gait).commands(np.asarray(action, float))
+    return {"amplitude_deg": np.rad2deg(commands.amplitude), "phase_deg": np.rad2deg(commands.phase), "frequency_hz": float(commands.frequency)}
+
+
+def gait_label(action, env_config) -> str:
+    """A short description of an absolute action's gait: amplitudes, the mean phase lag between
+    neighbouring rays (wrapped to (-180, 180]) and the frequency."""
+    g = absolute_gait(action, env_config)
+    lags = -np.diff(g["phase_deg"])
+    lags = (lags + 180.0) % 360.0 - 180.0
+    amp = g["amplitude_deg"]
+    return f"A {amp.min():.0f}-{amp.max():.0f}° / lag {lags.mean():.0f}° / {g['frequency_hz']:.2f}Hz"
+
+
+class OptimizedGait:
+    """The CMA-ES gaits of an optimiser's results folder (agents.cmaes): `robust` (one gait for
+    every mu) or `oracle` (the gait optimised at the episode's mu; a mu it was not optimised at
+    is an error). `seed` picks one optimiser seed; None takes, per target, the seed with the
+    best objective (the usual best-of-restarts).
+
+    The evaluation asks `for_friction(mu)` for the policy of each coefficient.
+    """
+
+    def __init__(self, folder, target: str, seed: int | None = None, name: str | None = None):
+        from agents.cmaes import load_results
+
+        self.folder = str(folder)
+        self.target = target
+        self.seed = seed
+        self.name = name or f"cma-es-{target}"
+        self.results = load_results(folder, target, seed)
+
+    def env_overrides(self, env_config) -> dict:
+        return {"action": {"mode": "absolute"}}
+
+    def describe(self, env_config) -> str:
+        return f"CMA-ES {self.target}"
+
+    def for_friction(self, mu: float) -> FixedGait:
+        from agents.cmaes import pick
+
+        result = pick(self.results, self.target, mu)
+        return FixedGait(result["best"]["action"], name=self.name, source=f"seed {result['seed']}, {result['evaluations']} evaluations")
 
 
 class AgentPolicy:

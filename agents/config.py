@@ -353,3 +353,33 @@ def parse_cli_value(text: str, leaf=None):
     """A command-line value read as YAML ("1e-4", "[64, 64]", "null", "{start: 3e-4}"), or as the
     text given for a text leaf (fufgym.configuration.read_value)."""
     return read_value(text, leaf)
+
+
+# ---- CMA-ES -------------------------------------------------------------------------------------
+# The robust gait is optimised over the training distribution of mu (randomization.friction,
+# [0.1, 1.0] by default) by its midpoint rule on five equal bins: none of them is a coefficient
+# `fufgym evaluate` reports, so the robust gait, like PPO, is judged on coefficients it never saw.
+ROBUST_FRICTION = (0.19, 0.37, 0.55, 0.73, 0.91)
+
+
+@section("cma_es", error=AgentConfigError)
+class CMAESConfig:
+    """CMA-ES over the open-loop gait: the absolute action (2N + 1 values in [-1, 1]: per-ray
+    amplitude and phase, the common frequency) held fixed for the whole episode.
+
+    Two forms: `robust`, one gait maximising the mean episode reward over robust_friction (no
+    knowledge of mu), and `oracle`, one gait per coefficient of `friction` (knows mu). Every
+    candidate meets the same episodes (seeds episode_seed + k, none of them an evaluation seed),
+    so the optimiser compares gaits, not starts.
+    """
+
+    targets: ListOf(Literal["robust", "oracle"]) = Field(("robust", "oracle"), description="Which optimisations to run: 'robust' (one gait for all mu) and/or 'oracle' (one gait per mu of friction).")
+    friction: ListOf(number(ge=0)) = Field(DEFAULT_FRICTION, description="The coefficients mu of the oracle gaits (the evaluation's).")
+    robust_friction: ListOf(number(ge=0)) = Field(ROBUST_FRICTION, description="The coefficients the robust gait's objective averages over (midpoints of five bins of the training range).")
+    seeds: ListOf(Integer) = Field((0,), description="Optimiser seeds: each target is optimised once per seed.")
+    generations: Integer = Field(30, gt=0, description="CMA-ES generations (iterations) per optimisation.")
+    popsize: Optional[Integer] = Field(None, ge=2, description="Candidates per generation; null means CMA-ES's default 4 + floor(3 ln(2N + 1)) (11 for 5 rays).")
+    sigma0: Number = Field(0.3, gt=0, le=2, description="Initial step size in action units (the action box is [-1, 1]).")
+    episodes: Integer = Field(1, gt=0, description="Episodes per candidate and mu in the objective.")
+    episode_seed: Integer = Field(50_000, description="Episode k of the objective starts with reset(seed=episode_seed + k).")
+    start: Literal["nominal", "center"] = Field("nominal", description="The initial mean: 'nominal' is the env's nominal travelling wave (the traveling-wave baseline), 'center' the middle of the action box.")

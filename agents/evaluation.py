@@ -26,7 +26,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from agents.baselines import BASELINES, AgentPolicy, RandomPolicy, TravelingWave, Wave, grid_waves, nominal_wave
+from agents.baselines import BASELINES, AgentPolicy, OptimizedGait, RandomPolicy, TravelingWave, Wave, grid_waves, nominal_wave
 from agents.config import DEFAULT_FRICTION, GRIDS, Grid
 
 
@@ -108,51 +108,21 @@ def run_episode(job: Job) -> dict:
     return out
 
 
-def _init_worker() -> None:
-    from agents.training import one_thread_per_process
-
-    one_thread_per_process()
-    import numba
-    import torch
-
-    if numba.get_num_threads() > 1:
-        numba.set_num_threads(1)
-    torch.set_num_threads(1)
-
-
-def run_jobs(jobs: list[Job], n_workers: int, progress: bool = True, desc: str = "evaluate") -> list[dict]:
-    """Results of the jobs, in order; n_workers <= 1 runs them in this process.
+def run_jobs(jobs: list[Job], n_workers: int = 1, progress: bool = True, desc: str = "evaluate", backend=None, on_result=None) -> list[dict]:
+    """Results of the jobs, in order, on `backend` (agents.parallel; default: n_workers local
+    processes, 1: this process). The numba kernels are compiled (or loaded) here first, so that
+    local workers only load the cache.
 
     Progress goes to stderr (fufgym.progress: a bar on a terminal, else a line every 30 s).
     """
-    from fufgym.progress import Progress
+    from agents.parallel import LocalBackend
 
-    bar = Progress(len(jobs), desc, "episode", enabled=progress)
-    results: list = [None] * len(jobs)
-    if n_workers <= 1 or len(jobs) <= 1:
-        for k, job in enumerate(jobs):
-            results[k] = run_episode(job)
-            bar.update(1)
-        bar.close()
-        return results
-    import multiprocessing as mp
-    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+    backend = backend or LocalBackend(n_workers)
+    if jobs and not (isinstance(backend, LocalBackend) and backend.n_workers == 1):
+        from fufgym.envs.vector import warm_up
 
-    from fufgym.envs.vector import one_thread_environment, warm_up
-
-    warm_up(jobs[0].env_id, config=jobs[0].env_config)  # compile once here; the workers load the cache
-    method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
-    with one_thread_environment(), ProcessPoolExecutor(max_workers=min(n_workers, len(jobs)), mp_context=mp.get_context(method), initializer=_init_worker) as pool:
-        futures = {pool.submit(run_episode, job): k for k, job in enumerate(jobs)}
-        pending = set(futures)
-        while pending:
-            done, pending = wait(pending, timeout=bar.every, return_when=FIRST_COMPLETED)
-            for fut in done:
-                results[futures[fut]] = fut.result()
-                bar.update(1)
-            bar.poll()  # a line even while no episode finishes
-    bar.close()
-    return results
+        warm_up(jobs[0].env_id, config=jobs[0].env_config)
+    return backend.map(run_episode, jobs, desc=desc, unit="episode", progress=progress, on_result=on_result)
 
 
 # ---- evaluation ---------------------------------------------------------------------------------
@@ -166,11 +136,16 @@ class EvaluationResult:
     cpu_seconds: float = 0.0  # summed over the episodes (in whichever process ran them)
 
 
-def make_policy(name: str):
+def make_policy(name: str, cma_es=None):
+    """A baseline by name; the CMA-ES ones read the results folder `cma_es` (agents.cmaes)."""
     if name == "traveling-wave":
         return TravelingWave()
     if name == "random":
         return RandomPolicy()
+    if name in ("cma-es-robust", "cma-es-oracle"):
+        if cma_es is None:
+            raise ValueError(f"{name} needs the CMA-ES results folder (--cma-es DIR, made by fufgym optimize)")
+        return OptimizedGait(cma_es, name.split("-")[-1])
     raise ValueError(f"unknown policy {name!r}; known: {', '.join(BASELINES)}")
 
 
@@ -206,6 +181,8 @@ def evaluate(
     record=None,
     max_episode_steps: int | None = None,
     progress: bool = True,
+    cma_es=None,
+    backend=None,
 ) -> EvaluationResult:
     """Evaluate policies across friction coefficients.
 
@@ -221,6 +198,10 @@ def evaluate(
         out_dir: write results.md/.csv/.json, the plot and grid.csv there (None: write nothing).
         record: None (no recording), or a list of mu to record (empty: every mu): the first
             episode of the first policy, to out_dir/recordings/.
+        cma_es: the CMA-ES results folder of "cma-es-robust" and "cma-es-oracle" (agents.cmaes).
+        backend: where the episodes run (agents.parallel; default n_workers local processes).
+
+    A policy with a `for_friction(mu)` method (OptimizedGait) is asked for its policy at each mu.
     """
     from fufgym.envs.config import load_config
 
@@ -235,7 +216,7 @@ def evaluate(
         check_grid(grid, env_config)
     named = []
     for p in policies:
-        named.append((p, make_policy(p)) if isinstance(p, str) and p != "grid-search" else (p if isinstance(p, str) else p.name, p))
+        named.append((p, make_policy(p, cma_es)) if isinstance(p, str) and p != "grid-search" else (p if isinstance(p, str) else p.name, p))
     out = Path(out_dir) if out_dir is not None else None
     record_mu = None if record is None else (friction if len(record) == 0 else [float(m) for m in record])
 
@@ -262,14 +243,14 @@ def evaluate(
                 rrd = None
                 if p_i == 0 and k == 0 and out is not None and record_mu is not None and any(abs(mu - r) < 1e-12 for r in record_mu):
                     rrd = str(out / "recordings" / f"{_slug(name)}_mu{mu:g}.rrd")
-                ids.append(add(policy, mu, k, rrd))
+                ids.append(add(policy.for_friction(mu) if hasattr(policy, "for_friction") else policy, mu, k, rrd))
             plan[(name, mu)] = ids
     if any(policy == "grid-search" for _, policy in named):
         for wave in grid_waves(grid):
             for mu in friction:
                 grid_plan[(wave, mu)] = [add(TravelingWave(wave, name=f"grid {wave.label()}"), mu, k) for k in range(episodes)]
 
-    results = run_jobs(jobs, n_workers, progress=progress)
+    results = run_jobs(jobs, n_workers, progress=progress, backend=backend)
 
     from agents.episodes import mean_metrics
 
@@ -287,7 +268,8 @@ def evaluate(
                 rows.append(_row("grid-search", mu, m, wave.label(), rail))
             else:
                 m = mean_metrics([results[i] for i in plan[(name, mu)]])
-                rows.append(_row(name, mu, m, policy.describe(env_config), rail))
+                at_mu = policy.for_friction(mu) if hasattr(policy, "for_friction") else policy
+                rows.append(_row(name, mu, m, at_mu.describe(env_config), rail))
     result = EvaluationResult(rows, grid_rows, rail=rail, seconds=time.perf_counter() - start)
     result.cpu_seconds = sum(r["cpu_seconds"] for r in results)
     if out is not None:

@@ -94,3 +94,26 @@ def plot_against_friction(rows: list[dict], path, quantity: str = "thrust", unit
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_convergence(results: list[dict], path) -> Path:
+    """PNG of CMA-ES convergence: the best objective so far (solid) and each generation's mean
+    (thin) against the episodes spent, one colour per optimisation (agents.cmaes results)."""
+    plt = _matplotlib()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for k, r in enumerate(results):
+        color = f"C{k % 10}"
+        episodes = [row["episodes"] for row in r["curve"]]
+        ax.plot(episodes, [row["best_reward"] for row in r["curve"]], "-", color=color, lw=1.8, label=f"{r['name']} seed {r['seed']}")
+        ax.plot(episodes, [row["generation_mean"] for row in r["curve"]], "-", color=color, lw=0.7, alpha=0.6)
+    ax.set_xlabel("episodes")
+    ax.set_ylabel("mean episode reward of the objective")
+    ax.set_title("CMA-ES: best so far (thick), generation mean (thin)")
+    ax.grid(alpha=0.3)
+    if results:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
