@@ -1,13 +1,17 @@
-"""The `fufgym` console script: fufgym.cli's subcommands plus `train` and `evaluate`.
+"""The `fufgym` console script: fufgym.cli's subcommands plus the learning ones.
 
 fufgym's own subcommands (validate, experiment, simulate, bench, ...) are imported from
 fufgym.cli.SUBCOMMANDS, not copied; `python -m fufgym.cli` keeps working without the agents
-layer. This module only adds the two learning subcommands on top (the layers: agents imports
+layer. This module only adds the learning subcommands on top (the layers: agents imports
 fufgym, never the reverse).
 
     fufgym train --config configs/agents/quickstart.yaml [--ppo.learning_rate 1e-4 ...] [--env.KEY VALUE ...]
     fufgym train --resume runs/quickstart [--total_timesteps 20000]
-    fufgym evaluate --run runs/quickstart --policy traveling-wave random grid-search --friction 0.1 0.3 0.5 0.7 1.0 --episodes 1
+    fufgym optimize --config configs/agents/quickstart.yaml --out results/cma-es [--generations 30 ...] [--ray]
+    fufgym evaluate --run runs/quickstart --policy traveling-wave random grid-search cma-es-robust cma-es-oracle --cma-es results/cma-es
+    fufgym sweep --config configs/agents/quickstart.yaml --seeds 0 1 2 3 4 [--ray | --ray-address ADDR]
+    fufgym tune --config configs/agents/quickstart.yaml --trials 20
+    fufgym benchmark --config configs/benchmarks/gait-discovery.yaml [--ray]
 
 Every AgentConfig field is an option with a dotted name (generated from agents.config);
 env overrides are `--env.SECTION.KEY VALUE` (checked by fufgym.envs.config, which names the
@@ -27,7 +31,7 @@ DEFAULT_EPISODES = 3
 
 from fufgym.cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, SUBCOMMANDS as FUFGYM_SUBCOMMANDS, Subcommand
 
-POLICY_CHOICES = ("traveling-wave", "random", "grid-search")
+POLICY_CHOICES = ("traveling-wave", "random", "grid-search", "cma-es-robust", "cma-es-oracle")
 
 
 class UsageError(Exception):
@@ -45,7 +49,15 @@ def _config_options(parser: argparse.ArgumentParser) -> None:
     from agents.config import flat_fields
 
     group = parser.add_argument_group("config overrides (over --config; dotted AgentConfig names)")
-    for leaf in flat_fields():
+    _leaf_options(group, flat_fields())
+    group.add_argument("--env.KEY", dest="_env_doc", metavar="VALUE", default=argparse.SUPPRESS, help=(
+        "An env override, e.g. --env.fidelity balanced or --env.reward.energy_weight 0.5 (EnvConfig keys, checked by "
+        "fufgym.envs.config)."))
+
+
+def _leaf_options(group, leaves) -> None:
+    """One --NAME option per configuration leaf (fufgym.configuration.Leaf), stored as override:NAME."""
+    for leaf in leaves:
         default = list(leaf.default) if isinstance(leaf.default, tuple) else leaf.default
         text = f"{leaf.help} Allowed values: {leaf.allowed}. Default: {_yaml_text(default)}."
         group.add_argument(
@@ -56,9 +68,6 @@ def _config_options(parser: argparse.ArgumentParser) -> None:
             default=argparse.SUPPRESS,
             help=text.replace("%", "%%"),
         )
-    group.add_argument("--env.KEY", dest="_env_doc", metavar="VALUE", default=argparse.SUPPRESS, help=(
-        "An env override, e.g. --env.fidelity balanced or --env.reward.energy_weight 0.5 (EnvConfig keys, checked by "
-        "fufgym.envs.config)."))
 
 
 def _yaml_text(value) -> str:
@@ -72,17 +81,19 @@ def _yaml_text(value) -> str:
     return str(value)
 
 
-def _overrides(args: argparse.Namespace) -> dict:
+def _overrides(args: argparse.Namespace, leaves=None, env: bool = True) -> dict:
+    """The --dotted.name options given (over the leaves of `leaves`, default AgentConfig's) and
+    the --env.KEY overrides (as env.KEY), as a dotted mapping."""
     from agents.config import flat_fields, parse_cli_value
 
-    leaves = {leaf.name: leaf for leaf in flat_fields()}
+    leaves = {leaf.name: leaf for leaf in (leaves if leaves is not None else flat_fields())}
     out = {}
     for key, value in vars(args).items():
         if key.startswith("override:"):
             name = key.split(":", 1)[1]
             leaf = leaves[name]
             out[name] = [parse_cli_value(v) for v in value] if isinstance(value, list) else parse_cli_value(value, leaf)
-    for name, value in getattr(args, "_env_overrides", {}).items():
+    for name, value in getattr(args, "_env_overrides", {}).items() if env else ():
         out[f"env.{name}"] = parse_cli_value(value)
     return out
 
@@ -178,6 +189,116 @@ def run_train(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+
+# --------------------------------------------------------------------------------------------
+# options shared by the commands that roll out episodes
+# --------------------------------------------------------------------------------------------
+
+
+def _env_source_options(parser: argparse.ArgumentParser, without: str = "") -> None:
+    parser.add_argument("--config", metavar="FILE", help=f"{without}take the env (env_id, env_config, env, max_episode_steps) from this agent config YAML")
+    parser.add_argument("--env-config", metavar="FILE", help=f"{without}env config YAML (configs/env/*.yaml)")
+    parser.add_argument("--env-id", choices=("fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0"), help=f"{without}the env (default fufgym/FinCrawl-v0)")
+    parser.add_argument("--max-episode-steps", type=int, metavar="N", help="episode length in control steps (default: the run's or config's, else the registered 50)")
+
+
+def _env_from_args(args: argparse.Namespace, env_over: dict):
+    """(env_id, EnvConfig, max_episode_steps) from --config / --env-config / --env-id and the
+    --env.KEY overrides; ConfigError/AgentConfigError for a bad file or value."""
+    from fufgym.envs.config import load_config
+
+    from agents.config import load_agent_config
+
+    if args.config:
+        from agents.training import resolve_env_config
+
+        agent_cfg = load_agent_config(args.config)
+        env_id = args.env_id or agent_cfg.env_id
+        env_config = load_config(resolve_env_config(agent_cfg), **env_over)
+        max_steps = agent_cfg.max_episode_steps
+    else:
+        env_id = args.env_id or "fufgym/FinCrawl-v0"
+        base = load_config(args.env_config)
+        if env_id.endswith("Rail-v0") and base.rail is None:
+            base = load_config(base, rail={})
+        env_config = load_config(base, **env_over)
+        max_steps = None
+    if args.max_episode_steps is not None:
+        if args.max_episode_steps < 1:
+            raise UsageError(f"--max-episode-steps must be >= 1, got {args.max_episode_steps}")
+        max_steps = args.max_episode_steps
+    return env_id, env_config, max_steps
+
+
+def _backend_options(parser: argparse.ArgumentParser) -> None:
+    group = parser.add_argument_group("where the tasks run")
+    group.add_argument("--n-workers", type=int, metavar="N", help="local worker processes (default: the number of CPUs); with --ray, the CPUs of the local Ray instance")
+    group.add_argument("--ray", action="store_true", help='run the tasks on a local Ray instance (the ray extra: pip install -e ".[ray]")')
+    group.add_argument("--ray-address", metavar="ADDR", help="run the tasks on the existing Ray cluster at ADDR (HOST:PORT, or 'auto'); every node needs this package installed")
+
+
+def _backend_from_args(args: argparse.Namespace):
+    """The agents.parallel backend the options ask for; UsageError for a bad --n-workers or a
+    missing ray."""
+    from agents.parallel import RayUnavailable, make_backend
+
+    if args.n_workers is not None and args.n_workers < 1:
+        raise UsageError(f"--n-workers must be >= 1, got {args.n_workers}")
+    try:
+        return make_backend(n_workers=args.n_workers, ray=args.ray, ray_address=args.ray_address)
+    except RayUnavailable as exc:
+        raise UsageError(str(exc)) from None
+
+
+# --------------------------------------------------------------------------------------------
+# fufgym optimize
+# --------------------------------------------------------------------------------------------
+
+
+def configure_optimize(parser: argparse.ArgumentParser) -> None:
+    from fufgym.configuration import leaves
+
+    from agents.config import CMAESConfig
+
+    _env_source_options(parser)
+    parser.add_argument("--out", metavar="DIR", default="results/cma-es", help="results folder (default results/cma-es); results already there with the same settings, env and physics are reused")
+    parser.add_argument("--force", action="store_true", help="optimise again even where the folder holds a result with the same settings")
+    group = parser.add_argument_group("CMA-ES settings (agents.config.CMAESConfig)")
+    _leaf_options(group, leaves(CMAESConfig))
+    _backend_options(parser)
+    parser.add_argument("--env.KEY", dest="_env_doc", metavar="VALUE", default=argparse.SUPPRESS, help="env override over the env config (EnvConfig keys, e.g. --env.fidelity balanced)")
+
+
+def run_optimize(args: argparse.Namespace) -> int:
+    from agents.training import one_thread_per_process
+
+    one_thread_per_process()
+    from fufgym.configuration import leaves, load
+    from fufgym.envs.config import ConfigError
+
+    from agents.config import AgentConfigError, CMAESConfig, unflatten
+
+    try:
+        env_id, env_config, max_steps = _env_from_args(args, _env_mapping(getattr(args, "_env_overrides", {})))
+        config = load(CMAESConfig, unflatten(_overrides(args, leaves(CMAESConfig), env=False)))
+        backend = _backend_from_args(args)
+    except (AgentConfigError, ConfigError, UsageError, FileNotFoundError) as exc:
+        print(f"fufgym optimize: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    from agents.cmaes import optimize
+    from fufgym.compilation import announce_compilation
+
+    announce_compilation("optimize")
+    with backend:
+        results = optimize(config, env_id=env_id, env_config=env_config, max_episode_steps=max_steps, out_dir=args.out, backend=backend, force=args.force)
+    from pathlib import Path
+
+    print(Path(args.out, "summary.md").read_text().split("\n", 2)[2].rstrip())
+    print(f"wrote {args.out}/runs/*.json, curve.csv, convergence.png, summary.md")
+    print(f"evaluate them with: fufgym evaluate --cma-es {args.out} --policy traveling-wave cma-es-robust cma-es-oracle --friction {' '.join(f'{m:g}' for m in config.friction)}")
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------------------------
 # fufgym evaluate
 # --------------------------------------------------------------------------------------------
@@ -189,25 +310,25 @@ def configure_evaluate(parser: argparse.ArgumentParser) -> None:
     g = GRIDS["default"]
     parser.add_argument("--run", metavar="RUN_DIR", help="a training run to evaluate (its model and VecNormalize statistics; its env config)")
     parser.add_argument("--model", choices=("best", "final", "last-checkpoint"), default="best", help="which model of the run: best on the held-out friction coefficients during training (default), final, or the last checkpoint")
-    parser.add_argument("--policy", nargs="+", choices=POLICY_CHOICES, default=[], metavar="POLICY", help="baselines to evaluate (traveling-wave, random, grid-search), after the run's agent if --run is given")
+    parser.add_argument("--policy", nargs="+", choices=POLICY_CHOICES, default=[], metavar="POLICY", help=(
+        "baselines to evaluate (traveling-wave, random, grid-search, cma-es-robust, cma-es-oracle), after the run's agent "
+        "if --run is given; the CMA-ES gaits are read from --cma-es"))
+    parser.add_argument("--cma-es", metavar="DIR", default="results/cma-es", help="the CMA-ES results folder of cma-es-robust and cma-es-oracle (made by fufgym optimize; default results/cma-es)")
     parser.add_argument("--friction", nargs="+", type=float, default=list(DEFAULT_FRICTION), metavar="MU", help=f"friction coefficients (default {' '.join(map(str, DEFAULT_FRICTION))})")
     parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, metavar="K", help=(
         f"episodes per policy and mu (default {DEFAULT_EPISODES}); episode k uses seed SEED + k, which draws the start's "
         "randomisation (the formed fin displaced by up to randomization.start_perturbation, 1 um): tables show the mean "
         "and its 95 %% confidence interval"))
     parser.add_argument("--seed", type=int, default=0, help="episode k starts with reset(seed=SEED + k) (default 0)")
-    parser.add_argument("--max-episode-steps", type=int, metavar="N", help="episode length in control steps (default: the run's, else the registered 50)")
-    parser.add_argument("--config", metavar="FILE", help="without --run: take the env (env_id, env_config, env) from this agent config YAML")
-    parser.add_argument("--env-config", metavar="FILE", help="without --run: env config YAML (configs/env/*.yaml)")
-    parser.add_argument("--env-id", choices=("fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0"), help="without --run: the env (default fufgym/FinCrawl-v0)")
+    _env_source_options(parser, without="without --run: ")
     grids = "; ".join(f"{name}: A {' '.join(f'{x:g}' for x in v.amplitude_deg)} deg x lag {' '.join(f'{x:g}' for x in v.phase_lag_deg)} deg x f {' '.join(f'{x:g}' for x in v.frequency_hz)} Hz" for name, v in GRIDS.items())
     parser.add_argument("--grid", choices=tuple(GRIDS), default="default", help=f"grid-search's grid of fixed travelling waves ({grids}); the --grid-* options replace one axis")
     parser.add_argument("--grid-amplitude", nargs="+", type=float, metavar="DEG", help=f"grid-search amplitudes [deg] (default {' '.join(f'{x:g}' for x in g.amplitude_deg)})")
     parser.add_argument("--grid-lag", nargs="+", type=float, metavar="DEG", help=f"grid-search phase lags [deg] (default {' '.join(f'{x:g}' for x in g.phase_lag_deg)})")
     parser.add_argument("--grid-frequency", nargs="+", type=float, metavar="HZ", help=f"grid-search frequencies [Hz] (default {' '.join(f'{x:g}' for x in g.frequency_hz)})")
-    parser.add_argument("--n-workers", type=int, metavar="N", help="worker processes (default: the number of CPUs)")
     parser.add_argument("--out", metavar="DIR", help="output folder (default: RUN_DIR/evaluation with --run, else results/evaluate)")
     parser.add_argument("--rrd", nargs="*", type=float, metavar="MU", help="write a rerun recording of the first policy's first episode at these mu (no value: every mu) to OUT/recordings/")
+    _backend_options(parser)
     parser.add_argument("--env.KEY", dest="_env_doc", metavar="VALUE", default=argparse.SUPPRESS, help="env override over the env config (EnvConfig keys, e.g. --env.fidelity balanced)")
 
 
@@ -220,10 +341,10 @@ def run_evaluate(args: argparse.Namespace) -> int:
     import math
     from pathlib import Path
 
-    from agents.config import AgentConfigError, cpu_count, load_agent_config
+    from agents.config import AgentConfigError
 
     if not args.run and not args.policy:
-        print("fufgym evaluate: error: give --run RUN_DIR and/or --policy traveling-wave|random|grid-search", file=sys.stderr)
+        print("fufgym evaluate: error: give --run RUN_DIR and/or --policy traveling-wave|random|grid-search|cma-es-robust|cma-es-oracle", file=sys.stderr)
         return EXIT_USAGE
     if args.episodes < 1:
         print(f"fufgym evaluate: error: --episodes must be >= 1, got {args.episodes}", file=sys.stderr)
@@ -236,7 +357,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
     from agents.baselines import AgentPolicy
     from agents.config import GRIDS, Grid
-    from agents.evaluation import check_grid, evaluate
+    from agents.evaluation import check_grid, evaluate, make_policy
 
     env_over = _env_mapping(getattr(args, "_env_overrides", {}))
     policies: list = []
@@ -253,33 +374,21 @@ def run_evaluate(args: argparse.Namespace) -> int:
             policies.append(AgentPolicy(model, norm, name="ppo"))
             out = Path(args.out) if args.out else Path(args.run) / "evaluation"
             max_steps = run_config.max_episode_steps
+            if args.max_episode_steps is not None:
+                if args.max_episode_steps < 1:
+                    raise UsageError(f"--max-episode-steps must be >= 1, got {args.max_episode_steps}")
+                max_steps = args.max_episode_steps
         else:
-            if args.config:
-                from agents.training import resolve_env_config
-
-                agent_cfg = load_agent_config(args.config)
-                env_id = args.env_id or agent_cfg.env_id
-                env_config = load_config(resolve_env_config(agent_cfg), **env_over)
-                max_steps = agent_cfg.max_episode_steps
-            else:
-                env_id = args.env_id or "fufgym/FinCrawl-v0"
-                base = load_config(args.env_config)
-                if env_id.endswith("Rail-v0") and base.rail is None:
-                    base = load_config(base, rail={})
-                env_config = load_config(base, **env_over)
-                max_steps = None
+            env_id, env_config, max_steps = _env_from_args(args, env_over)
             out = Path(args.out) if args.out else Path("results") / "evaluate"
-    except (AgentConfigError, ConfigError, UsageError, FileNotFoundError) as exc:
+        for name in dict.fromkeys(args.policy):
+            policy = name if name == "grid-search" else make_policy(name, args.cma_es)
+            for mu in args.friction if hasattr(policy, "for_friction") else ():
+                policy.for_friction(mu)  # before any episode: every mu has its gait
+            policies.append(policy)
+        backend = _backend_from_args(args)
+    except (AgentConfigError, ConfigError, UsageError, FileNotFoundError, ValueError) as exc:
         print(f"fufgym evaluate: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    if args.max_episode_steps is not None:
-        if args.max_episode_steps < 1:
-            print(f"fufgym evaluate: error: --max-episode-steps must be >= 1, got {args.max_episode_steps}", file=sys.stderr)
-            return EXIT_USAGE
-        max_steps = args.max_episode_steps
-    policies += list(dict.fromkeys(args.policy))
-    if args.n_workers is not None and args.n_workers < 1:
-        print(f"fufgym evaluate: error: --n-workers must be >= 1, got {args.n_workers}", file=sys.stderr)
         return EXIT_USAGE
     base_grid = GRIDS[args.grid]
     try:
@@ -292,10 +401,11 @@ def run_evaluate(args: argparse.Namespace) -> int:
             check_grid(grid, env_config)
     except (AgentConfigError, ConfigError) as exc:
         print(f"fufgym evaluate: error: --grid-amplitude/--grid-lag/--grid-frequency: {exc}", file=sys.stderr)
+        backend.close()
         return EXIT_USAGE
-    n_workers = args.n_workers or cpu_count()
     announce_compilation("evaluate")
-    result = evaluate(policies, friction=args.friction, episodes=args.episodes, env_id=env_id, env_config=env_config, seed=args.seed, grid=grid, n_workers=n_workers, out_dir=out, record=args.rrd, max_episode_steps=max_steps)
+    with backend:
+        result = evaluate(policies, friction=args.friction, episodes=args.episodes, env_id=env_id, env_config=env_config, seed=args.seed, grid=grid, out_dir=out, record=args.rrd, max_episode_steps=max_steps, backend=backend)
     from agents.evaluation import format_text
 
     print(format_text(result.rows, result.rail))
@@ -310,6 +420,19 @@ def run_evaluate(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------------------------
 
 AGENT_SUBCOMMANDS: tuple[Subcommand, ...] = (
+    Subcommand(
+        name="optimize",
+        help="optimise open-loop gaits with CMA-ES (robust over mu, and one per mu) and cache them",
+        description=(
+            "CMA-ES (the cma package) over the absolute action held fixed for the episode (per-ray amplitude and phase, "
+            "the common frequency): one robust gait over the training distribution of mu and one oracle gait per mu. "
+            "Writes one JSON per optimisation (the best gait, its budget, the convergence curve), curve.csv, "
+            "convergence.png and summary.md; results with the same settings, env and physics are reused. "
+            "fufgym evaluate --policy cma-es-robust cma-es-oracle rolls them out."
+        ),
+        configure=configure_optimize,
+        run=run_optimize,
+    ),
     Subcommand(
         name="train",
         help="train a PPO agent (stable-baselines3) and write a run folder",
@@ -335,7 +458,7 @@ AGENT_SUBCOMMANDS: tuple[Subcommand, ...] = (
 )
 
 SUBCOMMANDS: tuple[Subcommand, ...] = tuple(FUFGYM_SUBCOMMANDS) + AGENT_SUBCOMMANDS
-_ENV_OVERRIDE_COMMANDS = ("train", "evaluate")
+_ENV_OVERRIDE_COMMANDS = ("train", "evaluate", "optimize")
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:
