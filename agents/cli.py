@@ -158,11 +158,12 @@ def run_train(args: argparse.Namespace) -> int:
         else:
             config = load_agent_config(args.config, overrides)
             run_dir = args.run_dir
-        # Check the env config before any process starts.
-        from agents.training import resolve_env_config
+        # Check the env config and the logging before any process starts.
+        from agents.training import TensorBoardUnavailable, check_tensorboard, resolve_env_config
 
         resolve_env_config(config)
-    except (AgentConfigError, UsageError, ValueError) as exc:
+        check_tensorboard(config)
+    except (AgentConfigError, UsageError, ValueError, TensorBoardUnavailable) as exc:
         print(f"fufgym train: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     from agents.training import train
@@ -178,13 +179,20 @@ def run_train(args: argparse.Namespace) -> int:
         print(f"fufgym train: interrupted; a checkpoint was saved, continue with: fufgym train --resume {run_dir or '<run dir>'}", file=sys.stderr)
         return EXIT_INTERRUPTED
     best = "n/a" if result.best_mean_reward is None else f"{result.best_mean_reward:+.4f} at step {result.best_timesteps}"
-    print(f"trained {result.timesteps} steps in {result.seconds:.0f} s ({result.timesteps / max(result.seconds, 1e-9):.1f} steps/s)")
+    rate = "n/a" if result.steps_per_second is None else f"{result.steps_per_second:.1f}"
+    warmup = "" if result.warmup_seconds is None else f" after {result.warmup_seconds:.0f} s of start-up and first evaluation"
+    print(f"trained {result.timesteps} steps in {result.seconds:.0f} s ({rate} steps/s{warmup})")
     print(f"best mean held-out reward {best} (friction {', '.join(f'{m:g}' for m in config.eval.friction)})")
     print(f"run: {result.run_dir}")
     for name in ("model.zip", "vecnormalize.pkl", "best/model.zip", "config.yaml", "curve.csv", "eval.csv", "training_curve.png"):
         path = result.run_dir / name
         if path.exists():
             print(f"  {path}")
+    from agents.training import tensorboard_dir
+
+    tb = tensorboard_dir(config, result.run_dir)
+    if tb is not None:
+        print(f"TensorBoard events: {tb} (tensorboard --logdir {config.ppo.tensorboard_log})")
     print(f"evaluate it with: fufgym evaluate --run {result.run_dir} --policy traveling-wave random grid-search")
     return EXIT_OK
 
@@ -416,6 +424,120 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------------------------
+# fufgym sweep
+# --------------------------------------------------------------------------------------------
+
+
+def configure_sweep(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", metavar="FILE", help="The agent config YAML of every run (configs/agents/*.yaml). Default: the AgentConfig defaults.")
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2, 3, 4], metavar="S", help="Training seeds, one run each (default 0 1 2 3 4).")
+    parser.add_argument("--vary", nargs="+", action="append", default=[], metavar=("KEY", "V"), help=(
+        "A hyperparameter and its values, e.g. --vary ppo.learning_rate 1e-4 3e-4 (repeatable: every combination is "
+        "trained, with every seed)."))
+    parser.add_argument("--out", metavar="DIR", help="The sweep folder: runs go to DIR/<variant>/seed_<S>. Default: OUT/NAME_sweep of the config.")
+    _backend_options(parser)
+    _config_options(parser)
+
+
+def run_sweep(args: argparse.Namespace) -> int:
+    from agents.training import one_thread_per_process
+
+    one_thread_per_process()
+    from agents.config import AgentConfigError, flat_fields, load_agent_config, parse_cli_value
+
+    try:
+        config = load_agent_config(args.config, _overrides(args))
+        leaves = {leaf.name: leaf for leaf in flat_fields()}
+        variants = {}
+        for key, *values in args.vary:
+            if key not in leaves:
+                raise UsageError(f"--vary {key}: not an AgentConfig option")
+            if not values:
+                raise UsageError(f"--vary {key}: give at least one value")
+            variants[key] = [parse_cli_value(v, leaves[key]) for v in values]
+            for value in variants[key]:
+                load_agent_config(config, {key: value})  # every value valid before any run starts
+        from agents.training import TensorBoardUnavailable, check_tensorboard, resolve_env_config
+
+        resolve_env_config(config)
+        check_tensorboard(config)
+        backend = _backend_from_args(args)
+    except (AgentConfigError, UsageError, ValueError, TensorBoardUnavailable) as exc:
+        print(f"fufgym sweep: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    from pathlib import Path
+
+    from agents.statistics import summarize
+    from agents.sweep import seed_table, sweep
+    from fufgym.compilation import announce_compilation
+
+    out = Path(args.out) if args.out else Path(config.out) / f"{config.name}_sweep"
+    announce_compilation("sweep")
+    with backend:
+        results = sweep(config, args.seeds, out, variants=variants, backend=backend)
+    print(seed_table(results))
+    groups: dict = {}
+    for r in results:
+        if r["summary"].get("best_mean_reward") is not None:
+            groups.setdefault(r["label"].rsplit("seed", 1)[0].strip() or "all", []).append(r["summary"]["best_mean_reward"])
+    for label, values in groups.items():
+        s = summarize([[v] for v in values])
+        print(f"{label}: best held-out reward over {s['runs']} seed(s): IQM {s['iqm']:+.4f} [95 % bootstrap interval {s['ci_low']:+.4f}, {s['ci_high']:+.4f}]")
+    print(f"runs in {out}; evaluate one with: fufgym evaluate --run {results[0]['run_dir']} --policy traveling-wave")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
+# fufgym benchmark
+# --------------------------------------------------------------------------------------------
+
+
+def configure_benchmark(parser: argparse.ArgumentParser) -> None:
+    from fufgym.configuration import leaves
+
+    from agents.config import BenchmarkConfig
+
+    parser.add_argument("--config", metavar="FILE", help="The benchmark config YAML (configs/benchmarks/*.yaml). Default: the BenchmarkConfig defaults.")
+    _backend_options(parser)
+    group = parser.add_argument_group("config overrides (over --config; dotted BenchmarkConfig names)")
+    _leaf_options(group, leaves(BenchmarkConfig))
+
+
+def run_benchmark_command(args: argparse.Namespace) -> int:
+    from agents.training import one_thread_per_process
+
+    one_thread_per_process()
+    from fufgym.configuration import leaves
+    from fufgym.envs.config import ConfigError
+
+    from agents.config import AgentConfigError, BenchmarkConfig, load_benchmark_config
+
+    try:
+        config = load_benchmark_config(args.config, _overrides(args, leaves(BenchmarkConfig), env=False))
+        from agents.benchmark import evaluation_env
+
+        evaluation_env(config)  # the agent config, the training and the evaluation env are valid
+        backend = _backend_from_args(args)
+    except (AgentConfigError, ConfigError, UsageError, FileNotFoundError) as exc:
+        print(f"fufgym benchmark: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    from agents.benchmark import run_benchmark
+    from fufgym.compilation import announce_compilation
+
+    announce_compilation("benchmark")
+    with backend:
+        tables = run_benchmark(config, backend=backend)
+    from agents.benchmark import benchmark_dir
+
+    report = (benchmark_dir(config) / "results.md").read_text()
+    print(report)
+    print(f"benchmark finished in {tables['seconds']:.0f} s; wrote:")
+    for label, path in tables["files"].items():
+        print(f"  {label:16s} {path}")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
 # registration
 # --------------------------------------------------------------------------------------------
 
@@ -457,8 +579,36 @@ AGENT_SUBCOMMANDS: tuple[Subcommand, ...] = (
     ),
 )
 
+AGENT_SUBCOMMANDS += (
+    Subcommand(
+        name="sweep",
+        help="train PPO over several seeds (and hyperparameter values), locally or on Ray",
+        description=(
+            "One PPO run per training seed and per combination of --vary values, each a task (stable-baselines3 on "
+            "SubprocVecEnv workers inside it) on local processes, a local Ray instance (--ray) or a Ray cluster "
+            "(--ray-address). Finished runs with the same config are kept, interrupted ones resume; prints each run's "
+            "best held-out reward and their interquartile mean with a bootstrap interval."
+        ),
+        configure=configure_sweep,
+        run=run_sweep,
+    ),
+    Subcommand(
+        name="benchmark",
+        help="PPO over seeds against CMA-ES and the baselines: every table, with bootstrap intervals",
+        description=(
+            "Runs the benchmark of a config (configs/benchmarks/*.yaml): CMA-ES gaits (robust and per mu), PPO runs over "
+            "training seeds, the evaluation of every policy at every mu in the evaluation env (e.g. the accurate preset), "
+            "and the tables: interquartile mean of the episode reward with a stratified bootstrap interval per policy "
+            "and mu, the targets, the CMA-ES budgets and PPO's diagnostics. Every stage is cached in the benchmark "
+            "folder: rerunning the same command does only what changed."
+        ),
+        configure=configure_benchmark,
+        run=run_benchmark_command,
+    ),
+)
+
 SUBCOMMANDS: tuple[Subcommand, ...] = tuple(FUFGYM_SUBCOMMANDS) + AGENT_SUBCOMMANDS
-_ENV_OVERRIDE_COMMANDS = ("train", "evaluate", "optimize")
+_ENV_OVERRIDE_COMMANDS = ("train", "evaluate", "optimize", "sweep")
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:

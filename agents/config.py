@@ -160,7 +160,9 @@ class PPOConfig:
     sde_sample_freq: Integer = Field(-1, ge=-1, description="With gSDE: draw new noise every this many steps; -1 draws it only at the start of a rollout.")
     target_kl: Optional[Number] = Field(None, gt=0, description="Stop an update's epochs early when the approximate KL divergence exceeds this; null means never.")
     stats_window_size: Integer = Field(100, gt=0, description="Episodes averaged in SB3's logged episode statistics.")
-    tensorboard_log: Optional[str] = Field(None, description="Folder of TensorBoard logs; null writes none.")
+    tensorboard_log: Optional[str] = Field(None, description=(
+        "Folder of TensorBoard logs: a run writes its events to DIR/<run folder name> (needs the tensorboard extra: "
+        "pip install -e '.[tensorboard]'); null writes none."))
     policy_kwargs: PolicyKwargs = Field(default_factory=PolicyKwargs, description="Keyword arguments of the policy.")
     verbose: Literal[0, 1, 2] = Field(0, description="SB3's verbosity: 0 prints nothing, 1 training information, 2 debug output.")
 
@@ -383,3 +385,67 @@ class CMAESConfig:
     episodes: Integer = Field(1, gt=0, description="Episodes per candidate and mu in the objective.")
     episode_seed: Integer = Field(50_000, description="Episode k of the objective starts with reset(seed=episode_seed + k).")
     start: Literal["nominal", "center"] = Field("nominal", description="The initial mean: 'nominal' is the env's nominal travelling wave (the traveling-wave baseline), 'center' the middle of the action box.")
+
+
+# ---- the benchmark ------------------------------------------------------------------------------
+BENCHMARK_POLICIES = ("traveling-wave", "random", "grid-search", "cma-es-robust", "cma-es-oracle", "ppo")
+
+
+@section("evaluation", error=AgentConfigError)
+class BenchmarkEvaluation:
+    """How the benchmark's policies are evaluated: every policy at every mu, on the same episodes."""
+
+    friction: ListOf(number(ge=0)) = Field(DEFAULT_FRICTION, description="The evaluated friction coefficients mu (the CMA-ES oracle is optimised at each).")
+    episodes: Integer = Field(5, gt=0, description="Episodes per run and mu: episode k starts with reset(seed=seed + k), a randomised start.")
+    seed: Integer = Field(0, description="Seed of the first evaluation episode.")
+    env: Annotated[dict, Allowed("a mapping of env overrides (EnvConfig keys)")] = Field(default_factory=lambda: {"fidelity": "accurate"}, description=(
+        "Env overrides of the evaluation over the training env (EnvConfig keys), e.g. {fidelity: accurate}: agents and "
+        "gaits are trained and optimised in the training env and judged in this one."))
+    policies: ListOf(Literal[BENCHMARK_POLICIES]) = Field(BENCHMARK_POLICIES, description="The policies of the tables, in order.")
+    grid: Literal["default", "coarse"] = Field("default", description="grid-search's grid (agents.config.GRIDS).")
+    model: Literal["best", "final"] = Field("best", description="Which model of each PPO run: best on the held-out coefficients during training, or final.")
+
+
+@section("statistics", error=AgentConfigError)
+class BootstrapConfig:
+    """The interval estimates of the tables (agents.statistics)."""
+
+    confidence: Number = Field(0.95, gt=0, lt=1, description="Confidence level of the bootstrap intervals.")
+    resamples: Integer = Field(2000, ge=100, description="Bootstrap resamples per interval.")
+    seed: Integer = Field(0, description="Seed of the bootstrap resampling.")
+
+
+@section("", error=AgentConfigError)
+class BenchmarkConfig:
+    """A gait-discovery benchmark: PPO over training seeds against CMA-ES and the fixed baselines.
+
+    Stages (each cached, so a rerun does only what changed): CMA-ES optimisations (robust and per
+    mu, over cma_es.seeds) in the training env, PPO runs (one per seed) in the training env, the
+    evaluation of every policy at every mu in the evaluation env, the tables.
+    """
+
+    name: Annotated[str, AfterValidator(_folder_name), Allowed("a non-empty folder name without '/'")] = Field("gait-discovery", description="Name of the benchmark: its folder is OUT/NAME.")
+    out: str = Field("results/benchmarks", description="Folder of the benchmark folders.")
+    agent: Annotated[Optional[str], RelativeToFile()] = Field(None, description=(
+        "The PPO agent config YAML (configs/agents/*.yaml); its env is the training env. A relative path in a config file "
+        "is relative to that file's folder. null means the AgentConfig defaults."))
+    agent_overrides: Annotated[dict, Allowed("a mapping of AgentConfig overrides")] = Field(default_factory=dict, description=(
+        "AgentConfig overrides over the agent config (nested or dotted keys), e.g. {total_timesteps: 2000}."))
+    seeds: ListOf(Integer) = Field((0, 1, 2, 3, 4), description="PPO training seeds: one run each.")
+    cma_es: CMAESConfig = Field(default_factory=CMAESConfig, description="The CMA-ES baselines (their oracle coefficients are the evaluation's).")
+    evaluation: BenchmarkEvaluation = Field(default_factory=BenchmarkEvaluation, description="The evaluation.")
+    statistics: BootstrapConfig = Field(default_factory=BootstrapConfig, description="The interval estimates.")
+
+
+def load_benchmark_config(config=None, overrides: Mapping | None = None) -> BenchmarkConfig:
+    """A BenchmarkConfig from None, a mapping or a YAML path, with (nested or dotted) overrides."""
+    if config is None:
+        cfg = BenchmarkConfig()
+    elif isinstance(config, Mapping):
+        cfg = load(BenchmarkConfig, config)
+    else:
+        cfg = load(BenchmarkConfig, read_config(BenchmarkConfig, config), source=config)
+    if overrides:
+        nested = unflatten(overrides) if any("." in k for k in overrides) else dict(overrides)
+        cfg = load(BenchmarkConfig, nested, cfg)
+    return cfg

@@ -79,9 +79,10 @@ class LocalBackend:
     def describe(self) -> str:
         return "this process" if self.n_workers == 1 else f"{self.n_workers} local worker processes"
 
-    def map(self, fn: Callable, items: Iterable, desc: str = "tasks", unit: str = "task", progress: bool = True, cpus_per_task: int = 1, on_result: Callable | None = None) -> list:
+    def map(self, fn: Callable, items: Iterable, desc: str = "tasks", unit: str = "task", progress: bool = True, cpus_per_task: int = 1, on_result: Callable | None = None, status: Callable | None = None) -> list:
         """fn(item) for every item, in order. `on_result(index, result)` is called as each task
-        finishes (e.g. to cache it)."""
+        finishes (e.g. to cache it); `status()`, a short text shown after the progress count,
+        every progress interval (e.g. the steps the running trainings have reached)."""
         from fufgym.progress import Progress
 
         items = list(items)
@@ -113,6 +114,8 @@ class LocalBackend:
                     if on_result is not None:
                         on_result(k, results[k])
                     bar.update(1)
+                if status is not None:
+                    bar.set_postfix(status())
                 bar.poll()  # a line even while no task finishes
         bar.close()
         return results
@@ -166,7 +169,7 @@ class RayBackend:
         where = "a local Ray instance" if self.address is None else f"the Ray cluster at {self.address}"
         return f"{where} ({cpus:g} CPUs)"
 
-    def map(self, fn: Callable, items: Iterable, desc: str = "tasks", unit: str = "task", progress: bool = True, cpus_per_task: int = 1, on_result: Callable | None = None) -> list:
+    def map(self, fn: Callable, items: Iterable, desc: str = "tasks", unit: str = "task", progress: bool = True, cpus_per_task: int = 1, on_result: Callable | None = None, status: Callable | None = None) -> list:
         from fufgym.progress import Progress
 
         ray = self.ray
@@ -185,6 +188,8 @@ class RayBackend:
                 if on_result is not None:
                     on_result(k, results[k])
                 bar.update(1)
+            if status is not None:
+                bar.set_postfix(status())
             bar.poll()
         bar.close()
         return results

@@ -117,3 +117,53 @@ def plot_convergence(results: list[dict], path) -> Path:
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_benchmark(rows: list[dict], path) -> Path:
+    """PNG of the benchmark: the reward's interquartile mean against mu per policy, its bootstrap
+    interval as a band (agents.benchmark rows)."""
+    plt = _matplotlib()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5))
+    for k, name in enumerate(dict.fromkeys(r["policy"] for r in rows)):
+        mine = sorted((r for r in rows if r["policy"] == name), key=lambda r: r["friction"])
+        mu = [r["friction"] for r in mine]
+        color = f"C{k % 10}"
+        ax.plot(mu, [r["reward_iqm"] for r in mine], "o-", ms=4, color=color, label=f"{name} ({mine[0]['runs']} run(s))")
+        ax.fill_between(mu, [r["reward_ci_low"] for r in mine], [r["reward_ci_high"] for r in mine], color=color, alpha=0.18, lw=0)
+    ax.set_xlabel("friction coefficient mu")
+    ax.set_ylabel("episode reward (IQM, bootstrap interval)")
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_learning_curves(run_dirs, path) -> Path:
+    """PNG of PPO runs side by side: the mean held-out reward (RUN/eval.csv), the policy's
+    entropy and the value loss (RUN/sb3/progress.csv) against environment steps, one line per run."""
+    plt = _matplotlib()
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    for k, run in enumerate(run_dirs):
+        run = Path(run)
+        color = f"C{k % 10}"
+        evals = [r for r in _read_csv(run / "eval.csv") if r["friction"] == "mean"]
+        axes[0].plot([_num(r["timesteps"]) for r in evals], [_num(r["reward"]) for r in evals], "o-", ms=3, color=color, label=run.name)
+        progress = [r for r in _read_csv(run / "sb3" / "progress.csv") if r.get("train/value_loss")]
+        steps = [_num(r.get("time/total_timesteps")) for r in progress]
+        axes[1].plot(steps, [-_num(r.get("train/entropy_loss")) for r in progress], "-", color=color)
+        axes[2].plot(steps, [_num(r.get("train/value_loss")) for r in progress], "-", color=color)
+    for ax, title in zip(axes, ("mean held-out reward (deterministic)", "policy entropy", "value loss")):
+        ax.set_xlabel("environment steps")
+        ax.set_title(title)
+        ax.grid(alpha=0.3)
+    axes[2].set_yscale("log")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -39,6 +39,7 @@ import math
 import os
 import re
 import shutil
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -218,8 +219,52 @@ def _fmt(v):
     return v
 
 
+# ---- logging ------------------------------------------------------------------------------------
+class TensorBoardUnavailable(RuntimeError):
+    """ppo.tensorboard_log is set but the tensorboard package is not installed."""
+
+
+def check_tensorboard(config: AgentConfig) -> None:
+    """Raise TensorBoardUnavailable, saying how to install it, if the config asks for TensorBoard
+    logs and torch's SummaryWriter cannot be imported."""
+    if not config.ppo.tensorboard_log:
+        return
+    try:
+        from torch.utils.tensorboard import SummaryWriter  # noqa: F401  (needs the tensorboard package)
+    except ImportError:
+        raise TensorBoardUnavailable(
+            f"ppo.tensorboard_log = {config.ppo.tensorboard_log!r} needs TensorBoard, which is not installed: "
+            'pip install -e ".[tensorboard]" (or drop the option)'
+        ) from None
+
+
+def tensorboard_dir(config: AgentConfig, run_dir: Path) -> Path | None:
+    """Where a run's TensorBoard events go: ppo.tensorboard_log/<run folder name>, so that the
+    runs of one log folder are told apart in TensorBoard (None without tensorboard_log)."""
+    if not config.ppo.tensorboard_log:
+        return None
+    return Path(config.ppo.tensorboard_log) / Path(run_dir).name
+
+
+def make_logger(config: AgentConfig, run_dir: Path):
+    """stable-baselines3's logger of a run: CSV in RUN/sb3/ (losses, entropy, KL, ...), stdout
+    with ppo.verbose, TensorBoard events in tensorboard_dir()."""
+    from stable_baselines3.common.logger import Logger, make_output_format
+
+    folder = run_dir / "sb3"
+    folder.mkdir(parents=True, exist_ok=True)
+    formats = [make_output_format("csv", str(folder))]
+    if config.ppo.verbose:
+        formats.append(make_output_format("stdout", str(folder)))
+    tb = tensorboard_dir(config, run_dir)
+    if tb is not None:
+        tb.mkdir(parents=True, exist_ok=True)
+        formats.append(make_output_format("tensorboard", str(tb)))
+    return Logger(folder=str(folder), output_formats=formats)
+
+
 # ---- callbacks ----------------------------------------------------------------------------------
-def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_steps: int):
+def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_steps: int, on_evaluation=None):
     import numpy as np
     from stable_baselines3.common.callbacks import BaseCallback
     from stable_baselines3.common.vec_env import sync_envs_normalization
@@ -241,6 +286,13 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
             self.last_ckpt = (None, 0.0)  # (steps, perf_counter time) of the last checkpoint
             self.bar = None
             self.last_eval: dict = {}
+            self.stop = False  # set when on_evaluation asks to stop (a pruned tuning trial)
+
+        def say(self, message: str) -> None:
+            if self.bar is not None:
+                self.bar.write(message)
+            elif config.progress_bar:
+                print(message, file=sys.stderr, flush=True)
 
         # -- helpers
         def wall(self) -> float:
@@ -275,6 +327,8 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
                 (best / "best.json").write_text(json.dumps(self.last_eval, indent=2))
             if self.bar is not None:
                 self.bar.set_postfix(f"eval {mean:+.3f} (best {self.best:+.3f} @ {self.best_steps})")
+            if on_evaluation is not None and on_evaluation(t, mean) is False:
+                self.stop = True
 
         def checkpoint_due(self) -> bool:
             """A step or wall-time interval has passed since the last checkpoint (or the start)."""
@@ -306,7 +360,13 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
             self.next_ckpt = (self.num_timesteps // cf + 1) * cf if cf else None
             self.last_ckpt = (self.num_timesteps, time.perf_counter())  # the start (or the checkpoint resumed from)
             if self.num_timesteps == 0 or start_steps == self.num_timesteps and not (run_dir / "eval.csv").exists():
+                mus = ", ".join(f"{m:g}" for m in config.eval.friction)
+                self.say(f"train: evaluating the initial policy on the held-out friction coefficients {mus} ({config.eval.n_eval_episodes} episode(s) each)")
+                before = time.perf_counter()
                 self.evaluate()
+                self.say(f"train: initial held-out reward {self.last_eval['mean_reward']:+.4f} ({time.perf_counter() - before:.0f} s); training from step {self.num_timesteps}")
+            clock["first_step"] = time.perf_counter()  # steps/s is measured from here: no compilation, start-up or first evaluation
+            clock["first_steps"] = self.num_timesteps
 
         def _on_step(self) -> bool:
             for info in self.locals.get("infos", ()):
@@ -314,7 +374,7 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
                     self.episodes.append(info["episode_metrics"])
             if self.bar is not None:
                 self.bar.update(self.model.n_envs)
-            return True
+            return not self.stop
 
         def _on_rollout_end(self) -> None:
             if self.episodes:
@@ -398,11 +458,19 @@ def rollout_vec(model, venv, n_episodes: int) -> list[list[dict]]:
 # ---- training -----------------------------------------------------------------------------------
 @dataclass
 class TrainResult:
+    """Where a run is and how it went. seconds: wall time of the whole run (resumed parts
+    summed); steps_per_second: the steps of this call over its time from the first training
+    step (after compilation, the workers' start-up and the first evaluation), which
+    warmup_seconds measures; stopped: on_evaluation asked to stop before total_timesteps."""
+
     run_dir: Path
     timesteps: int
     seconds: float
     best_mean_reward: float
     best_timesteps: int | None
+    steps_per_second: float | None = None
+    warmup_seconds: float | None = None
+    stopped: bool = False
 
 
 def zero_action_mean(model) -> None:
@@ -414,18 +482,22 @@ def zero_action_mean(model) -> None:
         model.policy.action_net.bias.zero_()
 
 
-def train(config: AgentConfig, run_dir: str | Path | None = None, resume: bool = False, overwrite: bool = False) -> TrainResult:
+def train(config: AgentConfig, run_dir: str | Path | None = None, resume: bool = False, overwrite: bool = False, on_evaluation=None) -> TrainResult:
     """Train (or, with resume=True, continue) a run; returns where it is and how it went.
 
-    Raises KeyboardInterrupt after saving a checkpoint when interrupted.
+    on_evaluation(timesteps, mean_held_out_reward) is called after every held-out evaluation;
+    returning False stops training after the current step (a pruned tuning trial).
+
+    Raises KeyboardInterrupt after saving a checkpoint when interrupted; TensorBoardUnavailable
+    before any process starts when ppo.tensorboard_log is set and tensorboard is not installed.
     """
     one_thread_per_process()
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(config.torch_num_threads)
+    check_tensorboard(config)
     if resume:
         if run_dir is None:
             raise AgentConfigError("resume needs the run folder")
@@ -450,6 +522,8 @@ def train(config: AgentConfig, run_dir: str | Path | None = None, resume: bool =
     seed = config.seed
     venv = eval_env = None
     model = None
+    if config.progress_bar:
+        print(f"train: starting {n_envs} env worker(s) and {len(config.eval.friction)} evaluation worker(s) ({env_config.fidelity.name} fidelity); {run_dir}", file=sys.stderr, flush=True)
     try:
         if resume:
             model_path, norm_path = ckpt
@@ -469,12 +543,12 @@ def train(config: AgentConfig, run_dir: str | Path | None = None, resume: bool =
             model = PPO(env=venv, seed=seed, device=config.device, **config.ppo.to_sb3())
             if config.zero_init_action_mean:
                 zero_action_mean(model)
-        model.set_logger(configure(str(run_dir / "sb3"), ["csv"] + (["stdout"] if config.ppo.verbose else []) + (["tensorboard"] if config.ppo.tensorboard_log else [])))
+        model.set_logger(make_logger(config, run_dir))
         eval_env = make_eval_env(config, env_config)
         if config.vec_normalize.enabled:
             eval_env = VecNormalize(eval_env, training=False, norm_obs=config.vec_normalize.norm_obs, norm_reward=False, clip_obs=config.vec_normalize.clip_obs, epsilon=config.vec_normalize.epsilon)
         start_steps = model.num_timesteps
-        callback = _callbacks(config, run_dir, eval_env, clock, start_steps)
+        callback = _callbacks(config, run_dir, eval_env, clock, start_steps, on_evaluation)
         remaining = max(0, config.total_timesteps - model.num_timesteps)
         try:
             if remaining > 0:
@@ -499,7 +573,7 @@ def train(config: AgentConfig, run_dir: str | Path | None = None, resume: bool =
     from agents.plots import plot_training_curve
 
     plot_training_curve(run_dir)
-    return TrainResult(run_dir, summary["timesteps"], summary["seconds"], summary["best_mean_reward"], summary["best_timesteps"])
+    return TrainResult(run_dir, summary["timesteps"], summary["seconds"], summary["best_mean_reward"], summary["best_timesteps"], summary["steps_per_second"], summary["warmup_seconds"], callback.stop)
 
 
 def _resumable_overrides(config: AgentConfig) -> dict:
@@ -510,11 +584,16 @@ def _resumable_overrides(config: AgentConfig) -> dict:
 
 
 def _write_summary(run_dir: Path, config: AgentConfig, model, clock: dict, callback, interrupted: bool) -> dict:
-    seconds = clock["offset"] + time.perf_counter() - clock["start"]
+    now = time.perf_counter()
+    seconds = clock["offset"] + now - clock["start"]
+    first = clock.get("first_step")
+    trained = model.num_timesteps - clock.get("first_steps", 0)
     summary = {
         "timesteps": int(model.num_timesteps),
         "seconds": seconds,
-        "steps_per_second": model.num_timesteps / seconds if seconds > 0 else None,
+        # This call's steps over its time from the first training step (the warm-up excluded).
+        "steps_per_second": trained / (now - first) if first is not None and now > first and trained > 0 else None,
+        "warmup_seconds": first - clock["start"] if first is not None else None,
         "n_envs": model.n_envs,
         "best_mean_reward": callback.best if math.isfinite(callback.best) else None,
         "best_timesteps": callback.best_steps,
