@@ -9,8 +9,8 @@ fufgym, never the reverse).
     fufgym train --resume runs/quickstart [--total_timesteps 20000]
     fufgym optimize --config configs/agents/quickstart.yaml --out results/cma-es [--generations 30 ...] [--ray]
     fufgym evaluate --run runs/quickstart --policy traveling-wave random grid-search cma-es-robust cma-es-oracle --cma-es results/cma-es
-    fufgym sweep --config configs/agents/quickstart.yaml --seeds 0 1 2 3 4 [--ray | --ray-address ADDR]
-    fufgym tune --config configs/agents/quickstart.yaml --trials 20
+    fufgym sweep --config configs/agents/quickstart.yaml --seeds 0 1 2 3 4 --sweep-dir runs/sweep [--ray | --ray-address ADDR]
+    fufgym tune --config configs/agents/quickstart.yaml --trials 20 --study-dir runs/tune
     fufgym benchmark --config configs/benchmarks/gait-discovery.yaml [--ray]
 
 Every AgentConfig field is an option with a dotted name (generated from agents.config);
@@ -434,7 +434,7 @@ def configure_sweep(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--vary", nargs="+", action="append", default=[], metavar=("KEY", "V"), help=(
         "A hyperparameter and its values, e.g. --vary ppo.learning_rate 1e-4 3e-4 (repeatable: every combination is "
         "trained, with every seed)."))
-    parser.add_argument("--out", metavar="DIR", help="The sweep folder: runs go to DIR/<variant>/seed_<S>. Default: OUT/NAME_sweep of the config.")
+    parser.add_argument("--sweep-dir", metavar="DIR", help="The sweep folder: runs go to DIR/<variant>/seed_<S>. Default: OUT/NAME_sweep of the config.")
     _backend_options(parser)
     _config_options(parser)
 
@@ -471,7 +471,7 @@ def run_sweep(args: argparse.Namespace) -> int:
     from agents.sweep import seed_table, sweep
     from fufgym.compilation import announce_compilation
 
-    out = Path(args.out) if args.out else Path(config.out) / f"{config.name}_sweep"
+    out = Path(args.sweep_dir) if args.sweep_dir else Path(config.out) / f"{config.name}_sweep"
     announce_compilation("sweep")
     with backend:
         results = sweep(config, args.seeds, out, variants=variants, backend=backend)
@@ -484,6 +484,64 @@ def run_sweep(args: argparse.Namespace) -> int:
         s = summarize([[v] for v in values])
         print(f"{label}: best held-out reward over {s['runs']} seed(s): IQM {s['iqm']:+.4f} [95 % bootstrap interval {s['ci_low']:+.4f}, {s['ci_high']:+.4f}]")
     print(f"runs in {out}; evaluate one with: fufgym evaluate --run {results[0]['run_dir']} --policy traveling-wave")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------------------------
+# fufgym tune
+# --------------------------------------------------------------------------------------------
+
+
+def configure_tune(parser: argparse.ArgumentParser) -> None:
+    from agents.tuning import SEARCH_SPACE
+
+    space = "; ".join(f"{k} {v[0]} {v[1:]}" for k, v in SEARCH_SPACE.items())
+    parser.add_argument("--config", metavar="FILE", help="The base agent config YAML; every trial overrides the searched keys. Default: the AgentConfig defaults.")
+    parser.add_argument("--trials", type=int, default=20, metavar="N", help="Trials to run in this call (added to the study's earlier ones). Default: 20.")
+    parser.add_argument("--study-dir", metavar="DIR", help="The study folder (study.db, trial_<k>/, trials.csv, best.yaml). Default: OUT/NAME_tune of the config.")
+    parser.add_argument("--pruner", choices=("median", "none"), default="median", help="Stop trials whose held-out reward falls below the median of the earlier trials at the same evaluation (default), or never.")
+    parser.add_argument("--startup-trials", type=int, default=3, metavar="N", help="Random trials before TPE samples, and complete trials before the pruner acts (default 3).")
+    parser.add_argument("--sampler-seed", type=int, default=0, metavar="S", help="Seed of the TPE sampler (default 0).")
+    parser.epilog = f"Search space: {space}."
+    _config_options(parser)
+
+
+def run_tune(args: argparse.Namespace) -> int:
+    from agents.training import one_thread_per_process
+
+    one_thread_per_process()
+    from agents.config import AgentConfigError, load_agent_config
+
+    try:
+        config = load_agent_config(args.config, _overrides(args))
+        if args.trials < 1:
+            raise UsageError(f"--trials must be >= 1, got {args.trials}")
+        from agents.training import TensorBoardUnavailable, check_tensorboard, resolve_env_config
+
+        resolve_env_config(config)
+        check_tensorboard(config)
+        import optuna  # noqa: F401
+    except ImportError:
+        print('fufgym tune: error: Optuna is not installed; it comes with the rl extra: pip install -e ".[rl]"', file=sys.stderr)
+        return EXIT_USAGE
+    except (AgentConfigError, UsageError, ValueError, TensorBoardUnavailable) as exc:
+        print(f"fufgym tune: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    from pathlib import Path
+
+    from agents.tuning import tune
+    from fufgym.compilation import announce_compilation
+
+    out = Path(args.study_dir) if args.study_dir else Path(config.out) / f"{config.name}_tune"
+    announce_compilation("tune")
+    study = tune(config, args.trials, out, seed=args.sampler_seed, pruner=args.pruner, startup_trials=args.startup_trials)
+    states: dict = {}
+    for t in study.trials:
+        states[t.state.name] = states.get(t.state.name, 0) + 1
+    print(f"study {out / 'study.db'}: {len(study.trials)} trial(s) ({', '.join(f'{n} {k.lower()}' for k, n in states.items())})")
+    if (out / "best.yaml").exists():
+        print(f"best trial {study.best_trial.number}: held-out reward {study.best_value:+.4f}; its overrides: {out / 'best.yaml'}")
+    print(f"every trial: {out / 'trials.csv'}")
     return EXIT_OK
 
 
@@ -593,6 +651,17 @@ AGENT_SUBCOMMANDS += (
         run=run_sweep,
     ),
     Subcommand(
+        name="tune",
+        help="tune PPO's hyperparameters with Optuna (TPE sampler, median pruning on held-out evaluations)",
+        description=(
+            "Optuna over PPO's keywords and the exploration noise, in the RL Zoo's manner: each trial trains a run "
+            "whose held-out evaluations are reported to Optuna; trials below the median of the earlier ones are pruned. "
+            "The study lives in OUT/study.db, so a later call adds trials to it; best.yaml holds the best overrides."
+        ),
+        configure=configure_tune,
+        run=run_tune,
+    ),
+    Subcommand(
         name="benchmark",
         help="PPO over seeds against CMA-ES and the baselines: every table, with bootstrap intervals",
         description=(
@@ -608,7 +677,7 @@ AGENT_SUBCOMMANDS += (
 )
 
 SUBCOMMANDS: tuple[Subcommand, ...] = tuple(FUFGYM_SUBCOMMANDS) + AGENT_SUBCOMMANDS
-_ENV_OVERRIDE_COMMANDS = ("train", "evaluate", "optimize", "sweep")
+_ENV_OVERRIDE_COMMANDS = ("train", "evaluate", "optimize", "sweep", "tune")
 
 
 def build_parser(command: str | None = None) -> argparse.ArgumentParser:

@@ -55,3 +55,20 @@ def test_rerun_mode_says_where_it_writes(tmp_path, capsys):
     env.reset(seed=0)
     env.close()
     assert f"fufgym: recording episode 0 to {tmp_path / 'episode_0000.rrd'}" in capsys.readouterr().err
+
+
+def test_sb3_vec_video_recorder_writes_a_video(tmp_path):
+    """stable-baselines3's VecVideoRecorder over a DummyVecEnv of the rgb_array env: a video of
+    the recorded steps."""
+    pytest.importorskip("moviepy")
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecVideoRecorder
+
+    venv = DummyVecEnv([lambda: gym.make("fufgym/FinCrawl-v0", render_mode="rgb_array", max_episode_steps=4)])
+    venv = VecVideoRecorder(venv, str(tmp_path), record_video_trigger=lambda step: step == 0, video_length=3, name_prefix="fin")
+    venv.reset()
+    for _ in range(4):
+        venv.step(np.zeros((1, venv.action_space.shape[0]), dtype=np.float32))
+    venv.close()
+    videos = list(tmp_path.glob("fin*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
