@@ -211,10 +211,10 @@ def evaluate_all(config: BenchmarkConfig, cma_results: list[dict], runs: list[di
             if key not in cache.results and key not in queued:
                 queued.add(key)
                 jobs.append((key, Job(policy, env_id, env, mu, ev.seed + k, max_steps)))
-    if len(jobs) < len(keys):
-        from agents.parallel import log
+    cached = sum(1 for key in set(keys) if key in cache.results)
+    from agents.parallel import log
 
-        log(f"benchmark: {len(keys) - len(jobs)} of {len(keys)} evaluation episodes read from {cache.path}")
+    log(f"benchmark: {len(keys)} evaluation episodes, {len(set(keys))} distinct (identical gaits run once): {cached} read from {cache.path}, {len(jobs)} to run")
     if jobs:
         run_jobs([j for _, j in jobs], progress=True, desc="benchmark evaluation", backend=backend, on_result=lambda i, r: cache.put(jobs[i][0], r))
     episodes: dict = {}

@@ -1,0 +1,106 @@
+"""The benchmark end to end at a tiny budget, serially and on a local 2-worker Ray: the same
+tables (every task is seeded and deterministic), and the cache on a rerun."""
+
+import json
+
+import pytest
+
+pytest.importorskip("stable_baselines3", reason="the agents layer needs the rl extra (pip install -e '.[rl]')", exc_type=ImportError)
+pytest.importorskip("cma")
+
+from agents.benchmark import run_benchmark, targets
+from agents.config import load_benchmark_config
+from agents.parallel import LocalBackend
+
+TINY = {
+    "name": "tiny",
+    "agent_overrides": {
+        "total_timesteps": 32,
+        "n_envs": 1,
+        "max_episode_steps": 4,
+        "progress_bar": False,
+        "zero_init_action_mean": False,
+        "env": {"fidelity": "fast", "action": {"mode": "residual"}},
+        "ppo": {"n_steps": 16, "batch_size": 16, "n_epochs": 1, "policy_kwargs": {"net_arch": [8]}},
+        "eval": {"friction": [0.6], "eval_freq": 0},
+        "checkpoint": {"save_freq": 0, "save_seconds": 0},
+    },
+    "seeds": [0, 1],
+    "cma_es": {"seeds": [0], "generations": 1, "popsize": 3, "robust_friction": [0.3, 0.9]},
+    "evaluation": {"friction": [0.6], "episodes": 2, "env": {"fidelity": "fast"}, "grid": "coarse"},
+    "statistics": {"resamples": 200},
+}
+
+
+def _rows(out):
+    return json.loads((out / "tiny" / "results.json").read_text())["rows"]
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    out = tmp_path_factory.mktemp("serial")
+    config = load_benchmark_config(dict(TINY, out=str(out)))
+    return config, out, run_benchmark(config, backend=LocalBackend(1))
+
+
+@pytest.mark.slow  # the tiny benchmarks: about a minute each on a loaded 2-core machine
+def test_every_policy_has_a_row_and_the_report_its_tables(serial):
+    config, out, tables = serial
+    rows = _rows(out)
+    assert [r["policy"] for r in rows] == ["traveling-wave", "random", "grid-search", "cma-es-robust", "cma-es-oracle", "ppo"]
+    runs = {r["policy"]: r["runs"] for r in rows}
+    assert runs == {"traveling-wave": 1, "random": 1, "grid-search": 1, "cma-es-robust": 1, "cma-es-oracle": 1, "ppo": 2}
+    for r in rows:
+        assert r["episodes"] == 2 * r["runs"]
+        assert r["reward_ci_low"] <= r["reward_iqm"] <= r["reward_ci_high"]
+    report = (out / "tiny" / "results.md").read_text()
+    for heading in ("## Reward per friction coefficient", "## Targets", "## CMA-ES optimisations", "## PPO runs"):
+        assert heading in report
+    for name in ("results.csv", "reward_vs_mu.png", "learning_curves.png", "cma-es/summary.md", "ppo/seed_1/model.zip", "evaluation/episodes.jsonl"):
+        assert (out / "tiny" / name).is_file(), name
+    assert len(tables["learning"]) == 2 and tables["targets"][0]["friction"] == 0.6
+
+
+@pytest.mark.slow  # the tiny benchmarks: about a minute each on a loaded 2-core machine
+def test_a_rerun_reads_every_stage_from_the_cache(serial):
+    config, out, _ = serial
+    before = (out / "tiny" / "evaluation" / "episodes.jsonl").read_text()
+    rows = _rows(out)
+
+    class NoTasks(LocalBackend):
+        def map(self, fn, items, **kwargs):
+            items = list(items)
+            assert not items, f"{len(items)} task(s) ran again"
+            return []
+
+    run_benchmark(config, backend=NoTasks(1))
+    assert (out / "tiny" / "evaluation" / "episodes.jsonl").read_text() == before
+    assert _rows(out) == rows  # the tables rewritten from the cached episodes
+
+
+@pytest.mark.slow  # the tiny benchmarks: about a minute each on a loaded 2-core machine
+def test_ray_gives_the_same_tables(serial, tmp_path):
+    """Reference: the serial run above. The same benchmark as Ray tasks on a local 2-CPU instance
+    (training runs, CMA-ES candidates and evaluation episodes all scheduled by Ray) gives every
+    number of every row exactly (the tasks are deterministic)."""
+    pytest.importorskip("ray")
+    from agents.parallel import RayBackend
+
+    config = load_benchmark_config(dict(TINY, out=str(tmp_path)))
+    with RayBackend(num_cpus=2) as backend:
+        run_benchmark(config, backend=backend)
+    _, out, _ = serial
+    assert _rows(tmp_path) == _rows(out)
+
+
+def test_targets_compare_ppo_with_both_cma_es_gaits():
+    rows = [
+        {"policy": "ppo", "friction": 0.5, "reward_iqm": 9.6, "reward_ci_low": 9.0, "reward_ci_high": 10.0},
+        {"policy": "cma-es-robust", "friction": 0.5, "reward_iqm": 8.0, "reward_ci_low": 7.0, "reward_ci_high": 9.5},
+        {"policy": "cma-es-oracle", "friction": 0.5, "reward_iqm": 10.0, "reward_ci_low": 9.0, "reward_ci_high": 11.0},
+    ]
+    (t,) = targets(rows, [0.5])
+    assert t["above_robust"] and not t["above_robust_ci"] and t["oracle_target"] and t["met"]
+    assert t["share_of_oracle"] == pytest.approx(0.96, rel=1e-12)
+    rows[0]["reward_iqm"] = 9.4  # below 95 % of the oracle's 10
+    assert not targets(rows, [0.5])[0]["met"]
