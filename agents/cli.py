@@ -144,6 +144,7 @@ def run_train(args: argparse.Namespace) -> int:
 
     one_thread_per_process()
     from agents.config import AgentConfigError, load_agent_config
+    from agents.training import TensorBoardUnavailable, check_tensorboard, resolve_env_config
 
     try:
         overrides = _overrides(args)
@@ -159,8 +160,6 @@ def run_train(args: argparse.Namespace) -> int:
             config = load_agent_config(args.config, overrides)
             run_dir = args.run_dir
         # Check the env config and the logging before any process starts.
-        from agents.training import TensorBoardUnavailable, check_tensorboard, resolve_env_config
-
         resolve_env_config(config)
         check_tensorboard(config)
     except (AgentConfigError, UsageError, ValueError, TensorBoardUnavailable) as exc:
@@ -444,6 +443,7 @@ def run_sweep(args: argparse.Namespace) -> int:
 
     one_thread_per_process()
     from agents.config import AgentConfigError, flat_fields, load_agent_config, parse_cli_value
+    from agents.training import TensorBoardUnavailable, check_tensorboard, resolve_env_config
 
     try:
         config = load_agent_config(args.config, _overrides(args))
@@ -457,8 +457,6 @@ def run_sweep(args: argparse.Namespace) -> int:
             variants[key] = [parse_cli_value(v, leaves[key]) for v in values]
             for value in variants[key]:
                 load_agent_config(config, {key: value})  # every value valid before any run starts
-        from agents.training import TensorBoardUnavailable, check_tensorboard, resolve_env_config
-
         resolve_env_config(config)
         check_tensorboard(config)
         backend = _backend_from_args(args)
@@ -511,13 +509,12 @@ def run_tune(args: argparse.Namespace) -> int:
 
     one_thread_per_process()
     from agents.config import AgentConfigError, load_agent_config
+    from agents.training import TensorBoardUnavailable, check_tensorboard, resolve_env_config
 
     try:
         config = load_agent_config(args.config, _overrides(args))
         if args.trials < 1:
             raise UsageError(f"--trials must be >= 1, got {args.trials}")
-        from agents.training import TensorBoardUnavailable, check_tensorboard, resolve_env_config
-
         resolve_env_config(config)
         check_tensorboard(config)
         import optuna  # noqa: F401

@@ -35,8 +35,8 @@ def test_the_bootstrap_resamples_runs_not_only_episodes():
 def test_ragged_runs_and_the_loop_agree_with_the_vectorised_path():
     """Rows of different lengths take the per-resample loop; with equal lengths the vectorised
     path. Both draw from the same generator in a different order, so the comparison is of the
-    intervals' agreement as estimates: within 0.15 (their Monte Carlo error at 2000 resamples is
-    about 0.03 for these unit-variance scores)."""
+    intervals' agreement as estimates: within 0.15 (their Monte Carlo error, about 0.03 at 2000
+    resamples for these unit-variance scores, is smaller at the 4000 used here)."""
     rng = np.random.default_rng(1)
     table = rng.normal(size=(5, 6))
     vectorised = bootstrap_ci(table, resamples=4000)

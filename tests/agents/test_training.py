@@ -42,6 +42,9 @@ def test_smoke_run_writes_the_run_folder(tiny_run):
     assert steps == [32, 64]
     stored, env_resolved = read_run_config(run)
     assert stored == config  # the resolved config round-trips through config.yaml
+    # steps/s is measured from the first training step: the start-up and the first evaluation are not in it.
+    assert 0 < result.warmup_seconds < result.seconds
+    assert result.steps_per_second * (result.seconds - result.warmup_seconds) == pytest.approx(64, rel=1e-9)
     assert env_resolved["action"]["mode"] == "residual" and env_resolved["fidelity"]["name"] == "fast"
 
 

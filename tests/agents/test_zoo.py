@@ -56,9 +56,11 @@ def test_rl_zoo3_trains_with_the_file(tmp_path):
         cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900,
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    models = list(logs.rglob("FinCrawl-v0.zip"))
-    assert len(models) == 1, list(logs.rglob("*"))
-    run = models[0].parent
-    assert (run / "FinCrawl-v0" / "vecnormalize.pkl").is_file()
-    saved = (run / "FinCrawl-v0" / "config.yml").read_text()  # the hyperparameters the Zoo used
+    run = logs / "ppo" / "fufgym-FinCrawl-v0_1"  # the Zoo's folder: the env id with '/' replaced
+    from stable_baselines3 import PPO
+
+    model = PPO.load(run / "fufgym-FinCrawl-v0.zip", device="cpu")
+    assert model.num_timesteps == 128 and model.action_space.shape == (11,)
+    assert (run / "fufgym-FinCrawl-v0" / "vecnormalize.pkl").is_file()
+    saved = (run / "fufgym-FinCrawl-v0" / "config.yml").read_text()  # the hyperparameters the Zoo used
     assert "residual" in saved and "agents.zoo.ZeroActionMean" in saved

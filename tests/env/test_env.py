@@ -176,6 +176,20 @@ def test_friction_drawn_from_np_random_or_fixed_by_option():
     env.close()
 
 
+def test_mu_is_not_observed():
+    """One policy serves every mu and has to infer it (from the thrust it makes): no observation
+    entry is the friction coefficient, and an episode's first observation from one seed is the
+    same, bit for bit, at mu = 0.1 and 1.0; only info reports mu."""
+    env = gym.make("fufgym/FinCrawl-v0")
+    names = set(env.unwrapped.observation_layout.entries)
+    assert names == {"ray_angle", "ray_rate", "gait_phase", "amplitude_command", "phase_command", "frequency_command", "contact_fraction", "thrust"}
+    low, info_low = env.reset(seed=3, options={"friction": 0.1})
+    high, info_high = env.reset(seed=3, options={"friction": 1.0})
+    env.close()
+    assert (info_low["friction"], info_high["friction"]) == (0.1, 1.0)
+    assert np.array_equal(low, high)
+
+
 def test_base_height_and_stiffness_randomised():
     env = gym.make("fufgym/FinCrawl-v0", randomization={"friction": [0.6, 0.6], "base_height": [0.04, 0.05], "shear_modulus": [4e5, 6e5]})
     _, info = env.reset(seed=5)
