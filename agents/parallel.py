@@ -2,15 +2,15 @@
 
 Evaluation episodes, CMA-ES populations and training runs are lists of independent, seeded
 tasks: a task's result depends on its arguments only, never on which worker ran it or when. So a
-sweep gives the same results whichever backend runs it (tests/agents/test_parallel.py checks it
-on a local 2-worker Ray):
+sweep gives the same results whichever backend runs it (tests/agents/test_benchmark.py checks a
+small benchmark, serial against a local 2-worker Ray):
 
     from agents.parallel import make_backend
     with make_backend(n_workers=2) as backend:            # local processes
         results = backend.map(fn, items, desc="evaluate", unit="episode")
     with make_backend(ray=True, ray_address=None) as backend:   # a local Ray instance
         ...
-    with make_backend(ray=True, ray_address="10.0.0.5:6379") as backend:  # an existing cluster
+    with make_backend(ray=True, ray_address="HOST:6379") as backend:  # an existing cluster
         ...
 
 `fn` must be a module-level function (it is pickled to the workers). Progress goes to stderr

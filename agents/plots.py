@@ -16,6 +16,15 @@ def _matplotlib():
     return plt
 
 
+def _save(plt, fig, path) -> Path:
+    """Lay the figure out, write it as a PNG to `path` and free it; returns the path."""
+    fig.tight_layout()
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def _read_csv(path: Path) -> list[dict]:
     if not path.exists():
         return []
@@ -59,11 +68,7 @@ def plot_training_curve(run_dir) -> Path:
     ax.grid(alpha=0.3)
     if groups:
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = run / "training_curve.png"
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, run / "training_curve.png")
 
 
 def plot_against_friction(rows: list[dict], path, quantity: str = "thrust", unit: str = "N") -> Path:
@@ -89,11 +94,7 @@ def plot_against_friction(rows: list[dict], path, quantity: str = "thrust", unit
         ax.legend(fontsize=8)
     axes[0].set_title(f"{quantity} against friction")
     axes[1].set_title("reward against friction")
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_convergence(results: list[dict], path) -> Path:
@@ -112,11 +113,7 @@ def plot_convergence(results: list[dict], path) -> Path:
     ax.grid(alpha=0.3)
     if results:
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_benchmark(rows: list[dict], path) -> Path:
@@ -135,11 +132,7 @@ def plot_benchmark(rows: list[dict], path) -> Path:
     ax.axhline(0.0, color="k", lw=0.6)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
 
 
 def plot_learning_curves(run_dirs, path) -> Path:
@@ -162,8 +155,4 @@ def plot_learning_curves(run_dirs, path) -> Path:
         ax.grid(alpha=0.3)
     axes[2].set_yscale("log")
     axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
