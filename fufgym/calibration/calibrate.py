@@ -15,11 +15,15 @@ where it stopped and a finished one re-runs in seconds):
    interpolant or on the map's coarser mesh. A parameter that reaches the end of its plausible
    range stays there and the next one of the sensitivity ranking moves instead; a range is
    never widened.
-4. verify: the chosen rig's crawl on the reference mesh, M's path shape, the mu trend and the
-   static-contact observation, each against the paper.
+4. branch: every buckle pattern of the formed fin at rest on the reference mesh; the rig takes
+   the lowest-energy one that every env preset's mesh also holds.
+5. verify: the chosen rig's crawl on the reference mesh, M's path shape and the mu trend, each
+   against the paper.
+6. meshes: the chosen rig's crawl on a ladder of meshes (how the thrust converges, what each
+   refinement costs).
 
 Outputs (in --out): trials/ (the cache), sensitivity.csv/.png, map.csv/.png, fit.json,
-verify.json, calibration.json (the rig, fitted and assumed values with their sources) and the
+verify.json, meshes.csv/.png, calibration.json (the rig, fitted and assumed values with their sources) and the
 paper-rig scene values to paste into fufgym.envs.config.SCENE_PRESETS and
 configs/scenes/paper-rig.yaml.
 """
@@ -57,6 +61,7 @@ class CalibrationSettings:
         map_points: grid points per map axis.
         axes: the two map parameters (None: the two the sensitivity ranks first).
         frictions: the mu sweep of the verification's trend check.
+        mesh_ladder: the meshes of the convergence stage, coarse to fine.
         workers: crawl processes in parallel.
     """
 
@@ -68,13 +73,15 @@ class CalibrationSettings:
     map_points: int = 5
     axes: tuple | None = None
     frictions: tuple = (0.2, 0.4, 0.6, 0.8, 1.0)
+    mesh_ladder: tuple = ((5, 8), (10, 8), (10, 16), (20, 16), (20, 32))
     workers: int = 2
 
     @staticmethod
     def quick(out: Path = Path("results/calibration-quick"), workers: int = 2) -> "CalibrationSettings":
         """A reduced calibration (coarse mesh, 3 x 3 map, 2 periods) that shows every stage's
         output in minutes; its numbers are not the calibration's."""
-        return CalibrationSettings(out=out, mesh=(5, 2), reference_mesh=(5, 4), periods=2.0, map_points=3, frictions=(0.2, 0.6, 1.0), workers=workers)
+        return CalibrationSettings(out=out, mesh=(5, 2), reference_mesh=(5, 4), periods=2.0, map_points=3, frictions=(0.2, 0.6, 1.0),
+                                   mesh_ladder=((5, 2), (5, 4)), workers=workers)
 
     def start_values(self) -> dict:
         values = {name: p.assumed for name, p in PARAMETERS.items()}
@@ -94,6 +101,7 @@ class Calibration:
     fit_result: dict = field(default_factory=dict)
     branch_result: dict = field(default_factory=dict)
     verify_result: dict = field(default_factory=dict)
+    mesh_rows: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.settings.out.mkdir(parents=True, exist_ok=True)
@@ -333,6 +341,27 @@ class Calibration:
         (s.out / "calibration.json").write_text(json.dumps(self.record(), indent=2) + "\n")
         return self.verify_result
 
+    # ---- 6. meshes --------------------------------------------------------------------------
+    def meshes(self) -> list[dict]:
+        """The chosen rig's crawl on each mesh of the ladder: thrust, its change against the finest
+        mesh, M's dominant X harmonic and the CPU time (meshes.csv, meshes.png)."""
+        if not self.branch_result:
+            self.branch()
+        s = self.settings
+        rig = dict(self.fit_result["rig"])
+        runs = self.run([self.trial(rig, mesh=m) for m in s.mesh_ladder], "meshes")
+        finest = self.thrust(runs[-1])
+        n_bays = 4  # five rays
+        self.mesh_rows = [
+            {"mesh": f"{m[0]}x{m[1]}", "triangles": 2 * m[0] * m[1] * n_bays, "thrust_N": self.thrust(r),
+             "change_vs_finest": self.thrust(r) / finest - 1.0, "M_x_dominant_harmonic": r["shape"]["dominant_harmonic"],
+             "cpu_s": r["cpu_s"]}
+            for m, r in zip(s.mesh_ladder, runs)
+        ]
+        _write_rows(s.out / "meshes.csv", self.mesh_rows)
+        self._plot_meshes()
+        return self.mesh_rows
+
     def record(self) -> dict:
         """The calibrated rig: every parameter fitted or assumed, with its source."""
         fitted = set(self.fit_result.get("axes", ())) | set(self.fit_result.get("moved", ()))
@@ -409,6 +438,13 @@ class Calibration:
                 out.append(f"| {r['mu']:g} | {r['thrust_N']:.4f} | {1e4 * r['contact_area_m2']:.2f} | {r['normal_N']:.3f} |")
             t = v["friction_trend"]
             out += ["", f"Thrust rises at every step: {'yes' if t['thrust_rises'] else 'no'}; relative span of the thrust {100 * t['thrust_span']:.0f} %, of the contact area {100 * t['area_span']:.0f} %.", ""]
+        if self.mesh_rows:
+            out += [f"The rig's crawl on each mesh ({s.periods:g} periods; change against the finest mesh, {self.mesh_rows[-1]['mesh']}):", "",
+                    "| mesh (radial x per bay) | triangles | thrust [N] | change | M's dominant X harmonic | CPU time [s] |",
+                    "|---|---:|---:|---:|---:|---:|"]
+            for r in self.mesh_rows:
+                out.append(f"| {r['mesh']} | {r['triangles']} | {r['thrust_N']:.4f} | {100 * r['change_vs_finest']:+.2f} % | {r['M_x_dominant_harmonic']} f | {r['cpu_s']:.0f} |")
+            out.append("")
         text = "\n".join(out) + "\n"
         (s.out / "report.md").write_text(text)
         return text
@@ -432,6 +468,26 @@ class Calibration:
         ax.legend(fontsize=7, loc="best")
         fig.tight_layout()
         fig.savefig(self.settings.out / "sensitivity.png", dpi=120)
+        plt.close(fig)
+
+    def _plot_meshes(self) -> None:
+        from fufgym.experiments.common import pyplot
+
+        plt = pyplot()
+        rows = self.mesh_rows
+        fig, ax = plt.subplots(figsize=(6.5, 4.5))
+        ax.plot([r["triangles"] for r in rows], [r["thrust_N"] for r in rows], "o-", color="C0")
+        for r in rows:
+            ax.annotate(r["mesh"], (r["triangles"], r["thrust_N"]), textcoords="offset points", xytext=(4, 4), fontsize=7)
+        ax.axhline(PAPER_THRUST_MODEL, color="C2", ls="--", lw=1, label=f"paper {PAPER_THRUST_MODEL} N")
+        ax.axhspan(PAPER_THRUST_MODEL * (1 - THRUST_TOLERANCE), PAPER_THRUST_MODEL * (1 + THRUST_TOLERANCE), color="C2", alpha=0.12, label="paper +-3 %")
+        ax.set_xscale("log")
+        ax.set_xlabel("triangles")
+        ax.set_ylabel("mean thrust over the last cycle [N]")
+        ax.set_title("the calibrated rig's crawl against the mesh", fontsize=10)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(self.settings.out / "meshes.png", dpi=120)
         plt.close(fig)
 
     def _plot_map(self) -> None:
@@ -557,6 +613,7 @@ def calibrate(settings: CalibrationSettings, stages=STAGES, log=print) -> Calibr
     cal = Calibration(settings, log=log)
     for stage in STAGES:
         if stage in stages:
-            {"sensitivity": cal.sensitivity, "map": cal.thrust_map, "fit": cal.fit, "branch": cal.branch, "verify": cal.verify}[stage]()
+            {"sensitivity": cal.sensitivity, "map": cal.thrust_map, "fit": cal.fit, "branch": cal.branch, "verify": cal.verify,
+             "meshes": cal.meshes}[stage]()
     cal.report()
     return cal
