@@ -190,7 +190,7 @@ class AnalyticCalibration(Calibration):
 def test_the_fit_lands_on_the_papers_thrust(tmp_path):
     """Sensitivity ranks thickness and width first, the map spans them, and the root find on the
     'reference mesh' meets the paper's thrust within brentq's xtol (2e-3 in the unit coordinate,
-    about 0.3 % of the thrust here; tolerance 0.5 %)."""
+    or a crawl within ACCEPT = 0.3 % of it; tolerance 0.5 %)."""
     cal = AnalyticCalibration(CalibrationSettings(out=tmp_path, map_points=4), log=lambda line: None)
     fit = cal.fit()
     assert set(fit["axes"]) == {"thickness", "width"}

@@ -10,8 +10,10 @@ where it stopped and a finished one re-runs in seconds):
    paper's 1.8856 N drawn as a contour: the family of rigs that match.
 3. fit: on the map's smooth interpolant, the point of the contour closest to the assumed values
    (in each parameter's range-normalised coordinate) is the most plausible matching rig; then,
-   on the reference mesh, scipy.optimize.brentq moves the map's more influential parameter until
-   the real crawl's thrust matches (the rest held), so the result does not rest on the
+   on the reference mesh, the map's more influential parameter moves (the rest held) until the
+   real crawl's thrust matches within ACCEPT: Newton steps on ln(thrust), the slope from the map
+   or the sensitivity and then the secant of the last two crawls, and scipy.optimize.brentq once
+   the paper's thrust is bracketed, so the result does not rest on the
    interpolant or on the map's coarser mesh. A parameter that reaches the end of its plausible
    range stays there and the next one of the sensitivity ranking moves instead; a range is
    never widened.
@@ -46,6 +48,17 @@ SCENE_PARAMETERS = tuple(PARAMETERS)
 # How far the rigid chuck's face stays above the ground at the paper's amplitude [m]: 0, it may
 # touch the ground but not press into it (a rig whose rays dig into the floor is not the paper's).
 CLEARANCE = 0.0
+# The fit stops when a crawl on the reference mesh meets the paper's thrust within this fraction
+# (a tenth of the validation's 3 % tolerance).
+ACCEPT = 0.003
+
+
+class _Accepted(Exception):
+    """A crawl met the paper's thrust within ACCEPT: the root find stops at u."""
+
+    def __init__(self, u: float):
+        super().__init__(u)
+        self.u = u
 
 
 @dataclass(frozen=True)
@@ -244,18 +257,38 @@ class Calibration:
         rig = {**base, **estimate}
         evaluations: list[dict] = []
 
-        def slope(name: str) -> float:
-            """Sign of d thrust / d u_name: from the interpolant for the map's parameters, from the
-            sensitivity rows for the others."""
-            du = 1e-3
-            if name == a:
-                return float(surface(ub_star, min(ua_star + du, 1.0))[0, 0] - surface(ub_star, max(ua_star - du, 0.0))[0, 0])
-            if name == b:
-                return float(surface(min(ub_star + du, 1.0), ua_star)[0, 0] - surface(max(ub_star - du, 0.0), ua_star)[0, 0])
-            row = next(r for r in self.sensitivity_rows if r["parameter"] == name)
-            return row["thrust_high_N"] - row["thrust_low_N"]
+        def log_slope(name: str) -> float:
+            """d ln(thrust) / d u_name: from the interpolant for the map's parameters, from the
+            sensitivity's range ends for the others (nan where a thrust there is not positive)."""
+            if name in (a, b):
+                du = 0.05
+                if name == a:
+                    lo_t, hi_t = (float(surface(ub_star, min(max(ua_star + d, 0.0), 1.0))[0, 0]) for d in (-du, du))
+                else:
+                    lo_t, hi_t = (float(surface(min(max(ub_star + d, 0.0), 1.0), ua_star)[0, 0]) for d in (-du, du))
+                span = 2 * du
+            else:
+                row = next(r for r in self.sensitivity_rows if r["parameter"] == name)
+                p = PARAMETERS[name]
+                lo_t, hi_t = row["thrust_low_N"], row["thrust_high_N"]
+                span = p.to_unit(row["high"] / p.scale) - p.to_unit(row["low"] / p.scale)
+            if lo_t > 0 and hi_t > 0 and span > 0:
+                return math.log(hi_t / lo_t) / span
+            return math.copysign(float("nan"), hi_t - lo_t)
+
+        def next_u(u: float, r: float, g: float, lo_u: float, hi_u: float) -> float:
+            """Newton's step on ln(thrust) with slope g, at least 0.02 and at most 0.5 of the range;
+            a fixed 0.1 step in the slope's direction where ln(thrust) is not defined."""
+            t = r + target
+            if t > 0 and math.isfinite(g) and abs(g) > 1e-9:
+                du = math.log(target / t) / g
+            else:
+                du = -0.1 * math.copysign(1.0, r) * math.copysign(1.0, g if not math.isnan(g) else 1.0)
+            du = math.copysign(min(max(abs(du), 0.02), 0.5), du)
+            return min(max(u + du, lo_u), hi_u)
 
         moved = []
+        found = None
         for moving in order:
             moved.append(moving)
             pm = PARAMETERS[moving]
@@ -263,13 +296,22 @@ class Calibration:
             residual = functools.partial(_thrust_residual, self, rig, moving, evaluations)
             u0 = min(max(pm.to_unit(rig[moving]), lo_u), hi_u)
             r0 = residual(u0)
-            step = -0.1 * math.copysign(1.0, r0) * math.copysign(1.0, slope(moving))
-            u1 = min(max(u0 + step, lo_u), hi_u)
-            r1 = residual(u1) if u1 != u0 else r0
-            while r0 * r1 > 0 and lo_u < u1 < hi_u:
-                u0, r0 = u1, r1
-                u1 = min(max(u1 + step, lo_u), hi_u)
+            g = log_slope(moving)
+            u1, r1 = u0, r0
+            while abs(r1) > ACCEPT * target:
+                u1 = next_u(u0, r0, g, lo_u, hi_u)
+                if u1 == u0:
+                    break  # at the end of the range in the direction that helps
                 r1 = residual(u1)
+                if r0 * r1 <= 0 or abs(r1) <= ACCEPT * target:
+                    break
+                t0, t1 = r0 + target, r1 + target
+                if t0 > 0 and t1 > 0 and math.log(t1 / t0) / (u1 - u0) * g > 0:
+                    g = math.log(t1 / t0) / (u1 - u0)  # the secant of the last two crawls
+                u0, r0 = u1, r1
+            if abs(r1) <= ACCEPT * target:
+                found = u1
+                break
             if r0 * r1 <= 0:
                 break
             rig[moving] = pm.from_unit(u1)  # at the end of its range: the next one moves now
@@ -277,9 +319,20 @@ class Calibration:
         else:
             raise RuntimeError(f"fit: on the reference mesh no rig inside the plausible ranges reaches {PAPER_THRUST_MODEL} N, every parameter at the end of its range "
                                f"that raises the thrust: {', '.join(f'{k} = {rig[k]:.5g}' for k in order)}; thrust {[round(e['thrust_N'], 4) for e in evaluations]} N")
-        lo, hi = sorted((u0, u1))
-        u_fit = brentq(residual, lo, hi, xtol=2e-3, maxiter=12)
-        rig[moving] = pm.from_unit(u_fit)
+        if found is None:
+            lo, hi = sorted((u0, u1))
+
+            def bracketed(u: float) -> float:
+                r = residual(u)
+                if abs(r) <= ACCEPT * target:
+                    raise _Accepted(u)
+                return r
+
+            try:
+                found = brentq(bracketed, lo, hi, xtol=2e-3, maxiter=12)
+            except _Accepted as hit:
+                found = hit.u
+        rig[moving] = pm.from_unit(found)
         final = self.run([self.trial(rig, mesh=s.reference_mesh)], "fit")[0]
         self.fit_result = {
             "axes": [a, b], "map_estimate": estimate, "moved": moved, "rig": rig,
