@@ -10,16 +10,22 @@ where it stopped and a finished one re-runs in seconds):
    paper's 1.8856 N drawn as a contour: the family of rigs that match.
 3. fit: on the map's smooth interpolant, the point of the contour closest to the assumed values
    (in each parameter's range-normalised coordinate) is the most plausible matching rig; then,
-   on the reference mesh, scipy.optimize.brentq moves the map's more influential parameter until
-   the real crawl's thrust matches (the rest held), so the result does not rest on the
+   on the reference mesh, the map's more influential parameter moves (the rest held) until the
+   real crawl's thrust matches within ACCEPT: Newton steps on ln(thrust), the slope from the map
+   or the sensitivity and then the secant of the last two crawls, and scipy.optimize.brentq once
+   the paper's thrust is bracketed, so the result does not rest on the
    interpolant or on the map's coarser mesh. A parameter that reaches the end of its plausible
    range stays there and the next one of the sensitivity ranking moves instead; a range is
    never widened.
-4. verify: the chosen rig's crawl on the reference mesh, M's path shape, the mu trend and the
-   static-contact observation, each against the paper.
+4. branch: every buckle pattern of the formed fin at rest on the reference mesh; the rig takes
+   the lowest-energy one that every env preset's mesh also holds.
+5. verify: the chosen rig's crawl on the reference mesh, M's path shape and the mu trend, each
+   against the paper.
+6. meshes: the chosen rig's crawl on a ladder of meshes (how the thrust converges, what each
+   refinement costs).
 
 Outputs (in --out): trials/ (the cache), sensitivity.csv/.png, map.csv/.png, fit.json,
-verify.json, calibration.json (the rig, fitted and assumed values with their sources) and the
+verify.json, meshes.csv/.png, calibration.json (the rig, fitted and assumed values with their sources) and the
 paper-rig scene values to paste into fufgym.envs.config.SCENE_PRESETS and
 configs/scenes/paper-rig.yaml.
 """
@@ -42,6 +48,17 @@ SCENE_PARAMETERS = tuple(PARAMETERS)
 # How far the rigid chuck's face stays above the ground at the paper's amplitude [m]: 0, it may
 # touch the ground but not press into it (a rig whose rays dig into the floor is not the paper's).
 CLEARANCE = 0.0
+# The fit stops when a crawl on the reference mesh meets the paper's thrust within this fraction
+# (a tenth of the validation's 3 % tolerance).
+ACCEPT = 0.003
+
+
+class _Accepted(Exception):
+    """A crawl met the paper's thrust within ACCEPT: the root find stops at u."""
+
+    def __init__(self, u: float):
+        super().__init__(u)
+        self.u = u
 
 
 @dataclass(frozen=True)
@@ -57,6 +74,7 @@ class CalibrationSettings:
         map_points: grid points per map axis.
         axes: the two map parameters (None: the two the sensitivity ranks first).
         frictions: the mu sweep of the verification's trend check.
+        mesh_ladder: the meshes of the convergence stage, coarse to fine.
         workers: crawl processes in parallel.
     """
 
@@ -68,13 +86,15 @@ class CalibrationSettings:
     map_points: int = 5
     axes: tuple | None = None
     frictions: tuple = (0.2, 0.4, 0.6, 0.8, 1.0)
+    mesh_ladder: tuple = ((5, 8), (10, 8), (10, 16), (20, 16), (20, 32))
     workers: int = 2
 
     @staticmethod
     def quick(out: Path = Path("results/calibration-quick"), workers: int = 2) -> "CalibrationSettings":
         """A reduced calibration (coarse mesh, 3 x 3 map, 2 periods) that shows every stage's
         output in minutes; its numbers are not the calibration's."""
-        return CalibrationSettings(out=out, mesh=(5, 2), reference_mesh=(5, 4), periods=2.0, map_points=3, frictions=(0.2, 0.6, 1.0), workers=workers)
+        return CalibrationSettings(out=out, mesh=(5, 2), reference_mesh=(5, 4), periods=2.0, map_points=3, frictions=(0.2, 0.6, 1.0),
+                                   mesh_ladder=((5, 2), (5, 4)), workers=workers)
 
     def start_values(self) -> dict:
         values = {name: p.assumed for name, p in PARAMETERS.items()}
@@ -94,6 +114,7 @@ class Calibration:
     fit_result: dict = field(default_factory=dict)
     branch_result: dict = field(default_factory=dict)
     verify_result: dict = field(default_factory=dict)
+    mesh_rows: list = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.settings.out.mkdir(parents=True, exist_ok=True)
@@ -216,32 +237,58 @@ class Calibration:
             if sol.success and (best is None or sol.fun < best.fun):
                 best = sol
         if best is None:
-            lo, hi = float(thrust.min()), float(thrust.max())
-            raise RuntimeError(f"no rig of the map reaches {PAPER_THRUST_MODEL} N (thrust over the map {lo:.3f}..{hi:.3f} N): the plausible ranges of {a} and {b} do not contain a match")
-        ua_star, ub_star = (float(x) for x in best.x)
+            # The map does not reach the paper's thrust: start from its grid point nearest to it
+            # (on its edge), and let the root find walk on along the ranking.
+            j, i = np.unravel_index(np.argmin(np.abs(thrust - target)), thrust.shape)
+            ua_star, ub_star = float(ua[i]), float(ub[j])
+            self.log(f"fit: no rig of the map reaches {target} N (thrust over the map {thrust.min():.3f}..{thrust.max():.3f} N); "
+                     f"starting from its point nearest to it, {thrust[j, i]:.3f} N")
+        else:
+            ua_star, ub_star = (float(x) for x in best.x)
         estimate = {a: pa.from_unit(ua_star), b: pb.from_unit(ub_star)}
-        self.log(f"fit: the contour point closest to the assumed values on the map: {a} = {estimate[a] * pa.scale:.4g} {pa.unit}, {b} = {estimate[b] * pb.scale:.4g} {pb.unit}")
+        self.log(f"fit: map estimate {a} = {estimate[a] * pa.scale:.4g} {pa.unit}, {b} = {estimate[b] * pb.scale:.4g} {pb.unit}")
         # Root find on the reference mesh: the map's more influential parameter moves, the rest
         # hold; if it reaches the end of its range first, it stays there and the next parameter
         # of the sensitivity ranking moves instead (the map's other one first).
         ranked = [r["parameter"] for r in self.sensitivity_rows] if self.sensitivity_rows else [a, b]
         first = a if ranked.index(a) < ranked.index(b) else b
-        order = [first, b if first == a else a] + [p for p in ranked if p not in (a, b)]
+        # The ground's friction coefficient moves last: the paper sweeps it, the rig is the fin.
+        order = [first, b if first == a else a] + [p for p in ranked if p not in (a, b, "friction")] + ["friction"]
         rig = {**base, **estimate}
         evaluations: list[dict] = []
 
-        def slope(name: str) -> float:
-            """Sign of d thrust / d u_name: from the interpolant for the map's parameters, from the
-            sensitivity rows for the others."""
-            du = 1e-3
-            if name == a:
-                return float(surface(ub_star, min(ua_star + du, 1.0))[0, 0] - surface(ub_star, max(ua_star - du, 0.0))[0, 0])
-            if name == b:
-                return float(surface(min(ub_star + du, 1.0), ua_star)[0, 0] - surface(max(ub_star - du, 0.0), ua_star)[0, 0])
-            row = next(r for r in self.sensitivity_rows if r["parameter"] == name)
-            return row["thrust_high_N"] - row["thrust_low_N"]
+        def log_slope(name: str) -> float:
+            """d ln(thrust) / d u_name: from the interpolant for the map's parameters, from the
+            sensitivity's range ends for the others (nan where a thrust there is not positive)."""
+            if name in (a, b):
+                du = 0.05
+                if name == a:
+                    lo_t, hi_t = (float(surface(ub_star, min(max(ua_star + d, 0.0), 1.0))[0, 0]) for d in (-du, du))
+                else:
+                    lo_t, hi_t = (float(surface(min(max(ub_star + d, 0.0), 1.0), ua_star)[0, 0]) for d in (-du, du))
+                span = 2 * du
+            else:
+                row = next(r for r in self.sensitivity_rows if r["parameter"] == name)
+                p = PARAMETERS[name]
+                lo_t, hi_t = row["thrust_low_N"], row["thrust_high_N"]
+                span = p.to_unit(row["high"] / p.scale) - p.to_unit(row["low"] / p.scale)
+            if lo_t > 0 and hi_t > 0 and span > 0:
+                return math.log(hi_t / lo_t) / span
+            return math.copysign(float("nan"), hi_t - lo_t)
+
+        def next_u(u: float, r: float, g: float, lo_u: float, hi_u: float) -> float:
+            """Newton's step on ln(thrust) with slope g, at least 0.02 and at most 0.5 of the range;
+            a fixed 0.1 step in the slope's direction where ln(thrust) is not defined."""
+            t = r + target
+            if t > 0 and math.isfinite(g) and abs(g) > 1e-9:
+                du = math.log(target / t) / g
+            else:
+                du = -0.1 * math.copysign(1.0, r) * math.copysign(1.0, g if not math.isnan(g) else 1.0)
+            du = math.copysign(min(max(abs(du), 0.02), 0.5), du)
+            return min(max(u + du, lo_u), hi_u)
 
         moved = []
+        found = None
         for moving in order:
             moved.append(moving)
             pm = PARAMETERS[moving]
@@ -249,13 +296,22 @@ class Calibration:
             residual = functools.partial(_thrust_residual, self, rig, moving, evaluations)
             u0 = min(max(pm.to_unit(rig[moving]), lo_u), hi_u)
             r0 = residual(u0)
-            step = -0.1 * math.copysign(1.0, r0) * math.copysign(1.0, slope(moving))
-            u1 = min(max(u0 + step, lo_u), hi_u)
-            r1 = residual(u1) if u1 != u0 else r0
-            while r0 * r1 > 0 and lo_u < u1 < hi_u:
-                u0, r0 = u1, r1
-                u1 = min(max(u1 + step, lo_u), hi_u)
+            g = log_slope(moving)
+            u1, r1 = u0, r0
+            while abs(r1) > ACCEPT * target:
+                u1 = next_u(u0, r0, g, lo_u, hi_u)
+                if u1 == u0:
+                    break  # at the end of the range in the direction that helps
                 r1 = residual(u1)
+                if r0 * r1 <= 0 or abs(r1) <= ACCEPT * target:
+                    break
+                t0, t1 = r0 + target, r1 + target
+                if t0 > 0 and t1 > 0 and math.log(t1 / t0) / (u1 - u0) * g > 0:
+                    g = math.log(t1 / t0) / (u1 - u0)  # the secant of the last two crawls
+                u0, r0 = u1, r1
+            if abs(r1) <= ACCEPT * target:
+                found = u1
+                break
             if r0 * r1 <= 0:
                 break
             rig[moving] = pm.from_unit(u1)  # at the end of its range: the next one moves now
@@ -263,9 +319,20 @@ class Calibration:
         else:
             raise RuntimeError(f"fit: on the reference mesh no rig inside the plausible ranges reaches {PAPER_THRUST_MODEL} N, every parameter at the end of its range "
                                f"that raises the thrust: {', '.join(f'{k} = {rig[k]:.5g}' for k in order)}; thrust {[round(e['thrust_N'], 4) for e in evaluations]} N")
-        lo, hi = sorted((u0, u1))
-        u_fit = brentq(residual, lo, hi, xtol=2e-3, maxiter=12)
-        rig[moving] = pm.from_unit(u_fit)
+        if found is None:
+            lo, hi = sorted((u0, u1))
+
+            def bracketed(u: float) -> float:
+                r = residual(u)
+                if abs(r) <= ACCEPT * target:
+                    raise _Accepted(u)
+                return r
+
+            try:
+                found = brentq(bracketed, lo, hi, xtol=2e-3, maxiter=12)
+            except _Accepted as hit:
+                found = hit.u
+        rig[moving] = pm.from_unit(found)
         final = self.run([self.trial(rig, mesh=s.reference_mesh)], "fit")[0]
         self.fit_result = {
             "axes": [a, b], "map_estimate": estimate, "moved": moved, "rig": rig,
@@ -326,6 +393,27 @@ class Calibration:
         (s.out / "verify.json").write_text(json.dumps(self.verify_result, indent=2) + "\n")
         (s.out / "calibration.json").write_text(json.dumps(self.record(), indent=2) + "\n")
         return self.verify_result
+
+    # ---- 6. meshes --------------------------------------------------------------------------
+    def meshes(self) -> list[dict]:
+        """The chosen rig's crawl on each mesh of the ladder: thrust, its change against the finest
+        mesh, M's dominant X harmonic and the CPU time (meshes.csv, meshes.png)."""
+        if not self.branch_result:
+            self.branch()
+        s = self.settings
+        rig = dict(self.fit_result["rig"])
+        runs = self.run([self.trial(rig, mesh=m) for m in s.mesh_ladder], "meshes")
+        finest = self.thrust(runs[-1])
+        n_bays = 4  # five rays
+        self.mesh_rows = [
+            {"mesh": f"{m[0]}x{m[1]}", "triangles": 2 * m[0] * m[1] * n_bays, "thrust_N": self.thrust(r),
+             "change_vs_finest": self.thrust(r) / finest - 1.0, "M_x_dominant_harmonic": r["shape"]["dominant_harmonic"],
+             "cpu_s": r["cpu_s"]}
+            for m, r in zip(s.mesh_ladder, runs)
+        ]
+        _write_rows(s.out / "meshes.csv", self.mesh_rows)
+        self._plot_meshes()
+        return self.mesh_rows
 
     def record(self) -> dict:
         """The calibrated rig: every parameter fitted or assumed, with its source."""
@@ -403,6 +491,13 @@ class Calibration:
                 out.append(f"| {r['mu']:g} | {r['thrust_N']:.4f} | {1e4 * r['contact_area_m2']:.2f} | {r['normal_N']:.3f} |")
             t = v["friction_trend"]
             out += ["", f"Thrust rises at every step: {'yes' if t['thrust_rises'] else 'no'}; relative span of the thrust {100 * t['thrust_span']:.0f} %, of the contact area {100 * t['area_span']:.0f} %.", ""]
+        if self.mesh_rows:
+            out += [f"The rig's crawl on each mesh ({s.periods:g} periods; change against the finest mesh, {self.mesh_rows[-1]['mesh']}):", "",
+                    "| mesh (radial x per bay) | triangles | thrust [N] | change | M's dominant X harmonic | CPU time [s] |",
+                    "|---|---:|---:|---:|---:|---:|"]
+            for r in self.mesh_rows:
+                out.append(f"| {r['mesh']} | {r['triangles']} | {r['thrust_N']:.4f} | {100 * r['change_vs_finest']:+.2f} % | {r['M_x_dominant_harmonic']} f | {r['cpu_s']:.0f} |")
+            out.append("")
         text = "\n".join(out) + "\n"
         (s.out / "report.md").write_text(text)
         return text
@@ -426,6 +521,26 @@ class Calibration:
         ax.legend(fontsize=7, loc="best")
         fig.tight_layout()
         fig.savefig(self.settings.out / "sensitivity.png", dpi=120)
+        plt.close(fig)
+
+    def _plot_meshes(self) -> None:
+        from fufgym.experiments.common import pyplot
+
+        plt = pyplot()
+        rows = self.mesh_rows
+        fig, ax = plt.subplots(figsize=(6.5, 4.5))
+        ax.plot([r["triangles"] for r in rows], [r["thrust_N"] for r in rows], "o-", color="C0")
+        for r in rows:
+            ax.annotate(r["mesh"], (r["triangles"], r["thrust_N"]), textcoords="offset points", xytext=(4, 4), fontsize=7)
+        ax.axhline(PAPER_THRUST_MODEL, color="C2", ls="--", lw=1, label=f"paper {PAPER_THRUST_MODEL} N")
+        ax.axhspan(PAPER_THRUST_MODEL * (1 - THRUST_TOLERANCE), PAPER_THRUST_MODEL * (1 + THRUST_TOLERANCE), color="C2", alpha=0.12, label="paper +-3 %")
+        ax.set_xscale("log")
+        ax.set_xlabel("triangles")
+        ax.set_ylabel("mean thrust over the last cycle [N]")
+        ax.set_title("the calibrated rig's crawl against the mesh", fontsize=10)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        fig.savefig(self.settings.out / "meshes.png", dpi=120)
         plt.close(fig)
 
     def _plot_map(self) -> None:
@@ -551,6 +666,7 @@ def calibrate(settings: CalibrationSettings, stages=STAGES, log=print) -> Calibr
     cal = Calibration(settings, log=log)
     for stage in STAGES:
         if stage in stages:
-            {"sensitivity": cal.sensitivity, "map": cal.thrust_map, "fit": cal.fit, "branch": cal.branch, "verify": cal.verify}[stage]()
+            {"sensitivity": cal.sensitivity, "map": cal.thrust_map, "fit": cal.fit, "branch": cal.branch, "verify": cal.verify,
+             "meshes": cal.meshes}[stage]()
     cal.report()
     return cal
