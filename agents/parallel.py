@@ -148,6 +148,8 @@ class RayBackend:
             kwargs = dict(include_dashboard=False, log_to_driver=False, runtime_env={"env_vars": env_vars})
             if address is None:
                 kwargs["num_cpus"] = num_cpus
+                # A local instance sends no usage statistics anywhere unless the user asks for it.
+                os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
             else:
                 kwargs["address"] = address
             ray.init(**kwargs)

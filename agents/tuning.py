@@ -124,5 +124,5 @@ def write_outputs(study, out: Path, config: AgentConfig) -> None:
         best = max(complete, key=lambda t: t.value)
         from agents.config import unflatten
 
-        header = f"# Best trial {best.number} of the study in {out / 'study.db'}: best held-out reward {best.value:+.4f}.\n# Overrides over the tuned config; train with: fufgym train --config BASE --ppo.KEY VALUE ... or merge into BASE.\n"
+        header = f"# Best trial {best.number} of the study in {out / 'study.db'}: best held-out reward {best.value:+.4f}.\n# Overrides over the base config; train with: fufgym train --config BASE --ppo.KEY VALUE ... or merge into BASE.\n"
         (out / "best.yaml").write_text(header + yaml.safe_dump(unflatten(dict(best.params)), sort_keys=True))

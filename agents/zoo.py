@@ -3,10 +3,11 @@
     python -m rl_zoo3.train --algo ppo --env fufgym/FinCrawl-v0 --gym-packages fufgym \
         -conf configs/rl_zoo/ppo.yml
 
-configs/rl_zoo/ppo.yml is zoo_hyperparams() of configs/agents/long.yaml, the project's tuned PPO
-(tests/agents/test_zoo.py checks they agree and trains a few hundred steps through rl_zoo3 with
-it): the same env (residual actions around the nominal wave, fast preset), VecNormalize of
-observations and rewards, the same PPO keywords, and ZeroActionMean, the callback that starts
+configs/rl_zoo/ppo.yml is zoo_hyperparams() of configs/agents/long.yaml, the project's PPO
+hyperparameters, chosen by hand (its header says why; `fufgym tune` searches for better ones)
+(tests/agents/test_zoo.py checks they agree and trains 128 steps through rl_zoo3 with it): the
+same env (residual actions around the nominal wave, fast preset), VecNormalize of observations
+and rewards, the same PPO keywords, and ZeroActionMean, the callback that starts
 the policy at the nominal travelling wave as `zero_init_action_mean` does. What the Zoo does its
 own way: its evaluation (EvalCallback on randomly drawn mu, not fufgym's held-out coefficients),
 its vector env (DummyVecEnv unless --vec-env subproc) and its run folders (logs/ppo/...).

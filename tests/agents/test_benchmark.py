@@ -2,13 +2,14 @@
 tables (every task is seeded and deterministic), and the cache on a rerun."""
 
 import json
+from pathlib import Path
 
 import pytest
 
 pytest.importorskip("stable_baselines3", reason="the agents layer needs the rl extra (pip install -e '.[rl]')", exc_type=ImportError)
 pytest.importorskip("cma")
 
-from agents.benchmark import run_benchmark, targets
+from agents.benchmark import agent_config, evaluation_env, run_benchmark, targets, training_env
 from agents.config import load_benchmark_config
 from agents.parallel import LocalBackend
 
@@ -104,3 +105,32 @@ def test_targets_compare_ppo_with_both_cma_es_gaits():
     assert t["share_of_oracle"] == pytest.approx(0.96, rel=1e-12)
     rows[0]["reward_iqm"] = 9.4  # below 95 % of the oracle's 10
     assert not targets(rows, [0.5])[0]["met"]
+
+
+CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "benchmarks"
+
+
+@pytest.mark.parametrize("name", ["gait-discovery", "smoke"])
+def test_the_shipped_benchmark_configs_resolve(name):
+    config = load_benchmark_config(CONFIGS / f"{name}.yaml")
+    assert config.name == name
+    evaluation_env(config)  # the agent file, the training env and the evaluation env are valid
+    assert list(config.evaluation.policies) == ["traveling-wave", "random", "grid-search", "cma-es-robust", "cma-es-oracle", "ppo"]
+
+
+def test_the_gait_discovery_benchmark_is_the_documented_one():
+    """docs/agents.md, "The benchmark": five PPO seeds of the long config, one policy for every mu
+    drawn from the training range, the robust CMA-ES gait over points of that range that are not
+    evaluated, three optimiser seeds, the accurate preset for the evaluation."""
+    config = load_benchmark_config(CONFIGS / "gait-discovery.yaml")
+    agent = agent_config(config)
+    train_env = training_env(config)
+    assert list(config.seeds) == [0, 1, 2, 3, 4] and agent.total_timesteps == 40_000
+    assert train_env.action.mode == "residual" and train_env.fidelity.name == "fast"
+    low, high = train_env.randomization.friction
+    assert (low, high) == (0.1, 1.0)
+    assert all(low <= m <= high for m in config.cma_es.robust_friction)
+    assert not set(config.cma_es.robust_friction) & set(config.evaluation.friction)
+    assert list(config.cma_es.seeds) == [0, 1, 2] and config.cma_es.generations == 30
+    assert evaluation_env(config).fidelity.name == "accurate" and config.evaluation.episodes == 5
+    assert list(config.evaluation.friction) == [0.1, 0.3, 0.5, 0.7, 1.0]
