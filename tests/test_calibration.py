@@ -241,3 +241,10 @@ def test_calibrate_module_names_every_stage():
 
     assert STAGES == ("sensitivity", "map", "fit", "branch", "verify", "meshes")
     assert all(hasattr(calibrate_module.Calibration, name) for name in ("sensitivity", "thrust_map", "fit", "branch", "verify", "meshes"))
+
+
+def test_a_value_through_its_unit_coordinate_keeps_its_key():
+    """0.822 MPa and from_unit(to_unit(0.822 MPa)) differ in the last bits; their trials are one."""
+    p = PARAMETERS["shear_modulus"]
+    there_and_back = p.from_unit(p.to_unit(p.assumed))
+    assert Trial.of({"shear_modulus": p.assumed}).key() == Trial.of({"shear_modulus": there_and_back}).key()

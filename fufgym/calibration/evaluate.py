@@ -78,8 +78,10 @@ class Trial:
 
 
 def _value(v):
-    """A scene value as a trial stores it: numbers as floats, sequences (rest_buckles) as tuples."""
-    return tuple(int(x) for x in v) if isinstance(v, (list, tuple)) else float(v)
+    """A scene value as a trial stores it: numbers as floats rounded to 12 significant digits (a
+    value that went through a range's unit coordinate and back keeps its key), sequences
+    (rest_buckles) as tuples."""
+    return tuple(int(x) for x in v) if isinstance(v, (list, tuple)) else float(f"{float(v):.12g}")
 
 
 _PHYSICS_HASH: str | None = None
