@@ -29,6 +29,7 @@ way the rays are commanded):
 from __future__ import annotations
 
 import itertools
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -221,13 +222,11 @@ class OptimizedGait:
     """
 
     def __init__(self, folder, target: str, seed: int | None = None, name: str | None = None):
-        from agents.cmaes import load_results
-
         self.folder = str(folder)
         self.target = target
         self.seed = seed
         self.name = name or f"cma-es-{target}"
-        self.results = load_results(folder, target, seed)
+        self.results = load_cma_es_results(folder, target, seed)
 
     def env_overrides(self, env_config) -> dict:
         return {"action": {"mode": "absolute"}}
@@ -236,10 +235,36 @@ class OptimizedGait:
         return f"CMA-ES {self.target}"
 
     def for_friction(self, mu: float) -> FixedGait:
-        from agents.cmaes import pick
-
-        result = pick(self.results, self.target, mu)
+        result = pick_cma_es_result(self.results, self.target, mu)
         return FixedGait(result["best"]["action"], name=self.name, source=f"seed {result['seed']}, {result['evaluations']} evaluations")
+
+
+def load_cma_es_results(folder, target: str, seed: int | None = None) -> list[dict]:
+    """The CMA-ES results of one target ("robust" or "oracle"; every mu) in a results folder
+    (agents.cmaes writes them to FOLDER/runs/*.json), optionally of one seed; FileNotFoundError
+    says what is missing and how to make it."""
+    runs = Path(folder) / "runs"
+    found = []
+    for path in sorted(runs.glob("*.json")) if runs.is_dir() else []:
+        data = json.loads(path.read_text())
+        if data.get("target") == target and (seed is None or data.get("seed") == seed):
+            found.append(data)
+    if not found:
+        which = f"target {target!r}" + ("" if seed is None else f", seed {seed}")
+        raise FileNotFoundError(f"{folder} holds no CMA-ES result of {which}; make it with: fufgym optimize --targets {target} --out {folder}")
+    return found
+
+
+def pick_cma_es_result(results: list[dict], target: str, mu: float) -> dict:
+    """The result to roll out at `mu`: robust, the best objective over the seeds; oracle, the
+    best over the seeds of those optimised at mu (ValueError naming the available mu if none)."""
+    if target == "oracle":
+        at = [r for r in results if len(r["friction"]) == 1 and abs(r["friction"][0] - mu) < 1e-9]
+        if not at:
+            have = sorted({r["friction"][0] for r in results})
+            raise ValueError(f"no CMA-ES oracle gait was optimised at mu = {mu:g}; optimised at: {', '.join(f'{m:g}' for m in have)}")
+        results = at
+    return max(results, key=lambda r: r["best"]["reward"])
 
 
 class AgentPolicy:

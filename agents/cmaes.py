@@ -270,34 +270,6 @@ def _result(o: Optimisation, config: CMAESConfig, env_id, env_config, max_episod
     }
 
 
-# ---- reading the results ------------------------------------------------------------------------
-def load_results(folder, target: str, seed: int | None = None) -> list[dict]:
-    """The cached results of one target ("robust" or "oracle"; every mu) in a results folder,
-    optionally of one seed; FileNotFoundError says what is missing and how to make it."""
-    runs = Path(folder) / "runs"
-    found = []
-    for path in sorted(runs.glob("*.json")) if runs.is_dir() else []:
-        data = json.loads(path.read_text())
-        if data.get("target") == target and (seed is None or data.get("seed") == seed):
-            found.append(data)
-    if not found:
-        which = f"target {target!r}" + ("" if seed is None else f", seed {seed}")
-        raise FileNotFoundError(f"{folder} holds no CMA-ES result of {which}; make it with: fufgym optimize --targets {target} --out {folder}")
-    return found
-
-
-def pick(results: list[dict], target: str, mu: float) -> dict:
-    """The result to roll out at `mu`: robust, the best objective over the seeds; oracle, the
-    best over the seeds of those optimised at mu (ValueError naming the available mu if none)."""
-    if target == "oracle":
-        at = [r for r in results if len(r["friction"]) == 1 and abs(r["friction"][0] - mu) < 1e-9]
-        if not at:
-            have = sorted({r["friction"][0] for r in results})
-            raise ValueError(f"no CMA-ES oracle gait was optimised at mu = {mu:g}; optimised at: {', '.join(f'{m:g}' for m in have)}")
-        results = at
-    return max(results, key=lambda r: r["best"]["reward"])
-
-
 # ---- outputs ------------------------------------------------------------------------------------
 CURVE_COLUMNS = ("name", "seed", "generation", "evaluations", "episodes", "best_reward", "generation_best", "generation_mean", "generation_median", "sigma", "seconds", "physics_errors")
 
