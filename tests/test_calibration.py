@@ -248,3 +248,20 @@ def test_a_value_through_its_unit_coordinate_keeps_its_key():
     p = PARAMETERS["shear_modulus"]
     there_and_back = p.from_unit(p.to_unit(p.assumed))
     assert Trial.of({"shear_modulus": p.assumed}).key() == Trial.of({"shear_modulus": there_and_back}).key()
+
+
+def test_rest_branches_are_cached(tmp_path, monkeypatch):
+    """A pattern's formed fin at rest is computed once: a second call reads it back (the formation
+    is then not called at all) and gives the same row."""
+    from fufgym.calibration.calibrate import rest_branches
+
+    rig = {"base_height": 0.045, "thickness": 0.002}
+    first = rest_branches(rig, (5, 2), patterns=[(1, -1, 1, -1)], log=lambda line: None, cache_folder=tmp_path)
+    assert first[0]["pattern"] == "+-+-"
+    assert first[0]["holds"] and math.isfinite(first[0]["energy_J"])
+
+    def no_formation(*args):
+        raise AssertionError("the cached pattern was formed again")
+
+    monkeypatch.setattr(calibrate_module, "rest_branch", no_formation)
+    assert rest_branches(rig, (5, 2), patterns=[(1, -1, 1, -1)], log=lambda line: None, cache_folder=tmp_path) == first

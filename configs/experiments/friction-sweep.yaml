@@ -4,8 +4,8 @@
 # `fin` holds the gait and the mesh (FinSpec fields that are not the rig's). Units: SI, degrees.
 scene: paper-rig
 fin:
-  n_radial: 5               # mesh: 5 divisions across the width ...
-  n_per_bay: 4              # ... 4 per ray bay along the arc
+  n_radial: 20              # mesh: 20 divisions across the width and 16 per ray bay along the
+  n_per_bay: 16             # arc, the calibration's reference mesh (docs/calibration.md, section 5)
   quadrature: gauss6
   amplitude: 30.0           # theta_i = 30 sin(2 pi f t - (i - 1) 90) deg
   frequency: 0.125          # the paper's Fig. 9: five shapes 2 s apart over one cycle (docs/calibration.md)

@@ -352,7 +352,7 @@ class Calibration:
             self.fit()
         s = self.settings
         rig = {k: v for k, v in self.fit_result["rig"].items() if k != "friction"}
-        rows = rest_branches(rig, s.reference_mesh, log=self.log)
+        rows = rest_branches(rig, s.reference_mesh, log=self.log, cache_folder=self.cache.folder, workers=s.workers)
         _write_rows(s.out / "branches.csv", rows)
         meshes = list(dict.fromkeys([tuple(s.mesh)] + [(f.n_radial, f.n_per_bay) for f in _fidelity_presets()]))
         # Mirror-image patterns (x -> L0 - x) have the same energy up to rounding: energies within
@@ -362,7 +362,7 @@ class Calibration:
         held.sort(key=lambda r: (round(r["energy_J"] / (1e-6 * abs(held[0]["energy_J"]))), r["pattern"]))
         for row in held:
             signs = tuple(1 if c == "+" else -1 for c in row["pattern"])
-            if all(_holds(rig, signs, mesh) for mesh in meshes):
+            if all(rest_branches(rig, mesh, patterns=[signs], log=self.log, cache_folder=self.cache.folder)[0]["holds"] for mesh in meshes):
                 self.fit_result["rig"]["rest_buckles"] = signs
                 self.branch_result = {"pattern": row["pattern"], "energy_J": row["energy_J"], "meshes": [list(m) for m in meshes], "table": rows}
                 (s.out / "fit.json").write_text(json.dumps(self.fit_result, indent=2) + "\n")
@@ -586,28 +586,10 @@ def _fidelity_presets():
     return list(FIDELITY_PRESETS.values())
 
 
-def _holds(scene_values: dict, signs: tuple, mesh: tuple) -> bool:
-    """Whether the rig's formed fin at rest holds the buckle pattern `signs` on `mesh`."""
-    from fufgym.envs.config import scene_preset
-    from fufgym.envs.simulation import build_fin
-    from physics.errors import PhysicsError
-    from physics.fin import FinSpec
-
-    scene = scene_preset({"preset": "paper-rig", **scene_values})
-    spec = FinSpec(**{**scene.fin_fields(), "rest_buckles": signs}, n_radial=int(mesh[0]), n_per_bay=int(mesh[1]), quadrature="gauss6")
-    try:
-        build_fin(spec, 1e7, mu_s=scene.friction, damping_time=scene.damping_time)[0].form_rest()
-    except PhysicsError:
-        return False
-    return True
-
-
-def rest_branches(scene_values: dict, mesh: tuple, log=print) -> list[dict]:
-    """Every buckle pattern of the formed fin at rest for a rig (scene values over paper-rig) on a
-    mesh: whether the rig holds it (physics.fin.Fin.form_rest, FormationError otherwise) and its
-    potential energy (strain + gravity + ground penalty) [J]. Returns rows sorted by energy."""
-    import itertools
-
+def rest_branch(scene_values: dict, mesh: tuple, signs: tuple) -> dict:
+    """One buckle pattern `signs` of the rig's formed fin at rest (scene values over paper-rig) on
+    `mesh`: whether the rig holds it (physics.fin.Fin.form_rest, FormationError otherwise), its
+    potential energy (strain + gravity + ground penalty) [J] and the bays' mid-bay offsets [mm]."""
     from fufgym.envs.config import scene_preset
     from fufgym.envs.simulation import build_fin
     from physics.effects.base import EvaluationContext
@@ -615,26 +597,72 @@ def rest_branches(scene_values: dict, mesh: tuple, log=print) -> list[dict]:
     from physics.fin import FinSpec
 
     scene = scene_preset({"preset": "paper-rig", **scene_values})
-    rows = []
-    for signs in itertools.product((1, -1), repeat=scene.n_rays - 1):
-        spec = FinSpec(**{**scene.fin_fields(), "rest_buckles": signs}, n_radial=int(mesh[0]), n_per_bay=int(mesh[1]), quadrature="gauss6")
-        fin, contact = build_fin(spec, 1e7, mu_s=scene.friction, damping_time=scene.damping_time)
-        label = "".join("+" if b > 0 else "-" for b in signs)
-        try:
-            q = fin.form_rest()
-        except PhysicsError as exc:
-            rows.append({"pattern": label, "holds": False, "energy_J": float("nan"), "offsets_mm": "", "note": type(exc).__name__})
-            log(f"rest branches {label}: not held ({type(exc).__name__})")
-            continue
-        sc = fin.scene
-        ctx = EvaluationContext(sc, q, None, 0.0, 1.0, {"ray_angles": fin.rest_angles()})
-        ctx = EvaluationContext(sc, q, None, 0.0, 1.0, sc.with_history(ctx))
-        energy = sc.evaluate(ctx, want_tangent=False).strain_energy + fin.gravity.potential_energy(ctx) + contact.potential_energy(ctx)
-        offsets = " ".join(f"{1e3 * o:+.1f}" for o in fin.buckle_offsets(q))
-        rows.append({"pattern": label, "holds": True, "energy_J": float(energy), "offsets_mm": offsets, "note": ""})
-        log(f"rest branches {label}: energy {energy:.5f} J, mid-bay offsets {offsets} mm")
-    rows.sort(key=lambda r: (not r["holds"], r["energy_J"] if r["holds"] else 0.0))
-    return rows
+    spec = FinSpec(**{**scene.fin_fields(), "rest_buckles": tuple(signs)}, n_radial=int(mesh[0]), n_per_bay=int(mesh[1]), quadrature="gauss6")
+    fin, contact = build_fin(spec, 1e7, mu_s=scene.friction, damping_time=scene.damping_time)
+    label = "".join("+" if b > 0 else "-" for b in signs)
+    try:
+        q = fin.form_rest()
+    except PhysicsError as exc:
+        return {"pattern": label, "holds": False, "energy_J": float("nan"), "offsets_mm": "", "note": type(exc).__name__}
+    sc = fin.scene
+    ctx = EvaluationContext(sc, q, None, 0.0, 1.0, {"ray_angles": fin.rest_angles()})
+    ctx = EvaluationContext(sc, q, None, 0.0, 1.0, sc.with_history(ctx))
+    energy = sc.evaluate(ctx, want_tangent=False).strain_energy + fin.gravity.potential_energy(ctx) + contact.potential_energy(ctx)
+    offsets = " ".join(f"{1e3 * o:+.1f}" for o in fin.buckle_offsets(q))
+    return {"pattern": label, "holds": True, "energy_J": float(energy), "offsets_mm": offsets, "note": ""}
+
+
+def _rest_branch_job(job: tuple) -> dict:
+    return rest_branch(*job)
+
+
+def rest_branches(scene_values: dict, mesh: tuple, patterns=None, log=print, cache_folder: Path | None = None, workers: int = 1) -> list[dict]:
+    """`rest_branch` for each pattern (default: all 2^(N-1)), cached as JSON in `cache_folder`
+    (keyed like the crawl trials: the values, the mesh, the pattern and the physics'
+    fingerprint) and run on `workers` processes. Returns rows sorted by energy (held first)."""
+    import hashlib
+    import itertools
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from fufgym.calibration.evaluate import _value, init_worker, physics_hash
+    from fufgym.envs.config import scene_preset
+
+    if patterns is None:
+        patterns = list(itertools.product((1, -1), repeat=scene_preset({"preset": "paper-rig", **scene_values}).n_rays - 1))
+    values = {k: _value(v) for k, v in sorted(scene_values.items())}
+
+    def path(signs) -> Path | None:
+        if cache_folder is None:
+            return None
+        text = json.dumps({"rest_branch": [values, list(mesh), list(signs)], "physics": physics_hash()}, sort_keys=True)
+        return Path(cache_folder) / f"rest-{hashlib.sha256(text.encode()).hexdigest()[:20]}.json"
+
+    rows: dict = {}
+    for signs in patterns:
+        p = path(signs)
+        if p is not None and p.is_file():
+            rows[tuple(signs)] = json.loads(p.read_text())
+    todo = [tuple(s) for s in patterns if tuple(s) not in rows]
+
+    def done(signs, row):
+        rows[signs] = row
+        p = path(signs)
+        if p is not None:
+            p.write_text(json.dumps(row, indent=1))
+        state = f"energy {row['energy_J']:.5f} J, mid-bay offsets {row['offsets_mm']} mm" if row["holds"] else f"not held ({row['note']})"
+        log(f"rest branches {row['pattern']} on {mesh[0]}x{mesh[1]}: {state}")
+
+    if workers <= 1 or len(todo) <= 1:
+        for signs in todo:
+            done(signs, rest_branch(scene_values, mesh, signs))
+    else:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=init_worker) as pool:
+            for signs, row in zip(todo, pool.map(_rest_branch_job, [(scene_values, mesh, signs) for signs in todo])):
+                done(signs, row)
+    out = [rows[tuple(s)] for s in patterns]
+    out.sort(key=lambda r: (not r["holds"], r["energy_J"] if r["holds"] else 0.0))
+    return out
 
 
 def _thrust_residual(cal: Calibration, rig: dict, name: str, evaluations: list, u: float) -> float:

@@ -171,7 +171,8 @@ class TrialCache:
         os.replace(tmp, self.path(trial))  # atomic: a killed run leaves no half-written result
 
 
-def _worker_init() -> None:
+def init_worker() -> None:
+    """One BLAS and numba thread per worker process (several crawls share the cores)."""
     for var in ("NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(var, "1")
 
@@ -207,7 +208,7 @@ def evaluate_trials(trials: list[Trial], cache: TrialCache, workers: int = 1, lo
     else:
         import multiprocessing
 
-        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"), initializer=init_worker) as pool:
             futures = {pool.submit(run_trial, trials[i]): i for i in todo}
             for k, fut in enumerate(as_completed(futures), 1):
                 done(futures[fut], fut.result(), k)
