@@ -106,6 +106,7 @@ def run_validate(args: argparse.Namespace) -> int:
 
     rows: list[dict] = []
     n_passed = 0
+    known_failures, unexpected_passes = [], []
     start = time.perf_counter()
     announce_compilation("validate")
     # On stderr: a bar on a terminal, else one line per case (a case can take minutes).
@@ -113,14 +114,24 @@ def run_validate(args: argparse.Namespace) -> int:
     for name in names:
         progress.set_postfix(f"running {name}")
         case_rows, passed = _run_one_case(registry, name, report=progress.write)
+        reason = registry.get_case(name).known_failure
+        if reason is not None:
+            (unexpected_passes if passed else known_failures).append((name, reason))
+            for row in case_rows:
+                row["known_failure"] = True
         rows.extend(case_rows)
         n_passed += passed
-        progress.set_postfix(f"{name} {'passed' if passed else 'FAILED'}")
+        progress.set_postfix(f"{name} {'passed' if passed else 'failed (known)' if reason else 'FAILED'}")
         progress.update()
     progress.close()
     total_seconds = time.perf_counter() - start
 
     summary = f"{n_passed} of {len(names)} cases passed in {total_seconds:.2f} s"
+    if known_failures:
+        summary += f"; {len(known_failures)} known failure{'s' if len(known_failures) > 1 else ''} (the model does not meet these references):"
+        summary += "".join(f"\n  {name}: {reason}" for name, reason in known_failures)
+    if unexpected_passes:
+        summary += "".join(f"\n  {name} passed although it is marked as a known failure: remove the mark" for name, _ in unexpected_passes)
     if args.json:
         import json
 
@@ -129,7 +140,8 @@ def run_validate(args: argparse.Namespace) -> int:
     else:
         print(format_table(rows))
         print(summary)
-    return EXIT_OK if n_passed == len(names) else EXIT_FAILED
+    # Success: every case passes, except those marked as known failures, which must fail.
+    return EXIT_OK if n_passed + len(known_failures) == len(names) and not unexpected_passes else EXIT_FAILED
 
 
 def _run_one_case(registry, name: str, report: Callable[[str], None]) -> tuple[list[dict], bool]:
@@ -158,7 +170,7 @@ def _list_cases(registry, names: list[str], as_json: bool) -> int:
     if as_json:
         import json
 
-        listing = [{"name": c.name, "description": c.description, "source": c.source} for c in cases]
+        listing = [{"name": c.name, "description": c.description, "source": c.source, "known_failure": c.known_failure} for c in cases]
         print(json.dumps(listing, indent=2))
         return EXIT_OK
     if not cases:
@@ -167,6 +179,8 @@ def _list_cases(registry, names: list[str], as_json: bool) -> int:
         print(case.name)
         print(f"    {case.description}")
         print(f"    source: {case.source}")
+        if case.known_failure:
+            print(f"    known failure: {case.known_failure}")
     return EXIT_OK
 
 
@@ -199,8 +213,10 @@ def _format_cell(key: str, value) -> str:
 
 
 def format_table(rows: list[dict]) -> str:
-    """Fixed-width table of result rows: text columns left-aligned, numbers right-aligned."""
-    cells = [[_format_cell(key, row[key]) for key in VALIDATE_COLUMNS] for row in rows]
+    """Fixed-width table of result rows: text columns left-aligned, numbers right-aligned; a
+    failing metric of a case marked as a known failure reads "FAIL (known)"."""
+    cells = [[_format_cell(key, row[key]) + (" (known)" if key == "passed" and row.get("known_failure") and not row[key] else "")
+              for key in VALIDATE_COLUMNS] for row in rows]
     widths = [max([len(key)] + [len(line[i]) for line in cells]) for i, key in enumerate(VALIDATE_COLUMNS)]
 
     def line(values: Sequence[str]) -> str:

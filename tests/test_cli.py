@@ -209,7 +209,49 @@ def test_list_shows_names_descriptions_and_sources(fake_cases, capsys):
 def test_list_json(fake_cases, capsys):
     code, out, _ = run(capsys, "validate", "--list", "--json", "beta")
     assert code == 0
-    assert json.loads(out) == [{"name": "beta", "description": "beta description", "source": "beta source (paper)"}]
+    assert json.loads(out) == [{"name": "beta", "description": "beta description", "source": "beta source (paper)", "known_failure": None}]
+
+
+# ------------------------------------------------------------------------- known failures
+
+
+@pytest.fixture
+def marked_cases(fake_cases):
+    """Two more cases marked as known failures: one that fails, one that passes."""
+
+    @registry.register("delta", "delta description", "delta source", known_failure="the model lacks delta's effect")
+    def delta():
+        return [Metric.relative("force [N]", 2.0, 1.0, 0.03)]
+
+    @registry.register("epsilon", "epsilon description", "epsilon source", known_failure="epsilon once failed")
+    def epsilon():
+        return [Metric.relative("force [N]", 1.0, 1.0, 0.03)]
+
+    return fake_cases
+
+
+def test_a_known_failure_is_reported_with_its_reason_and_does_not_fail_the_run(marked_cases, capsys):
+    code, out, _ = run(capsys, "validate", "alpha", "delta")
+    assert code == 0
+    assert "FAIL (known)" in out
+    assert "1 of 2 cases passed" in out
+    assert "delta: the model lacks delta's effect" in out
+
+
+def test_a_known_failure_that_passes_fails_the_run(marked_cases, capsys):
+    code, out, _ = run(capsys, "validate", "alpha", "epsilon")
+    assert code == 1
+    assert "epsilon passed although it is marked as a known failure: remove the mark" in out
+
+
+def test_an_unmarked_failure_still_fails_beside_a_known_one(marked_cases, capsys):
+    code, out, _ = run(capsys, "validate", "gamma", "delta")
+    assert code == 1
+
+
+def test_list_shows_the_known_failure_reason(marked_cases, capsys):
+    code, out, _ = run(capsys, "validate", "--list", "delta")
+    assert code == 0 and "known failure: the model lacks delta's effect" in out
 
 
 # ------------------------------------------------------------------------------- parser

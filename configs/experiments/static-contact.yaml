@@ -4,8 +4,8 @@
 # `fin` holds the gait and the mesh (FinSpec fields that are not the rig's). Units: SI, degrees.
 scene: paper-rig
 fin:
-  n_radial: 5               # mesh: 5 divisions across the width ...
-  n_per_bay: 4              # ... 4 per ray bay along the arc
+  n_radial: 10              # mesh: 10 divisions across the width ...
+  n_per_bay: 8              # ... 8 per ray bay along the arc
   quadrature: gauss6
   amplitude: 30.0           # theta_i = 30 sin(2 pi f t - (i - 1) 90) deg
   frequency: 0.125          # the paper's Fig. 9: five shapes 2 s apart over one cycle (docs/calibration.md)
@@ -24,4 +24,4 @@ dynamics:
   rtol: 1.0e-6
   atol: 1.0e-8
   newton: modified
-base_heights: [0.035, 0.040, 0.045, 0.050, 0.055]   # [m]; the fin's outer edge reaches 0.05 m below the base at 30 deg
+base_heights: [0.032, 0.036, 0.040, 0.045, 0.050]   # [m]; the paper-rig's base (32 mm) and four higher ones

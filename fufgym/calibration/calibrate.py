@@ -418,9 +418,10 @@ class Calibration:
     def record(self) -> dict:
         """The calibrated rig: every parameter fitted or assumed, with its source."""
         fitted = set(self.fit_result.get("axes", ())) | set(self.fit_result.get("moved", ()))
+        start = dict(self.settings.start)  # set for the calibration, not fitted
         rig = self.fit_result.get("rig", self.settings.start_values())
         out = {
-            name: {"value": rig[name], "status": "fitted" if name in fitted else "assumed", "range": [p.low, p.high], "source": p.source}
+            name: {"value": rig[name], "status": "fitted" if name in fitted else "start rig" if name in start else "assumed", "range": [p.low, p.high], "source": p.source}
             for name, p in PARAMETERS.items()
         }
         if self.branch_result:

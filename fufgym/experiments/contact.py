@@ -301,7 +301,7 @@ def crawl(out: Path, quick: bool = False) -> list[Path]:
     ax.plot(t, run["n_contact"], color="C2")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("points in contact")
-    fig.suptitle(f"crawl (assumed parameters): mean thrust {summary['mean_thrust_N']:.3f} N; paper 1.8856 N (model), 1.8185 N (experiment)", fontsize=10)
+    fig.suptitle(f"crawl (scene {scene_of(config).name}, mesh {config.fin.n_radial}x{config.fin.n_per_bay}): mean thrust {summary['mean_thrust_N']:.3f} N; paper 1.8856 N (model), 1.8185 N (experiment)", fontsize=10)
     fig.tight_layout()
     png = out / "crawl.png"
     fig.savefig(png, dpi=120)
@@ -350,7 +350,7 @@ def friction_sweep(out: Path, quick: bool = False) -> list[Path]:
     a2.plot(mu, [1e4 * r["mean_contact_area_m2"] for r in rows], marker="o", color="C1")
     a2.set_xlabel("friction coefficient mu")
     a2.set_ylabel("mean contact area [cm^2]")
-    fig.suptitle("friction sweep (assumed parameters)", fontsize=10)
+    fig.suptitle(f"friction sweep (scene {scene_of(config).name}, mesh {config.fin.n_radial}x{config.fin.n_per_bay})", fontsize=10)
     fig.tight_layout()
     png = out / "friction_sweep.png"
     fig.savefig(png, dpi=120)
@@ -421,7 +421,7 @@ def static_contact(out: Path, quick: bool = False) -> list[Path]:
     ay.set_ylabel("outer edge Y [m]")
     ay.set_xlabel("X along the base [m]")
     az.legend(fontsize=8)
-    az.set_title("static contact (frictionless press; assumed parameters)", fontsize=10)
+    az.set_title(f"static contact (frictionless press; scene {scene_of(config).name}, mesh {config.fin.n_radial}x{config.fin.n_per_bay})", fontsize=10)
     fig.tight_layout()
     png = out / "static_contact.png"
     fig.savefig(png, dpi=120)

@@ -65,12 +65,18 @@ class Metric:
 
 @dataclass(frozen=True)
 class ValidationCase:
-    """A registered case: `run()` builds and solves its scenes and returns its metrics."""
+    """A registered case: `run()` builds and solves its scenes and returns its metrics.
+
+    `known_failure`: why the model is known not to meet this reference (None for a case that must
+    pass). Such a case still runs and reports its metrics; a run counts it as expected to fail,
+    and a pass is reported so the mark can be removed.
+    """
 
     name: str
     description: str
     source: str
     run: Callable[[], list[Metric]]
+    known_failure: str | None = None
 
 
 @dataclass(frozen=True)
@@ -115,13 +121,14 @@ class UnknownCaseError(KeyError):
 _REGISTRY: dict[str, ValidationCase] = {}
 
 
-def register(name: str, description: str, source: str):
-    """Decorator registering `fn() -> list[Metric]` as the validation case `name`."""
+def register(name: str, description: str, source: str, known_failure: str | None = None):
+    """Decorator registering `fn() -> list[Metric]` as the validation case `name` (see
+    ValidationCase for `known_failure`)."""
 
     def decorate(fn: Callable[[], list[Metric]]):
         if name in _REGISTRY:
             raise ValueError(f"validation case {name!r} is registered twice")
-        _REGISTRY[name] = ValidationCase(name, description, source, fn)
+        _REGISTRY[name] = ValidationCase(name, description, source, fn, known_failure)
         return fn
 
     return decorate
