@@ -265,3 +265,27 @@ def test_rest_branches_are_cached(tmp_path, monkeypatch):
 
     monkeypatch.setattr(calibrate_module, "rest_branch", no_formation)
     assert rest_branches(rig, (5, 2), patterns=[(1, -1, 1, -1)], log=lambda line: None, cache_folder=tmp_path) == first
+
+
+def test_the_branch_is_the_lowest_energy_pattern_every_mesh_holds(tmp_path, monkeypatch):
+    """Mirror images tie (energies equal to 1e-12 relative, as rounding leaves them): the pattern
+    text breaks the tie ('+' first); a pattern that some preset's mesh cannot hold is passed over."""
+    table = {
+        (1, -1, 1, -1): 0.30795,
+        (-1, 1, -1, 1): 0.30795 * (1 + 1e-12),
+        (1, 1, 1, 1): 0.29,  # lower, but not held on the coarsest mesh below
+        (1, -1, -1, 1): 0.33856,
+    }
+
+    def fake_rest_branches(values, mesh, patterns=None, log=None, cache_folder=None, workers=1):
+        rows = []
+        for signs in patterns or table:
+            held = not (signs == (1, 1, 1, 1) and mesh == (5, 2))
+            rows.append({"pattern": "".join("+" if b > 0 else "-" for b in signs), "holds": held, "energy_J": table[signs], "offsets_mm": "", "note": ""})
+        return sorted(rows, key=lambda r: r["energy_J"])
+
+    monkeypatch.setattr(calibrate_module, "rest_branches", fake_rest_branches)
+    cal = Calibration(CalibrationSettings(out=tmp_path), log=lambda line: None)
+    cal.fit_result = {"rig": cal.settings.start_values()}
+    assert cal.branch()["pattern"] == "+-+-"
+    assert cal.fit_result["rig"]["rest_buckles"] == (1, -1, 1, -1)

@@ -359,7 +359,8 @@ class Calibration:
         # 1e-6 relative are ties, broken by the pattern's text ('+' before '-'), so the choice
         # cannot depend on the CPU's rounding.
         held = [r for r in rows if r["holds"]]
-        held.sort(key=lambda r: (round(r["energy_J"] / (1e-6 * abs(held[0]["energy_J"]))), r["pattern"]))
+        tie = 1e-6 * min((abs(r["energy_J"]) for r in held), default=1.0)  # (the list reads empty while it sorts)
+        held.sort(key=lambda r: (round(r["energy_J"] / tie), r["pattern"]))
         for row in held:
             signs = tuple(1 if c == "+" else -1 for c in row["pattern"])
             if all(rest_branches(rig, mesh, patterns=[signs], log=self.log, cache_folder=self.cache.folder)[0]["holds"] for mesh in meshes):
@@ -421,7 +422,7 @@ class Calibration:
         start = dict(self.settings.start)  # set for the calibration, not fitted
         rig = self.fit_result.get("rig", self.settings.start_values())
         out = {
-            name: {"value": rig[name], "status": "fitted" if name in fitted else "start rig" if name in start else "assumed", "range": [p.low, p.high], "source": p.source}
+            name: {"value": rig[name], "status": _status(name, rig[name], fitted, start), "range": [p.low, p.high], "source": p.source}
             for name, p in PARAMETERS.items()
         }
         if self.branch_result:
@@ -579,6 +580,18 @@ class Calibration:
         fig.tight_layout()
         fig.savefig(self.settings.out / "map.png", dpi=120)
         plt.close(fig)
+
+
+def _status(name: str, value: float, fitted: set, start: dict) -> str:
+    """How the calibration set a parameter: fitted (and whether it stopped at an end of its
+    plausible range), the start rig's value, or its assumed value."""
+    p = PARAMETERS[name]
+    if name in fitted:
+        for end, where in ((p.low, "bottom"), (p.high, "top")):
+            if math.isclose(value, end, rel_tol=1e-9):
+                return f"fitted: at the {where} of its range"
+        return "fitted"
+    return "start rig" if name in start else "assumed"
 
 
 def _fidelity_presets():

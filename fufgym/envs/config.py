@@ -122,21 +122,22 @@ class SceneConfig:
     """The rig: the fin's physical model and its ground (the same at every fidelity).
 
     The defaults are the `paper-rig` scene (configs/scenes/paper-rig.yaml), the rig of the envs
-    and the ground experiments; `light-touch` (SCENE_PRESETS) is the earlier assumed scene whose
-    fin only grazes the ground. `fin_fields()` gives the physics.fin.FinSpec fields of the rig.
+    and the ground experiments, identified by `fufgym calibrate` from the paper's reported crawl
+    (docs/calibration.md: which values are fitted, which assumed, and their sources);
+    `light-touch` (SCENE_PRESETS) is the earlier assumed scene whose fin only grazes the ground. `fin_fields()` gives the physics.fin.FinSpec fields of the rig.
     """
 
     name: str = Field("paper-rig", description="Scene name; a mapping that changes a value is named 'custom' unless it sets the name.")
     n_rays: Integer = Field(5, ge=2, description="Number of fin-rays N; the action has 2N + 1 values.")
     base_length: Number = Field(0.4, gt=0, description="Length of the base line the rays stand on [m]; the ray spacing is base_length / (N - 1).")
-    width: Number = Field(0.1, gt=0, description="Fin width r_out - r_in [m].")
+    width: Number = Field(0.12, gt=0, description="Fin width r_out - r_in [m].")
     chuck_length: Number = Field(0.06, gt=0, description="Length of the rigid ray chuck from the inner edge [m]; the outer part of the fin is free.")
     design_amplitude_deg: Number = Field(30.0, gt=0, le=80, description=(
         "Ray amplitude of the one-wave pose the sector is cut to fit [deg]: it sets the sector angle (34.9 deg at 30 deg) "
         "and so the outer edge's length."))
-    base_height: Number = Field(0.045, gt=0, description="Height of the ray axes above the ground [m] (randomisable).")
-    shear_modulus: Number = Field(5e5, gt=0, description="Shear modulus of the incompressible neo-Hookean rubber [Pa] (randomisable).")
-    thickness: Number = Field(0.002, gt=0, description="Rubber thickness [m].")
+    base_height: Number = Field(0.032, gt=0, description="Height of the ray axes above the ground [m] (randomisable).")
+    shear_modulus: Number = Field(1.13747e6, gt=0, description="Shear modulus of the incompressible neo-Hookean rubber [Pa] (randomisable).")
+    thickness: Number = Field(0.004, gt=0, description="Rubber thickness [m].")
     density: Number = Field(1200.0, gt=0, description="Rubber density [kg/m^3].")
     gravity: Number = Field(9.81, ge=0, description="Gravitational acceleration along -Z [m/s^2].")
     damping_time: Number = Field(0.01, ge=0, description="Kelvin-Voigt retardation time of the rubber [s]; 0 means no material damping.")
@@ -166,7 +167,7 @@ FIN_SCENE_FIELDS = ("n_rays", "base_length", "width", "chuck_length", "design_am
 
 SCENE_PRESETS: dict[str, SceneConfig] = {
     "paper-rig": SceneConfig(),
-    "light-touch": SceneConfig(name="light-touch", base_height=0.045, shear_modulus=5e5, thickness=0.002, rest_buckles=(1, -1, 1, -1)),
+    "light-touch": SceneConfig(name="light-touch", width=0.1, base_height=0.045, shear_modulus=5e5, thickness=0.002, rest_buckles=(1, -1, 1, -1)),
 }
 register_presets(SceneConfig, SCENE_PRESETS, "scene values")
 
