@@ -1,13 +1,14 @@
-"""Behaviour of the ground experiments (docs/contact.md), on the coarse mesh (5 x 8 cells),
-the paper-like gait at 0.25 Hz, one steady period after the ramp.
+"""Behaviour of the ground experiments (docs/calibration.md), on the paper-rig scene and the
+coarse mesh of quick_config (5 x 2 cells), the paper's gait at 0.125 Hz, one steady period after
+the ramp.
 
 The checks are physical statements, not pixels:
 - friction pushes the fin along the travelling wave (the paper: along the wave), and reversing the
   wave reverses the thrust;
 - the thrust grows with mu (the paper's friction sweep);
 - marker M's X motion is periodic with the gait: its dominant frequency is a whole multiple of the
-  ray frequency, and not the ray frequency itself (the paper's figure 8 puts it at 2 f; our fin
-  gives 3 f, see docs/contact.md);
+  ray frequency, and not the ray frequency itself (the paper's figure 8 puts it at 2 f; on the
+  reference mesh the calibrated rig's f and 2 f are about equal, docs/calibration.md);
 - the config's solver settings (rtol 1e-3, steps up to 10 ms) stay within 1 % of the thrust of a
   tight solve on the same mesh.
 """
@@ -62,8 +63,7 @@ def test_the_configs_solver_settings_cost_little_accuracy(config, nominal):
     # The crawl config's Newton tolerance and largest step (rtol 1e-3, 10 ms; docs/performance.md,
     # "The crawl over a whole gait period") against full Newton at rtol 1e-8 with 2.5 ms steps on the same coarse mesh, same
     # run. Tolerance 1 % of the thrust: the settings' error measured over the whole crawl was
-    # 0.13 % at mu 0.6 and at most 0.8 % over mu 0.2..1.0, against the coarse mesh's own 12.7 %;
-    # this two-period run gives -0.10 % (0.22095 against 0.22116 N).
+    # 0.13 % at mu 0.6 and at most 0.8 % over mu 0.2..1.0 on the earlier light-touch scene.
     tight = dataclasses.replace(config, dynamics=dataclasses.replace(config.dynamics, newton="full", rtol=1e-8, step=2.5e-3))
     reference = crawl_summary(simulate_crawl(tight, progress=False))
     assert config.dynamics.rtol >= 1e-3 and config.dynamics.step >= 1e-2  # the settings under test

@@ -12,7 +12,7 @@ on_physics_error: truncate     # truncate | terminate | raise
 
 gait:                          # the commands at reset; the amplitude ramps in over ramp_periods
   amplitude_deg: 30.0
-  frequency_hz: 1.0            # 1 Hz (not the rig's 0.25 Hz): five gait periods in a 5 s episode
+  frequency_hz: 1.0            # 1 Hz (the paper's crawl: 0.125 Hz): five gait periods in a 5 s episode
   phase_lag_deg: 90.0
   ramp_periods: 0.5
 

@@ -56,6 +56,12 @@ def paper_crawl_thrust() -> list[Metric]:
     "the calibrated rig's crawl: marker M's path in XZ over the last cycle",
     "the paper's figure 8: M's X motion dominated by 2 f, the path crossing itself, the lower (contact) "
     "lobe wider than the upper; while in contact M moves against the wave",
+    known_failure=(
+        "the calibrated rig's marker M never reaches the ground: a fin stiff enough for the paper's thrust, on chucks "
+        "that may not press into the floor (base >= 32 mm), lifts M off it, so M's X motion has f and 2 f about "
+        "equal (3.07 and 3.02 mm) and its lower lobe is the narrower (8.7 against 13.6 mm); no rig of the map or "
+        "the sensitivity traced the figure 8 (docs/calibration.md, section 5)"
+    ),
 )
 def paper_figure_eight() -> list[Metric]:
     _, shape = _crawl(_scene_friction())
