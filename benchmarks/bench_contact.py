@@ -169,29 +169,29 @@ def newton_modes(mesh, rounds):
 
 
 def solver_paths(mesh, rounds, sample=20):
-    """The linear-solver paths of the crawl's RTF window (physics.solvers.sparse.Factorization, as
+    """The linear-solver paths of the crawl's RTF window (physics.solvers.factorization.Factorization, as
     the integrator calls it): {method: (count, ms per factorisation on that path, ms for banded LU
     of the same matrices)} over up to `sample` recorded matrices per method (fastest of 3 x 5
     calls each), and the window's real-time factor with the skew correction and without it
     (SKEW_RANK_FRACTION = 0: banded LU where the symmetric part is not enough), interleaved rounds,
     fastest kept: {label: (wall, real-time factor, factorisation seconds, steps, rejected)}."""
-    from physics.solvers import sparse
+    from physics.solvers import factorization
 
     fin, state, h = _window_start(mesh)
     span = RTF_WINDOW[1] - RTF_WINDOW[0]
     recorded: dict = {}
-    integrators_call = sparse.Factorization.__dict__["of_pattern"]
+    integrators_call = factorization.Factorization.__dict__["of_pattern"]
 
     def recording(cls, pattern, data, *args, **kwargs):
         f = integrators_call.__func__(cls, pattern, data, *args, **kwargs)
         recorded.setdefault(f.method, []).append((pattern, data.copy(), args, kwargs))
         return f
 
-    sparse.Factorization.of_pattern = classmethod(recording)
+    factorization.Factorization.of_pattern = classmethod(recording)
     try:
         _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], h, v0=state.v)
     finally:
-        sparse.Factorization.of_pattern = integrators_call
+        factorization.Factorization.of_pattern = integrators_call
 
     def best_ms(call):
         out = float("inf")
@@ -203,34 +203,34 @@ def solver_paths(mesh, rounds, sample=20):
         return 1e3 * out
 
     def banded_lu(pattern, data):
-        cholesky = sparse.CHOLESKY
-        sparse.CHOLESKY = False
+        cholesky = factorization.CHOLESKY
+        factorization.CHOLESKY = False
         try:
-            return sparse.Factorization(pattern.matrix(data))
+            return factorization.Factorization(pattern.matrix(data))
         finally:
-            sparse.CHOLESKY = cholesky
+            factorization.CHOLESKY = cholesky
 
     paths = {}
     for method, calls in recorded.items():
         chosen = calls[:: max(1, len(calls) // sample)][:sample]
-        own = [best_ms(lambda c=c: sparse.Factorization.of_pattern(c[0], c[1], *c[2], **c[3])) for c in chosen]
+        own = [best_ms(lambda c=c: factorization.Factorization.of_pattern(c[0], c[1], *c[2], **c[3])) for c in chosen]
         lu = [best_ms(lambda c=c: banded_lu(c[0], c[1])) for c in chosen]
         paths[method] = (len(calls), sum(own) / len(own), sum(lu) / len(lu))
 
     def window(fraction):
         def run():
-            kept = sparse.SKEW_RANK_FRACTION
-            sparse.SKEW_RANK_FRACTION = fraction
+            kept = factorization.SKEW_RANK_FRACTION
+            factorization.SKEW_RANK_FRACTION = fraction
             try:
                 wall, integ, _ = _run(fin, state.q, state.extras, state.t, RTF_WINDOW[1], h, v0=state.v)
             finally:
-                sparse.SKEW_RANK_FRACTION = kept
+                factorization.SKEW_RANK_FRACTION = kept
             S = integ.stats
             return wall, span / wall, S.factorization_seconds, S.steps, S.rejected
 
         return run
 
-    windows = interleaved_min({f"skew correction (SKEW_RANK_FRACTION {sparse.SKEW_RANK_FRACTION:g})": window(sparse.SKEW_RANK_FRACTION), "banded LU instead (0)": window(0.0)}, rounds)
+    windows = interleaved_min({f"skew correction (SKEW_RANK_FRACTION {factorization.SKEW_RANK_FRACTION:g})": window(factorization.SKEW_RANK_FRACTION), "banded LU instead (0)": window(0.0)}, rounds)
     return mesh[0], fin.scene.unknowns.size, paths, windows
 
 

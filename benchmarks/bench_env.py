@@ -158,7 +158,7 @@ def newton_table(quick: bool) -> list[str]:
 
     import fufgym  # noqa: F401
     from physics import EvaluationContext
-    from physics.solvers import sparse
+    from physics.solvers import factorization
 
     n = QUICK_SPEED_STEPS if quick else SPEED_STEPS
     lines = [f"Newton modes: the nominal gait, {n} env steps from reset, mu = {MU}, one env; per-step = one factorisation per physics step", ""]
@@ -177,10 +177,10 @@ def newton_table(quick: bool) -> list[str]:
                 f"{name:9s} {newton:9s} {n / cpu:12.2f} {stats.iterations / stats.steps:7.2f} {stats.factorizations / stats.steps:9.2f} {stats.rejected:8d} {np.mean(thrust):13.5f}"
             )
             env.close()
-    lines += ["", "linear solver paths (physics.solvers.sparse.Factorization) on the iteration matrix after 0.3 s of the nominal gait, fastest of 7 x 10 calls", ""]
+    lines += ["", "linear solver paths (physics.solvers.factorization.Factorization) on the iteration matrix after 0.3 s of the nominal gait, fastest of 7 x 10 calls", ""]
     head = f"{'preset':9s} {'unknowns':>8s} {'half-band':>9s} {'dense ms':>8s} {'chol ms':>7s} {'banded ms':>9s} {'SuperLU ms':>10s} {'solve ms (c/b/S)':>16s}  integrator's path"
     lines += [head, "-" * len(head)]
-    limits = (sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY)
+    limits = (factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY)
 
     def best(f, k=10):
         out = float("inf")
@@ -206,7 +206,7 @@ def newton_table(quick: bool) -> list[str]:
             A = sc.pattern.matrix(data)
             rhs = np.ones(A.shape[0])
             approx = integ.settings.newton != "full"  # what the integrator asks for (see GeneralizedAlpha.step)
-            default = sparse.Factorization(A, symmetric_approximation=approx).method
+            default = factorization.Factorization(A, symmetric_approximation=approx).method
             times = {}
             paths = (
                 ("dense", (1 << 62, limits[1], True)),
@@ -215,18 +215,18 @@ def newton_table(quick: bool) -> list[str]:
                 ("sparse", (-1, -1, True)),
             )
             for method, (dl, bl, ch) in paths:
-                sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = dl, bl, ch
-                f = sparse.Factorization(A, symmetric_approximation=True)
+                factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY = dl, bl, ch
+                f = factorization.Factorization(A, symmetric_approximation=True)
                 # The Cholesky column takes the symmetric part with its skew correction where the
                 # matrix is too far from symmetric for the approximation.
                 if f.method != method and not (method == "banded-cholesky" and f.method == "banded-cholesky+skew"):  # the symmetric part is not positive definite here
                     times[method] = (float("nan"), float("nan"))
                     continue
-                times[method] = (best(lambda: sparse.Factorization(A, symmetric_approximation=True)), best(lambda: f.solve(rhs), 100))
-            sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = limits
+                times[method] = (best(lambda: factorization.Factorization(A, symmetric_approximation=True)), best(lambda: f.solve(rhs), 100))
+            factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY = limits
             # The integrator's own call: from the pattern's values (Factorization.of_pattern).
-            t_pattern = best(lambda: sparse.Factorization.of_pattern(sc.pattern, data, symmetric_approximation=approx))
-            half = sparse._band_plan(A.tocsr()).half_band
+            t_pattern = best(lambda: factorization.Factorization.of_pattern(sc.pattern, data, symmetric_approximation=approx))
+            half = factorization._band_plan(A.tocsr()).half_band
             solve = f"{1e3 * times['banded-cholesky'][1]:.3f}/{1e3 * times['banded'][1]:.3f}/{1e3 * times['sparse'][1]:.3f}"
             lines.append(
                 f"{name:9s} {A.shape[0]:8d} {half:9d} {1e3 * times['dense'][0]:8.2f} {1e3 * times['banded-cholesky'][0]:7.2f} {1e3 * times['banded'][0]:9.2f} "
@@ -234,7 +234,7 @@ def newton_table(quick: bool) -> list[str]:
             )
             env.close()
     finally:
-        sparse.DENSE_LIMIT, sparse.BANDED_LIMIT, sparse.CHOLESKY = limits
+        factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY = limits
     lines.append(
         f"DENSE_LIMIT = {limits[0]} unknowns, BANDED_LIMIT = half-bandwidth {limits[1]} (reverse Cuthill-McKee order); chol = banded Cholesky of the "
         "symmetric part (symmetric_approximation, as modified and per-step Newton use it; with the exact skew correction, banded-cholesky+skew, beyond its asymmetry limit); banded = banded LU; SuperLU with MMD_AT_PLUS_A ordering; "

@@ -133,9 +133,9 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
 
     from physics.effects.base import EvaluationContext
     from physics.fin import Fin
-    from physics.integrators.compiled_newton import dynamic_residual
+    from physics.integrators.newton import dynamic_residual
     from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
-    from physics.solvers.sparse import Factorization
+    from physics.solvers.factorization import Factorization
 
     fin = Fin(_spec(nr, nb))
     sc = fin.scene
@@ -153,7 +153,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
     data = ev.combined
     fact = Factorization(sc.pattern.matrix(data))
     rhs = np.ones(sc.n_unknowns)
-    mu = integ._mass_unknown_rows
+    mu = integ.mass
     inertia, r = np.empty(sc.n_unknowns), np.empty(sc.n_unknowns)
     times = iter(mid.t + 1e-7 * np.arange(1, 10**7))
     unit = {
@@ -197,14 +197,14 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
         rest = step_time - accounted
         rows.append([newton, "integrator Python (rest)", "", "", f"{1e6 * rest:.1f}", f"{100 * rest / step_time:.1f}"])
         rows.append([newton, "step (measured)", "", "", f"{1e6 * step_time:.1f}", "100.0"])
-        rows.append([newton, "step, compiled iterations (measured)", "", "", f"{1e6 * compiled_time:.1f}", f"{100 * compiled_time / step_time:.1f}"])
+        rows.append([newton, "step, compiled core (measured)", "", "", f"{1e6 * compiled_time:.1f}", f"{100 * compiled_time / step_time:.1f}"])
     head = ["newton", "part", "per step", "us each", "us/step", "% of step"]
     return [f"step budget, {label} mesh ({nr} x {nb}, {sc.n_unknowns} unknowns), h = {H:g} s, {window:g} s window"] + table(head, rows, "llrrrr") + [
         "per step: calls per step counted in the run; us each: that call alone at a state of the run (fastest of 7 x 200 calls);",
         "evaluate F / FT = Scene.evaluate without / with tangent (plate kernel + scatter + gravity); residual M qdd + f = (M qdd)[u] + f[u] and its norms, once per iteration;",
         "rest = measured step - sum of the parts: prediction, residual/norm/update arithmetic, EvaluationContext/State objects, stats;",
-        "the parts are those of the Python Newton loop (compiled_iterations=False); the last row is the default, with the iterations",
-        "that reuse a factorisation in one compiled call (physics/integrators/compiled_newton.py).",
+        "the parts are those of the requested path (compiled_iterations=False: every evaluation and solve asked of Python); the last row is the",
+        "default, where the Newton core evaluates and solves itself (physics/integrators/newton.py).",
     ]
 
 

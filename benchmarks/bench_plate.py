@@ -11,7 +11,7 @@ What is measured (median of several repeats of time.perf_counter after a warm-up
     Scene.evaluate(ctx, want_tangent=False) (Plate.elastic_forces + the serial scatter), the
     force+tangent kernel alone (kernels.plate_forces_tangents), Plate.elastic_forces with the
     tangent, and Scene.evaluate(ctx, want_tangent=True);
-  - the factorisation (physics.solvers.sparse.Factorization, dense or SuperLU by DENSE_LIMIT) and
+  - the factorisation (physics.solvers.factorization.Factorization, dense or SuperLU by DENSE_LIMIT) and
     solve of the clamped plate's tangent, and one static Newton iteration: evaluate with tangent +
     factorise + solve;
   - the kernels with NUMBA_NUM_THREADS=1 (the "one core" of the targets) and =2, side by side;
@@ -190,7 +190,7 @@ def _worker_assembly(options: dict) -> dict:
 
     from physics import EvaluationContext
     from physics.elements import kernels
-    from physics.solvers.sparse import Factorization
+    from physics.solvers.factorization import Factorization
 
     repeats, min_sample = options["repeats"], options["min_sample"]
     rows = []
@@ -290,11 +290,11 @@ def _worker_linear(options: dict) -> dict:
     import scipy.sparse.linalg as spla
 
     from physics import EvaluationContext
-    from physics.solvers import sparse
+    from physics.solvers import factorization
 
     repeats, min_sample = options["repeats"], options["min_sample"]
-    dense_limit, banded_limit = sparse.DENSE_LIMIT, sparse.BANDED_LIMIT
-    sparse.BANDED_LIMIT = -1  # this table compares dense LU with SuperLU (banded LU: bench_env)
+    dense_limit, banded_limit = factorization.DENSE_LIMIT, factorization.BANDED_LIMIT
+    factorization.BANDED_LIMIT = -1  # this table compares dense LU with SuperLU (banded LU: bench_env)
     rows = []
     try:
         for target in options["sizes"]:
@@ -306,13 +306,13 @@ def _worker_linear(options: dict) -> dict:
             row = dict(target=target, nx=nx, ny=ny, unknowns=scene.n_unknowns, nnz=int(matrix.nnz))
             solutions = {}
             for path, limit in (("dense", 1 << 62), ("sparse", -1)):
-                sparse.DENSE_LIMIT = limit  # read by Factorization at construction
-                fact = sparse.Factorization(matrix)
+                factorization.DENSE_LIMIT = limit  # read by Factorization at construction
+                fact = factorization.Factorization(matrix)
                 assert fact.dense == (path == "dense")
-                row[f"{path}_factor"] = median_time(lambda: sparse.Factorization(matrix), repeats, min_sample)
+                row[f"{path}_factor"] = median_time(lambda: factorization.Factorization(matrix), repeats, min_sample)
                 row[f"{path}_solve"] = median_time(lambda: fact.solve(rhs), repeats, min_sample)
                 solutions[path] = fact.solve(rhs)
-            sparse.DENSE_LIMIT = dense_limit
+            factorization.DENSE_LIMIT = dense_limit
             row["agreement"] = float(np.linalg.norm(solutions["dense"] - solutions["sparse"]) / np.linalg.norm(solutions["dense"]))
             # The library calls alone, on the Jacobi-scaled matrix, to show the wrapper's own cost.
             scale = 1.0 / np.sqrt(np.abs(matrix.diagonal()))
@@ -323,7 +323,7 @@ def _worker_linear(options: dict) -> dict:
             )
             rows.append(row)
     finally:
-        sparse.DENSE_LIMIT, sparse.BANDED_LIMIT = dense_limit, banded_limit
+        factorization.DENSE_LIMIT, factorization.BANDED_LIMIT = dense_limit, banded_limit
     return dict(rows=rows)
 
 
@@ -558,7 +558,7 @@ def build_tables(machine: dict, settings: Settings, results: dict) -> tuple[str,
              _ms(r["solve"]), _ms(r["newton"]), share]
         )
     t.notes = [
-        "factorise: physics.solvers.sparse.Factorization (Jacobi scaling, checks, LU); path by DENSE_LIMIT; "
+        "factorise: physics.solvers.factorization.Factorization (Jacobi scaling, checks, LU); path by DENSE_LIMIT; "
         "Newton iteration = Scene.evaluate(want_tangent=True) + Factorization + solve",
     ]
     for r in one["rows"]:
@@ -762,7 +762,7 @@ def measure(settings: Settings, progress=None) -> dict:
 
 def _read_dense_limit() -> int:
     out = subprocess.run(
-        [sys.executable, "-c", "from physics.solvers.sparse import DENSE_LIMIT; print(DENSE_LIMIT)"],
+        [sys.executable, "-c", "from physics.solvers.factorization import DENSE_LIMIT; print(DENSE_LIMIT)"],
         env=_worker_env(1), cwd=REPO_ROOT, capture_output=True, text=True, check=True,
     )
     return int(out.stdout.strip())

@@ -8,10 +8,10 @@ Scene per size n: a master plate of 2n x n cells (E = 4 n^2 elements, 0.4 x 0.2 
 cylinder of radius 0.3 m and held, and a slave plate of n x n cells (P = (n+1)^2 nodes,
 0.2 x 0.2 m) bent concentrically 0.2 mm inside the contact distance, so every slave point is in
 contact (stick). What is measured, median of several repeats, each at least `min_sample` s:
-  - grid [ms]: PlateContact.add_force with the candidate grid (box and grid build, search,
-    projection, point law), rebuilt at every evaluation; also per point [us];
-  - grid+tangent [ms]: tangent_blocks (the same plus the 30 x 30 blocks);
-  - brute [ms]: add_force projecting every point on every element (search="brute"), which grows
+  - grid [ms]: PlateContact.evaluate, forces only, with the candidate grid (box and grid build,
+    search, projection, point law), rebuilt at every evaluation; also per point [us];
+  - grid+tangent [ms]: evaluate with the tangent (the same pass plus the 30 x 30 blocks);
+  - brute [ms]: the forces, projecting every point on every element (search="brute"), which grows
     as P x E; skipped above --brute-limit pairs;
   - candidates per point: mean number of elements whose padded box holds the point.
 """
@@ -32,7 +32,8 @@ if str(REPO_ROOT) not in sys.path:
 
 import physics as ph  # noqa: E402
 from physics.effects.base import EvaluationContext  # noqa: E402
-from physics.effects.plate_contact import PlateContact, _candidates  # noqa: E402
+from physics.effects.plate_contact import PlateContact  # noqa: E402
+from physics.effects.plate_contact.search_grid import candidates  # noqa: E402
 
 R = 0.3
 H = 0.002
@@ -80,10 +81,10 @@ def timed(fn, repeats: int, min_sample: float) -> float:
 
 def mean_candidates(contact, ctx) -> float:
     _, mdofs, per, _ = contact._get_layout(ctx.scene)
-    em, _, boxes, (lo, cell, dims, start, items) = contact._master_state(ctx, mdofs)
-    sdofs = per[0][0]
+    _, grid = contact._master_state(ctx, mdofs)
+    sdofs = per[0][0].dofs
     out = np.empty(contact.master.n_elements, dtype=np.int64)
-    counts = [_candidates(ctx.q[sdofs[p]], boxes, lo, cell, dims, start, items, out) for p in range(sdofs.shape[0])]
+    counts = [candidates(ctx.q[sdofs[p]], grid, out) for p in range(sdofs.shape[0])]
     return float(np.mean(counts))
 
 
@@ -101,13 +102,13 @@ def main(argv=None) -> None:
         scene, contact, ctx = build(n, "grid")
         P, E = contact.n_points, contact.master.n_elements
         f = np.zeros(scene.n_coordinates)
-        t_grid = timed(lambda: contact.add_force(ctx, f), repeats, min_sample)
-        t_tan = timed(lambda: contact.tangent_blocks(ctx), repeats, min_sample)
+        t_grid = timed(lambda: contact.evaluate(ctx, f, False), repeats, min_sample)
+        t_tan = timed(lambda: contact.evaluate(ctx, f, True), repeats, min_sample)
         cand = mean_candidates(contact, ctx)
         if P * E <= args.brute_limit:
             scene_b, contact_b, ctx_b = build(n, "brute")
             fb = np.zeros(scene_b.n_coordinates)
-            t_brute = timed(lambda: contact_b.add_force(ctx_b, fb), 1 if P * E > 100_000 else repeats, min_sample)
+            t_brute = timed(lambda: contact_b.evaluate(ctx_b, fb, False), 1 if P * E > 100_000 else repeats, min_sample)
             brute = f"{1e3 * t_brute:10.2f} {t_brute / t_grid:10.1f}"
         else:
             brute = f"{'-':>10} {'-':>10}"

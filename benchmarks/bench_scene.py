@@ -56,7 +56,7 @@ class MinimalPlateLoop:
         import numpy as np
         import scipy.sparse as sp
 
-        from physics.solvers.sparse import SparsePattern, scatter_blocks
+        from physics.solvers.assembly import SparsePattern, scatter_blocks
 
         self.plate, self.settings = plate, settings
         n = plate.n_coordinates
@@ -84,7 +84,8 @@ class MinimalPlateLoop:
         import numpy as np
 
         from physics.integrators.generalized_alpha import _csr_matvec
-        from physics.solvers.sparse import Factorization, scatter_blocks, scatter_vectors
+        from physics.solvers.assembly import scatter_blocks, scatter_vectors
+        from physics.solvers.factorization import Factorization
 
         s = self.settings
         am, af, gamma, beta = s.coefficients

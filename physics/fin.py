@@ -17,7 +17,7 @@ from physics.bodies.plate import Plate
 from physics.bodies.reference_node import PoseGroup, ReferenceNode
 from physics.effects.base import EvaluationContext
 from physics.effects.loads import Gravity
-from physics.integrators.compiled_newton import dynamic_residual
+from physics.integrators.newton import dynamic_residual
 from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff
 from physics.mesh import annular_sector_mesh
 from physics.rays import RayCommands, RayKinematics, _smootherstep

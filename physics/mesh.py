@@ -407,6 +407,39 @@ class Mesh:
         _, inverse, counts = np.unique(key, return_inverse=True, return_counts=True)
         return edges[counts[inverse] == 1]
 
+    def _edge_owners(self) -> dict:
+        """{(a, b) with a < b: [(triangle, local vertex opposite the edge), ...]} in triangle order."""
+        owners: dict = {}
+        for e, t in enumerate(self._triangles.tolist()):
+            for i in range(3):
+                a, b = t[(i + 1) % 3], t[(i + 2) % 3]
+                owners.setdefault((a, b) if a < b else (b, a), []).append((e, i))
+        return owners
+
+    def element_neighbours(self) -> np.ndarray:
+        """(n_triangles, 3) int64: the triangle across the edge opposite each local vertex, -1 on
+        the boundary (and where more than two triangles share an edge)."""
+        nbr = np.full(self._triangles.shape, -1, dtype=np.int64)
+        for pairs in self._edge_owners().values():
+            if len(pairs) == 2:
+                (e1, i1), (e2, i2) = pairs
+                nbr[e1, i1], nbr[e2, i2] = e2, e1
+        return nbr
+
+    def edge_triangles(self, edges) -> np.ndarray:
+        """(k,) int64: for each node pair of edges (k, 2), the first triangle that has it as an edge.
+
+        Raises ValueError naming the first pair that is not an edge of the mesh.
+        """
+        owners = self._edge_owners()
+        out = np.empty(len(edges), dtype=np.int64)
+        for k, (a, b) in enumerate(np.asarray(edges, dtype=np.int64).tolist()):
+            pairs = owners.get((a, b) if a < b else (b, a))
+            if pairs is None:
+                raise ValueError(f"edge ({a}, {b}) is not an edge of the mesh")
+            out[k] = pairs[0][0]
+        return out
+
 
 def _restore_mesh(nodes, triangles, sets, allowed) -> Mesh:
     """Unpickling: unpickled arrays come back writeable, so freeze copies again."""

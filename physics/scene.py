@@ -6,7 +6,10 @@ coordinates tied to them), the holonomic constraints carried with multipliers (r
 reference nodes, ties to free nodes), the constant mass matrix and the sparse pattern of the
 Newton matrix over [unknowns, multipliers], all built once here. It evaluates the elastic forces
 of its bodies plus exactly the effects it lists: nothing else is evaluated, allocated or
-parameterised.
+parameterised. When every body and listed effect offers a compiled force term
+(physics.force_terms), the scene's forces and weighted tangents are evaluated by one compiled
+pass over those terms, the same one the Newton core calls; otherwise by the Python loop over
+bodies and effects, in the same order of the sums.
 """
 
 from __future__ import annotations
@@ -20,9 +23,11 @@ import scipy.sparse as sp
 from physics.bodies.reference_node import GroupPose
 from physics.boundary import Support
 from physics.constraints import LinearConstraint
-from physics.effects.base import Effect, EvaluationContext
+from physics.compiled_call import CompiledCall
+from physics.effects.base import Effect, EvaluationContext, HistoryEffect
 from physics.errors import NonFiniteStateError, PhysicsError
-from physics.solvers.sparse import SparsePattern, scatter_blocks, scatter_vectors
+from physics.force_terms import ConstantForce, scene_pass
+from physics.solvers.assembly import SparsePattern, scatter_blocks, scatter_vectors
 from physics.ties import Tie, tied_motion
 
 
@@ -108,14 +113,14 @@ class Scene:
         self.reduced_index[self.n_coordinates :] = n_u + np.arange(self.n_multipliers)
 
         self._internal = [(b, b.element_coordinates + self.offset(b)) for b in self.bodies if getattr(b, "has_internal_forces", True)]
-        # An effect's coupling is one (m, k) block array or a list of them (point sets of
-        # different widths); its tangent_blocks then returns one (K, D) pair per array.
+        # An effect's coupling is a list of (m, k) block arrays (point sets of different widths);
+        # its evaluate then returns one (K, D) pair per array.
         self._effect_couplings = []
         for eff in self.effects:
             c = eff.coupling(self)
             if c is not None:
-                self._effect_couplings.extend((eff, k, arr) for k, arr in enumerate(c if isinstance(c, list) else [c]))
-        self.history_effects = [eff for eff in self.effects if getattr(eff, "has_history", False)]
+                self._effect_couplings.extend((eff, k, arr) for k, arr in enumerate(c))
+        self.history_effects = [eff for eff in self.effects if isinstance(eff, HistoryEffect)]
         # Plate damping that a plate's own kernels take over (Effect.body_damping_moduli): its force
         # joins the elastic force pass, and in a weighted tangent its velocity tangent joins the
         # elastic tangent pass. body id -> summed moduli, and the ids of the effects so folded.
@@ -180,6 +185,59 @@ class Scene:
         # A plate's mass blocks are full 27 x 27 but couple only equal components (M = M_s x I_3):
         # two thirds of their entries are exact zeros, which every M v would multiply through.
         self.mass_matrix.eliminate_zeros()
+        self._build_force_terms()
+
+    def _build_force_terms(self) -> None:
+        """The compiled force terms of the bodies and the listed (not folded) effects, in the
+        scene's order of the sums, or None if one of them has none (then the Python loop)."""
+        self._terms = None
+        terms, owners, bindings = [], [], []
+        for (body, dofs), pos in zip(self._internal, self._internal_positions):
+            make = getattr(body, "force_term", None)
+            if make is None:
+                return
+            terms.append(make(dofs, pos, self._body_damping.get(id(body))))
+            owners.append(body)
+        self._body_terms = len(terms)
+        for eff in self.effects:
+            if id(eff) in self._folded_effects:
+                continue
+            term = eff.compiled_term(self)
+            if term is None:
+                return
+            group = term if isinstance(term, list) else [term]
+            bindings.append((eff, term, len(terms), len(terms) + len(group)))
+            terms.extend(group)
+            owners.extend([eff] * len(group))
+        if not terms:  # nothing to evaluate (numba unrolls no empty tuple): one term that adds nothing
+            terms, owners = [ConstantForce(np.zeros(0, dtype=np.int64), np.zeros(0))], [None]
+        self._terms, self._term_owners, self._term_bindings = tuple(terms), owners, bindings
+        self._applied = np.zeros(self.n_coordinates)
+        self._zero_velocities = np.zeros(self.n_coordinates)
+        self._no_values = np.zeros(0)
+        self._scene_pass = CompiledCall(scene_pass)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the scene's forces are evaluated by the compiled pass over its force terms."""
+        return self._terms is not None
+
+    def force_terms(self, extras: dict | None) -> tuple:
+        """The compiled force terms bound to the state's extras (Effect.bind_term), in the order
+        of the sums; only for a compiled scene."""
+        terms = self._terms
+        for eff, term, start, stop in self._term_bindings:
+            bound = eff.bind_term(term, extras)
+            if bound is not term:
+                group = tuple(bound) if isinstance(bound, list) else (bound,)
+                terms = terms[:start] + group + terms[stop:]
+        return terms
+
+    def raise_term_failure(self, index: int, terms: tuple) -> None:
+        """Raise the typed error of the force term that failed in a compiled pass (its owner's
+        term_failure), e.g. the plate element that folded."""
+        self._term_owners[index].term_failure(terms[index])
+        raise PhysicsError(f"the compiled force term {index} of {self._term_owners[index]!r} failed without an error of its own")
 
     # ---- layout ---------------------------------------------------------------------------
     def offset(self, body) -> int:
@@ -359,19 +417,9 @@ class Scene:
         return cons
 
     # ---- evaluation -----------------------------------------------------------------------
-    def internal_force_bodies(self) -> list:
-        """[(body, dofs, moduli, positions)]: the bodies with internal forces, their (E, 27) global
-        element coordinates, the Kelvin-Voigt moduli (tau D, tau_b D_kap) folded into their force
-        pass or None (see evaluate), and the pattern positions of their element tangent blocks."""
-        return [(body, dofs, self._body_damping.get(id(body)), pos) for (body, dofs), pos in zip(self._internal, self._internal_positions)]
-
     def effect_positions(self, effect) -> list:
         """The pattern positions of each of the effect's tangent block arrays (its couplings)."""
         return [pos for eff, _, pos in self._effect_positions if eff is effect]
-
-    def is_folded(self, effect) -> bool:
-        """Whether the effect's force is evaluated inside a body's force pass (not by itself)."""
-        return id(effect) in self._folded_effects
 
     def evaluate(self, ctx: EvaluationContext, want_tangent: bool, tangent_weights: tuple[float, float] | None = None) -> ForceEvaluation:
         """Elastic forces of the bodies plus the listed effects at ctx (see ForceEvaluation).
@@ -380,8 +428,41 @@ class Scene:
         tangent a K + b D (+ c M, M the scene's mass matrix) as ForceEvaluation.combined instead
         of K and D apart, what an integrator's iteration matrix needs; a plate's Kelvin-Voigt
         damping then joins its elastic tangent kernel (one pass).
+
+        Forces and weighted tangents of a compiled scene come from the compiled pass over its
+        force terms; unweighted tangents (K and D apart) and the other scenes from the Python loop.
+        Both sum in the same order: bodies, then the effects as listed, each effect's force and
+        tangent from one evaluation.
         """
         check_finite_coordinates(ctx.q)
+        weighted = want_tangent and tangent_weights is not None
+        if self._terms is not None and (weighted or not want_tangent):
+            return self._evaluate_terms(ctx, want_tangent, tangent_weights)
+        return self._evaluate_loop(ctx, want_tangent, tangent_weights)
+
+    def _evaluate_terms(self, ctx: EvaluationContext, want_tangent: bool, tangent_weights) -> ForceEvaluation:
+        """Scene.evaluate by the compiled pass (force_terms.scene_pass)."""
+        a, b, c = (tuple(tangent_weights) + (0.0,))[:3] if want_tangent else (1.0, 0.0, 0.0)
+        if not a > 0.0:  # as Plate.elastic_forces: the kernels read a = 0 as "no stiffness term"
+            raise ValueError(f"tangent_weights: the stiffness weight must be > 0, got {a!r}")
+        terms = self.force_terms(ctx.extras)
+        residual = np.empty(self.n_coordinates)
+        combined = np.empty(self.pattern.nnz) if want_tangent else self._no_values
+        q = np.ascontiguousarray(ctx.q, dtype=float)
+        v = self._zero_velocities if ctx.v is None else np.ascontiguousarray(ctx.v, dtype=float)
+        failed = self._scene_pass(
+            terms, q, v, float(ctx.t), float(ctx.load_factor), ctx.v is not None, bool(want_tangent), float(a), float(b), float(c),
+            self.mass_data, residual, self._applied, combined,
+        )
+        if failed >= 0:
+            self.raise_term_failure(failed, terms)
+        energy = 0.0
+        for term in terms[: self._body_terms]:
+            energy += float(term.energy.sum())
+        return ForceEvaluation(residual, None, None, energy, combined if want_tangent else None)
+
+    def _evaluate_loop(self, ctx: EvaluationContext, want_tangent: bool, tangent_weights) -> ForceEvaluation:
+        """Scene.evaluate by the Python loop over bodies and effects."""
         weighted = want_tangent and tangent_weights is not None
         a, b, c = (tuple(tangent_weights) + (0.0,))[:3] if weighted else (1.0, 0.0, 0.0)
         residual = np.zeros(self.n_coordinates)
@@ -401,20 +482,21 @@ class Scene:
                     scatter_blocks(Ke, pos, stiffness)
             scatter_vectors(fe, dofs, residual)
             energy += float(en.sum())
+        blocks = {}
         if self.effects:
             applied = np.zeros(self.n_coordinates)
             for eff in self.effects:
-                if id(eff) not in self._folded_effects:  # folded: in the body's force pass above
-                    eff.add_force(ctx, applied)
+                if id(eff) not in self._folded_effects:
+                    blocks[id(eff)] = eff.evaluate(ctx, applied, want_tangent)
+                elif want_tangent and not weighted:
+                    # Folded: its force is in the body's force pass above; its tangent is asked
+                    # for alone (the force it adds goes to a discarded vector).
+                    blocks[id(eff)] = eff.evaluate(ctx, np.zeros(self.n_coordinates), True)
             residual -= applied
-        if want_tangent and self._effect_positions:
-            blocks = {}
+        if want_tangent:
             for eff, k, pos in self._effect_positions:
-                if weighted and id(eff) in self._folded_effects:
-                    continue
-                if k == 0:
-                    tb = eff.tangent_blocks(ctx)
-                    blocks[id(eff)] = tb if isinstance(tb, list) else [tb]
+                if id(eff) not in blocks:
+                    continue  # a folded effect in a weighted tangent: in the body's tangent pass
                 K, D = blocks[id(eff)][k]
                 if weighted:
                     if K is not None:

@@ -9,8 +9,10 @@ r_x = e_X, r_y = e_Y.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 from physics.elements import kernels
 from physics.elements.ancf_triangle import (
@@ -21,8 +23,10 @@ from physics.elements.ancf_triangle import (
 )
 from physics.elements.quadrature import RULE_NAMES
 from physics.errors import NonFiniteStateError, PhysicsError
+from physics.force_terms import term_kernel
 from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff, bending_matrix, membrane_matrix
 from physics.mesh import Mesh
+from physics.solvers.assembly import scatter_blocks, scatter_vectors
 
 _NO_MODULI = np.zeros((3, 3))  # no weighted damping term in the tangent
 
@@ -31,6 +35,73 @@ SLOT_POSITION, SLOT_SLOPE_X, SLOT_SLOPE_Y = 0, 1, 2
 
 class ElementFailureError(PhysicsError):
     """An element reached a state where its forces are undefined (folded normal, crushed membrane)."""
+
+
+class PlateTerm(NamedTuple):
+    """A plate's elastic force term for compiled scene evaluations (physics.force_terms).
+
+    Attributes:
+        dofs: (E, 27) global indices of the element coordinates.
+        phi, weights, kind, params, thickness, Dm, Db: Plate.kernel_data().
+        viscous: Kelvin-Voigt damping is folded in: its force joins the elastic force pass and its
+            velocity tangent (moduli b Dvf, b Dbvf) the weighted tangent pass.
+        Dvf, Dbvf: (3, 3) the folded moduli tau D [N s/m], tau_b D_kap [N m s] (zeros: none).
+        positions: (E, 27, 27) the element blocks' positions in the pattern's values.
+        fe, Ke, energy, status: (E, 27), (E, 27, 27), (E,), (E,) the kernels' outputs.
+    """
+
+    dofs: np.ndarray
+    phi: np.ndarray
+    weights: np.ndarray
+    kind: int
+    params: np.ndarray
+    thickness: float
+    Dm: np.ndarray
+    Db: np.ndarray
+    viscous: bool
+    Dvf: np.ndarray
+    Dbvf: np.ndarray
+    positions: np.ndarray
+    fe: np.ndarray
+    Ke: np.ndarray
+    energy: np.ndarray
+    status: np.ndarray
+
+
+@term_kernel(PlateTerm)
+@njit(cache=True)
+def plate_term(term, q, v, t, load_factor, velocities, tangent, a, b, residual, applied, combined):
+    """The plate's internal force into residual (and its weighted tangent a K, with the folded
+    Kelvin-Voigt velocity tangent b D, into combined): what Scene.evaluate's Python loop computes
+    through Plate.elastic_forces, with the serial kernels. Returns 1 if an element failed or an
+    energy is not finite (Plate.check_kernel_outputs names it), else 0."""
+    E = term.dofs.shape[0]
+    viscous = term.viscous and velocities
+    if tangent:
+        Dv = b * term.Dvf if viscous else np.zeros((3, 3))
+        Dbv = b * term.Dbvf if viscous else np.zeros((3, 3))
+        kernels._tangents_range(
+            q, term.dofs, term.phi, term.weights, term.kind, term.params, term.thickness, term.Dm, term.Db, term.fe, term.Ke, term.energy, term.status,
+            0, E, a, Dv, Dbv, viscous, v, term.Dvf, term.Dbvf,
+        )
+    else:
+        kernels._forces_range(
+            q, term.dofs, term.phi, term.weights, term.kind, term.params, term.thickness, term.Dm, term.Db, term.fe, term.energy, term.status,
+            0, E, viscous, v, term.Dvf, term.Dbvf,
+        )
+    total = 0.0
+    for e in range(E):
+        if term.status[e] != 0:
+            return 1
+        total += term.energy[e]
+    if not math.isfinite(total):  # as check_kernel_outputs: the sum may overflow while every energy is finite
+        for e in range(E):
+            if not math.isfinite(term.energy[e]):
+                return 1
+    if tangent:
+        scatter_blocks(term.Ke, term.positions, combined)
+    scatter_vectors(term.fe, term.dofs, residual)
+    return 0
 
 
 class Plate:
@@ -207,6 +278,22 @@ class Plate:
             )
         self.check_kernel_outputs(status, energy)
         return fe, Ke, energy
+
+    def force_term(self, dofs: np.ndarray, positions: np.ndarray, damping_moduli=None) -> PlateTerm:
+        """This plate's PlateTerm in a scene: dofs (E, 27) its global element coordinates,
+        positions (E, 27, 27) their pattern positions, damping_moduli the folded Kelvin-Voigt
+        moduli (Dvf, Dbvf) or None."""
+        E = self.n_elements
+        viscous = damping_moduli is not None
+        Dvf, Dbvf = damping_moduli if viscous else (_NO_MODULI, _NO_MODULI)
+        return PlateTerm(
+            np.ascontiguousarray(dofs, dtype=np.int64), *self.kernel_data(), viscous, np.ascontiguousarray(Dvf, dtype=float), np.ascontiguousarray(Dbvf, dtype=float),
+            np.ascontiguousarray(positions, dtype=np.int64), np.empty((E, 27)), np.empty((E, 27, 27)), np.empty(E), np.zeros(E, dtype=np.int64),
+        )
+
+    def term_failure(self, term: PlateTerm) -> None:
+        """Raise the error of a PlateTerm whose kernel failed (check_kernel_outputs)."""
+        self.check_kernel_outputs(term.status, term.energy)
 
     def kernel_data(self) -> tuple:
         """(phi, weights, kind, params, thickness, Dm, Db): the force kernels' arguments that

@@ -21,13 +21,16 @@ the forces in the state's extras, so resets and snapshots restore the contact hi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from physics.effects.base import Effect, EvaluationContext
-from physics.effects.friction import FREE, SLIP, STICK, point_law, slip_anchor
+from physics.effects.base import EvaluationContext
+from physics.effects.friction import FREE, SLIP, point_law, slip_anchor
+from physics.effects.penalty import PenaltyContact, PenaltyFriction, point_measurements
 from physics.elements.ancf_triangle import shape_values
+from physics.force_terms import BlockTangent, scatter_tangent, term_kernel
 
 
 # ---- masters ------------------------------------------------------------------------------------
@@ -119,11 +122,7 @@ def plate_edge_midpoints(plate, edges=None) -> SlavePoints:
     tri = mesh.triangles
     blocks = np.zeros((len(edges), 9), dtype=np.int64)
     weights = np.zeros((len(edges), 9))
-    for k, (i, j) in enumerate(edges):
-        hits = np.flatnonzero(np.isin(tri, [i, j]).sum(axis=1) == 2)
-        if hits.size == 0:
-            raise ValueError(f"edge ({i}, {j}) is not an edge of the mesh")
-        e = int(hits[0])
+    for k, ((i, j), e) in enumerate(zip(edges, mesh.edge_triangles(edges))):
         L = np.zeros((1, 3))
         L[0, list(tri[e]).index(i)] = 0.5
         L[0, list(tri[e]).index(j)] = 0.5
@@ -180,6 +179,20 @@ class ContactHistory:
 
 
 # ---- the kernel -----------------------------------------------------------------------------------
+@njit(inline="always", cache=True)
+def slave_point(q, v, dofs, weights, p, x, xd):
+    """x, xd (3,) = position and velocity of slave point p: sum_j weights[p, j] q (and v) at
+    dofs[p, 3 j : 3 j + 3] (dofs (P, 3B), weights (P, B))."""
+    for c in range(3):
+        x[c] = 0.0
+        xd[c] = 0.0
+    for j in range(weights.shape[1]):
+        w = weights[p, j]
+        for c in range(3):
+            x[c] += w * q[dofs[p, 3 * j + c]]
+            xd[c] += w * v[dofs[p, 3 * j + c]]
+
+
 @njit(cache=True)
 def _ground_kernel(q, v, t, dofs, weights, points, mu_s, mu_k, plane, anchors, prev, want_tangent, f, K, D, states, F_out, x_out):
     """Forces of every slave point on a plane; adds generalised forces to f (n_global,).
@@ -201,14 +214,7 @@ def _ground_kernel(q, v, t, dofs, weights, points, mu_s, mu_k, plane, anchors, p
     dFx = np.zeros((3, 3))
     dFv = np.zeros((3, 3))
     for p in range(P):
-        for c in range(3):
-            x[c] = 0.0
-            xd[c] = 0.0
-        for j in range(B):
-            w = weights[p, j]
-            for c in range(3):
-                x[c] += w * q[dofs[p, 3 * j + c]]
-                xd[c] += w * v[dofs[p, 3 * j + c]]
+        slave_point(q, v, dofs, weights, p, x, xd)
         gap = -offsets[p]
         rate = 0.0
         for c in range(3):
@@ -268,23 +274,57 @@ def _commit_points(states, forces, positions, anchor_prev, normal, belt, t, kt, 
 _NO_BLOCKS = np.empty((0, 0, 0))  # the kernel's K and D when no tangent is asked for (never written)
 
 
+class GroundContactTerm(NamedTuple):
+    """One slave set of a GroundContact as a compiled force term (physics.force_terms).
+
+    Attributes:
+        dofs, weights, points, plane: _ground_kernel's layout of the set (dofs (P, 3B), weights
+            (P, B), points (5, P), plane (3, 3)).
+        friction: (2,) mu_s, mu_k; anchors (P, 3), previous (P,): the last converged history;
+            these three are the state's, copied in by GroundContact.bind_term.
+        states (P,), forces (P, 3), positions (P, 3): the kernel's point outputs.
+        blocks: the set's tangent blocks and their pattern positions.
+    """
+
+    dofs: np.ndarray
+    weights: np.ndarray
+    points: np.ndarray
+    plane: np.ndarray
+    friction: np.ndarray
+    anchors: np.ndarray
+    previous: np.ndarray
+    states: np.ndarray
+    forces: np.ndarray
+    positions: np.ndarray
+    blocks: BlockTangent
+
+
+@term_kernel(GroundContactTerm)
+@njit(cache=True)
+def ground_contact_term(term, q, v, t, load_factor, velocities, tangent, a, b, residual, applied, combined):
+    """The set's contact forces into applied (and a K + b D into combined), as GroundContact.evaluate."""
+    blocks = term.blocks
+    _ground_kernel(
+        q, v, t, term.dofs, term.weights, term.points, term.friction[0], term.friction[1], term.plane, term.anchors, term.previous, tangent,
+        applied, blocks.K, blocks.D, term.states, term.forces, term.positions,
+    )
+    if tangent:
+        scatter_tangent(blocks, a, b, velocities, combined)
+    return 0
+
+
 # ---- the effect -----------------------------------------------------------------------------------
-class GroundContact(Effect):
+class GroundContact(PenaltyContact):
     """Penalty contact with Coulomb stick-slip friction between a plane and slave point sets.
 
     Args:
         plane: the master Plane.
         slaves: a SlavePoints or a list of them (e.g. plate nodes and edge midpoints).
-        normal_stiffness: k_N per unit area [N/m^3] (DESIGN.md default 1e7).
-        tangential_stiffness: k_T per unit area [N/m^3]; None: equal to k_N.
-        mu_s, mu_k: static and kinetic friction coefficients (mu_k None: equal to mu_s).
-        normal_damping: c_N per unit area [N s/m^3] (0: none); the damped force never pulls.
-        tangential_damping: c_T per unit area [N s/m^3] (0: none), damps the stick spring.
+        normal_stiffness, tangential_stiffness, mu_s, mu_k, normal_damping, tangential_damping:
+            the PenaltyFriction settings (k_T None: k_N; mu_k None: mu_s), kept as `penalty`.
         named_points: {name: (slave set index, point index)} whose contact flags are published.
-        name: label; the history lives in extras["contact/<name>"].
+        name: label; the history lives in extras["contact/<name>"] (a HistoryEffect).
     """
-
-    has_history = True
 
     def __init__(self, plane: Plane, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground"):
         if not isinstance(plane, Plane):
@@ -293,16 +333,7 @@ class GroundContact(Effect):
         self.slaves = [slaves] if isinstance(slaves, SlavePoints) else list(slaves)
         if not self.slaves or not all(isinstance(s, SlavePoints) for s in self.slaves):
             raise TypeError("slaves must be a SlavePoints or a non-empty list of them")
-        kt = normal_stiffness if tangential_stiffness is None else tangential_stiffness
-        mu_k = mu_s if mu_k is None else mu_k
-        for pname, value, positive in (("normal_stiffness", normal_stiffness, True), ("tangential_stiffness", kt, True), ("mu_s", mu_s, False), ("mu_k", mu_k, False), ("normal_damping", normal_damping, False), ("tangential_damping", tangential_damping, False)):
-            if not np.isfinite(value) or value < 0.0 or (positive and value == 0.0):
-                raise ValueError(f"{pname} must be a finite number {'> 0' if positive else '>= 0'}, got {value!r}")
-        if mu_k > mu_s:
-            raise ValueError(f"mu_k = {mu_k} exceeds mu_s = {mu_s}: kinetic friction cannot exceed static friction")
-        self.normal_stiffness, self.tangential_stiffness = float(normal_stiffness), float(kt)
-        self.mu_s, self.mu_k, self.normal_damping = float(mu_s), float(mu_k), float(normal_damping)
-        self.tangential_damping = float(tangential_damping)
+        self.penalty = PenaltyFriction(normal_stiffness, tangential_stiffness, mu_s, mu_k, normal_damping, tangential_damping)
         self.name = name
         self.history_key = f"contact/{name}"
         self.bodies = list({id(s.body): s.body for s in self.slaves}.values())
@@ -317,25 +348,19 @@ class GroundContact(Effect):
         self._origin = np.asarray(plane.point)
         self._belt = np.asarray(plane.velocity)
         self._areas = np.concatenate([s.areas for s in self.slaves])
-        self._kt_areas = self.tangential_stiffness * self._areas  # each point's tangential stiffness [N/m]
+        pen = self.penalty
+        self._kt_areas = pen.tangential_stiffness * self._areas  # each point's tangential stiffness [N/m]
         self._plane = np.array([self._normal, self._origin, self._belt])
         self._per_set = [
-            (s.weights, np.array([s.offsets, self.normal_stiffness * s.areas, self.normal_damping * s.areas, self.tangential_stiffness * s.areas, self.tangential_damping * s.areas]))
+            (s.weights, np.array([s.offsets, pen.normal_stiffness * s.areas, pen.normal_damping * s.areas, pen.tangential_stiffness * s.areas, pen.tangential_damping * s.areas]))
             for s in self.slaves
         ]
-        self._scratch = None  # add_force's point outputs (states, forces, positions), never returned
+        self._scratch = None  # evaluate's point outputs (states, forces, positions), never returned
         self._dofs_cache = None
 
     @property
     def n_points(self) -> int:
         return int(self._starts[-1])
-
-    def with_friction(self, mu_s: float, mu_k: float | None = None) -> None:
-        """Change the friction coefficients in place (per episode); the penalty layout is unchanged."""
-        mu_k = mu_s if mu_k is None else mu_k
-        if not (np.isfinite(mu_s) and np.isfinite(mu_k) and 0.0 <= mu_k <= mu_s):
-            raise ValueError(f"need finite 0 <= mu_k <= mu_s, got mu_s={mu_s!r}, mu_k={mu_k!r}")
-        self.mu_s, self.mu_k = float(mu_s), float(mu_k)
 
     # ---- layout ---------------------------------------------------------------------------
     def _dofs(self, scene):
@@ -350,25 +375,34 @@ class GroundContact(Effect):
     def coupling(self, scene):
         return self._dofs(scene)
 
-    def kernel_data(self, scene):
-        """(dofs (P, 3B), weights (P, B), points (5, P), plane (3, 3)): the contact kernel's
-        arguments for a contact with one slave set in `scene`, or None for several sets."""
-        if len(self.slaves) != 1:
-            return None
-        w, points = self._per_set[0]
-        return self._dofs(scene)[0], w, points, self._plane
+    def compiled_term(self, scene):
+        """One GroundContactTerm per slave set (bind_term fills in the state's inputs)."""
+        damped = self.penalty.damped
+        terms = []
+        for dofs, (w, points), positions in zip(self._dofs(scene), self._per_set, scene.effect_positions(self)):
+            P, width = dofs.shape
+            blocks = BlockTangent(np.ascontiguousarray(positions, dtype=np.int64), np.zeros((P, width, width)), np.zeros((P, width, width)), damped)
+            terms.append(GroundContactTerm(
+                np.ascontiguousarray(dofs), np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(points), self._plane, np.zeros(2), np.zeros((P, 3)),
+                np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)), blocks,
+            ))
+        return terms
+
+    def bind_term(self, term, extras):
+        """The terms with the friction coefficients and the converged history of the state."""
+        history = self._history(EvaluationContext(None, None, extras=extras))
+        for k, set_term in enumerate(term):
+            a, b = self._starts[k], self._starts[k + 1]
+            set_term.friction[0], set_term.friction[1] = self.penalty.mu_s, self.penalty.mu_k
+            np.copyto(set_term.anchors, history.anchor[a:b])
+            np.copyto(set_term.previous, history.state[a:b])
+        return term
 
     # ---- evaluation -----------------------------------------------------------------------
-    def _history(self, ctx):
-        h = (ctx.extras or {}).get(self.history_key)
-        if h is None:
-            raise KeyError(f"the state has no contact history {self.history_key!r}: build states with the scene's integrator or Scene.with_history")
-        return h
-
     def _run(self, ctx: EvaluationContext, history, want_tangent: bool, f, scratch: bool = False):
         """(states (P,), forces (P, 3), positions (P, 3), tangent blocks per slave set) at ctx, the
         generalised forces added to f (if given). scratch: the point outputs go to buffers reused
-        by the next scratch call (for callers that only want f)."""
+        by the next scratch call (for callers that only want f and the blocks)."""
         v = ctx.v if ctx.v is not None else np.zeros_like(ctx.q)
         per_dofs = self._dofs(ctx.scene)
         P = self.n_points
@@ -380,7 +414,7 @@ class GroundContact(Effect):
             states, forces, positions = np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3))
         blocks = []
         f_target = f if f is not None else np.zeros_like(ctx.q)
-        damped = self.normal_damping > 0.0 or self.tangential_damping > 0.0
+        damped = self.penalty.damped
         t = float(ctx.t)
         for k, (dofs, (w, points)) in enumerate(zip(per_dofs, self._per_set)):
             a, b = self._starts[k], self._starts[k + 1]
@@ -388,20 +422,19 @@ class GroundContact(Effect):
             K = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             D = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             _ground_kernel(
-                ctx.q, v, t, dofs, w, points, self.mu_s, self.mu_k, self._plane, history.anchor[a:b], history.state[a:b], want_tangent,
+                ctx.q, v, t, dofs, w, points, self.penalty.mu_s, self.penalty.mu_k, self._plane, history.anchor[a:b], history.state[a:b], want_tangent,
                 f_target, K, D, states[a:b], forces[a:b], positions[a:b],
             )
             blocks.append((K, D if damped else None))
         return states, forces, positions, blocks
 
-    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
-        self._run(ctx, self._history(ctx), False, f, scratch=True)
-
-    def tangent_blocks(self, ctx: EvaluationContext):
-        _, _, _, blocks = self._run(ctx, self._history(ctx), True, None)
-        if ctx.v is None:
-            blocks = [(K, None) for K, _ in blocks]
-        return blocks
+    def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
+        """The contact forces into f, and with want_tangent one (K, D) per slave set from the same
+        kernel pass (D None without dampers or velocities)."""
+        _, _, _, blocks = self._run(ctx, self._history(ctx), want_tangent, f, scratch=True)
+        if not want_tangent:
+            return None
+        return [(K, None) for K, _ in blocks] if ctx.v is None else blocks
 
     # ---- history --------------------------------------------------------------------------
     def initial_history(self, ctx: EvaluationContext) -> dict:
@@ -448,19 +481,9 @@ class GroundContact(Effect):
         """Per point normal/friction force vectors [N] and state; totals; contact flags of the
         named points. Read from the converged history stored in the state."""
         h = self._history(ctx)
+        forces, counts = point_measurements(h, self._areas)
+        out = {**forces, "total_friction": h.friction_force.sum(axis=0), "total_normal": float(h.normal_force.sum(axis=0) @ self._normal), **counts}
         active = h.state != FREE
-        out = {
-            "normal_force": h.normal_force,
-            "friction_force": h.friction_force,
-            "state": h.state,
-            "total_friction": h.friction_force.sum(axis=0),
-            "total_normal": float(h.normal_force.sum(axis=0) @ self._normal),
-            "n_contact": int(active.sum()),
-            "n_stick": int((h.state == STICK).sum()),
-            "n_slip": int((h.state == SLIP).sum()),
-            "contact_area": float(self._areas[active].sum()),
-            "contact_fraction": float(active.mean()) if active.size else 0.0,
-        }
         for label, p in self.named_points.items():
             out[f"in_contact/{label}"] = bool(active[p])
         return out

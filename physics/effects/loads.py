@@ -14,6 +14,7 @@ import numpy as np
 
 from physics.effects.base import Effect, EvaluationContext
 from physics.elements.ancf_triangle import shape_values
+from physics.force_terms import ConstantForce
 
 
 def _force_vector(value, name: str) -> np.ndarray:
@@ -40,12 +41,19 @@ class _ConstantLoad(Effect):
         np.add.at(f, self._indices, self._values)
         return f
 
-    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
+    def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
         factor = ctx.load_factor
         if self.time_function is not None:
             factor *= float(self.time_function(ctx.t))
         off = ctx.scene.offset(self.body)
         np.add.at(f, off + self._indices, factor * self._values)
+        return [] if want_tangent else None
+
+    def compiled_term(self, scene):
+        """A ConstantForce (the same adds, in order) unless the load varies in time."""
+        if self.time_function is not None:
+            return None
+        return ConstantForce((scene.offset(self.body) + self._indices).astype(np.int64), np.ascontiguousarray(self._values, dtype=float))
 
 
 class NodalForce(_ConstantLoad):
@@ -99,21 +107,13 @@ class LineLoad(_ConstantLoad):
             q_line = _force_vector(force_per_length, "force_per_length")
         else:
             q_line = _force_vector(total_force, "total_force") / self.length
-        tri = self._edge_triangles(mesh, edges)
+        tri = mesh.edge_triangles(edges)
         weights = self._edge_weights(mesh, edges, tri)  # (n_edges, 9) Int N_a ds
         slots = 3 * mesh.triangles[tri][:, :, None] + np.arange(3)[None, None, :]  # (n_edges, 3, 3) node slot
         slot_idx = slots.reshape(-1, 9)
         idx = (3 * slot_idx[:, :, None] + np.arange(3)[None, None, :]).ravel()
         vals = (weights[:, :, None] * q_line[None, None, :]).ravel()
         super().__init__(body, idx, vals, time_function)
-
-    @staticmethod
-    def _edge_triangles(mesh, edges):
-        lookup = {}
-        for t, (a, b, c) in enumerate(mesh.triangles):
-            for u, v in ((a, b), (b, c), (c, a)):
-                lookup[(u, v)] = t
-        return np.array([lookup[(int(u), int(v))] for u, v in edges], dtype=np.int64)
 
     @staticmethod
     def _edge_weights(mesh, edges, tri):
@@ -161,10 +161,16 @@ class Gravity(Effect):
         self.acceleration = _force_vector(acceleration, "acceleration")
         self._loads = [body.gravity_force(self.acceleration) for body in self.bodies]
 
-    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
+    def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
         for body, load in zip(self.bodies, self._loads):
             off = ctx.scene.offset(body)
             f[off : off + body.n_coordinates] += ctx.load_factor * load
+        return [] if want_tangent else None
+
+    def compiled_term(self, scene):
+        """One ConstantForce over the bodies' coordinates, in body order (the same adds)."""
+        index = np.concatenate([scene.offset(b) + np.arange(b.n_coordinates) for b in self.bodies]).astype(np.int64)
+        return ConstantForce(index, np.concatenate(self._loads).astype(float))
 
     def potential_energy(self, ctx: EvaluationContext) -> float:
         """-sum f_g . q [J] (gravity forces are constant, so this is exact up to a constant)."""

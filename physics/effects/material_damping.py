@@ -11,7 +11,7 @@ from physics.elements.kernels import plate_material_tangents
 from physics.elements.viscous import plate_viscous_forces
 from physics.errors import PhysicsError
 from physics.materials import bending_matrix, membrane_matrix
-from physics.solvers.sparse import scatter_vectors
+from physics.solvers.assembly import scatter_vectors
 
 
 class KelvinVoigtDamping(Effect):
@@ -43,7 +43,8 @@ class KelvinVoigtDamping(Effect):
         fe = np.empty((E, 27))
         power = np.empty(E)
         status = np.zeros(E, dtype=np.int64)
-        plate_viscous_forces(ctx.q, ctx.v, dofs, plate._phi, plate._weights, self._Dm, self._Db, fe, power, status)
+        phi, weights = plate.kernel_data()[:2]
+        plate_viscous_forces(ctx.q, ctx.v, dofs, phi, weights, self._Dm, self._Db, fe, power, status)
         self._check(status)
         return dofs, fe, power
 
@@ -51,27 +52,30 @@ class KelvinVoigtDamping(Effect):
         if status.any():
             raise PhysicsError(f"Kelvin-Voigt damping: element {int(np.flatnonzero(status)[0])} of {self.body.name!r} folded")
 
-    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
-        if ctx.v is None:
-            return
-        dofs, fe, _ = self._forces(ctx)
-        fe *= -1.0
-        scatter_vectors(fe, dofs, f)
+    def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
+        """The viscous force into f; with want_tangent [(None, C (E, 27, 27) [N s/m])], its
+        velocity tangent per element. Nothing without velocities (statics)."""
+        if ctx.v is not None:
+            dofs, fe, _ = self._forces(ctx)
+            fe *= -1.0
+            scatter_vectors(fe, dofs, f)
+        if not want_tangent:
+            return None
+        return [(None, self.velocity_tangent(ctx) if ctx.v is not None else None)]
 
-    def coupling(self, scene):
-        return self.body.element_coordinates + scene.offset(self.body)
-
-    def tangent_blocks(self, ctx: EvaluationContext):
-        """(None, C (E, 27, 27) [N s/m]): the viscous force's velocity tangent, per element."""
-        if ctx.v is None:
-            return None, None
+    def velocity_tangent(self, ctx: EvaluationContext) -> np.ndarray:
+        """(E, 27, 27) the viscous force's velocity tangent per element [N s/m] at ctx.q."""
         plate = self.body
         dofs = plate.element_coordinates + ctx.scene.offset(plate)
         Ce = np.empty((plate.n_elements, 27, 27))
         status = np.zeros(plate.n_elements, dtype=np.int64)
-        plate_material_tangents(ctx.q, dofs, plate._phi, plate._weights, self._Dm, self._Db, Ce, status)
+        phi, weights = plate.kernel_data()[:2]
+        plate_material_tangents(ctx.q, dofs, phi, weights, self._Dm, self._Db, Ce, status)
         self._check(status)
-        return None, Ce
+        return Ce
+
+    def coupling(self, scene):
+        return [self.body.element_coordinates + scene.offset(self.body)]
 
     def body_damping_moduli(self):
         return self.body, self._Dm, self._Db
@@ -105,19 +109,17 @@ class RayleighDamping(Effect):
         self._mass = MassDamping([plate], alpha)
         self._stiffness = KelvinVoigtDamping(plate, beta)
 
-    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
-        self._mass.add_force(ctx, f)
-        self._stiffness.add_force(ctx, f)
+    def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
+        self._mass.evaluate(ctx, f, False)
+        self._stiffness.evaluate(ctx, f, False)
+        if not want_tangent:
+            return None
+        if ctx.v is None:
+            return [(None, None)]
+        return [(None, self._mass.velocity_tangent() + self._stiffness.velocity_tangent(ctx))]
 
     def coupling(self, scene):
         return self._stiffness.coupling(scene)  # the same element blocks as the mass part
-
-    def tangent_blocks(self, ctx: EvaluationContext):
-        if ctx.v is None:
-            return None, None
-        _, D_mass = self._mass.tangent_blocks(ctx)
-        _, D_stiff = self._stiffness.tangent_blocks(ctx)
-        return None, D_mass + D_stiff
 
     def measurements(self, ctx: EvaluationContext) -> dict:
         return {"power": self._mass.measurements(ctx)["power"] + self._stiffness.measurements(ctx)["power"]}

@@ -95,20 +95,18 @@ class SpringDamper(Effect):
         dF_dv = -c * np.outer(n, n)
         return F, dF_dd, dF_dv
 
-    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
+    def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
         dofs, S, d, dd = self._kinematics(ctx)
-        F, _, _ = self._force_and_jacobians(d, dd)
+        F, Jd, Jv = self._force_and_jacobians(d, dd)
         np.add.at(f, dofs, S.T @ F)
-
-    def coupling(self, scene):
-        return self._dofs(scene)[0][None, :]
-
-    def tangent_blocks(self, ctx: EvaluationContext):
-        dofs, S, d, dd = self._kinematics(ctx)
-        _, Jd, Jv = self._force_and_jacobians(d, dd)
+        if not want_tangent:
+            return None
         K = -(S.T @ Jd @ S)[None]
         D = -(S.T @ Jv @ S)[None] if self.c > 0.0 else None
-        return K, D
+        return [(K, D)]
+
+    def coupling(self, scene):
+        return [self._dofs(scene)[0][None, :]]
 
     def measurements(self, ctx: EvaluationContext) -> dict:
         dofs, S, d, dd = self._kinematics(ctx)
@@ -140,11 +138,13 @@ class MassDamping(Effect):
             dofs = ctx.scene.offset(b) + idx
             yield dofs, -self.alpha * np.einsum("eij,ej->ei", vals, ctx.v[dofs])
 
-    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
-        if ctx.v is None:
-            return
-        for dofs, fe in self._forces(ctx):
-            np.add.at(f, dofs, fe)
+    def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
+        if ctx.v is not None:
+            for dofs, fe in self._forces(ctx):
+                np.add.at(f, dofs, fe)
+        if not want_tangent:
+            return None
+        return [(None, self.velocity_tangent())]
 
     def coupling(self, scene):
         blocks = [scene.offset(b) + idx for b, idx, _ in self._blocks]
@@ -153,10 +153,11 @@ class MassDamping(Effect):
         # bodies of different block widths get one coupling array per width instead.
         if any(b.shape[1] != width for b in blocks):
             raise ValueError("MassDamping: give bodies of one kind per effect (plates, or rigid bodies)")
-        return np.vstack(blocks)
+        return [np.vstack(blocks)]
 
-    def tangent_blocks(self, ctx: EvaluationContext):
-        return None, self.alpha * np.concatenate([vals for _, _, vals in self._blocks])
+    def velocity_tangent(self) -> np.ndarray:
+        """(m, k, k) the blocks of alpha M matching `coupling` (constant)."""
+        return self.alpha * np.concatenate([vals for _, _, vals in self._blocks])
 
     def measurements(self, ctx: EvaluationContext) -> dict:
         if ctx.v is None:

@@ -1,9 +1,13 @@
 """Generalised-alpha time integration (Chung & Hulbert 1993) with holonomic constraints in the
-Arnold-Bruls form (Multibody Syst. Dyn. 18 (2007) 185) and prescribed coordinates.
+Arnold-Bruls form (Multibody Syst. Dyn. 18 (2007) 185) and prescribed coordinates
+(docs/formulation.md section 'Generalised-alpha').
 
 System: M qdd + C_q^T lambda + Q_int(q) - f(q, v, t) = 0,  C(q, t) = 0, over the unknowns; the
-prescribed coordinates take q, v, qdd from the scene's drivers. The step takes a State and returns
-a new State: there is no hidden state, so reset, snapshots and determinism are trivial.
+prescribed coordinates take q, v, qdd from the scene's drivers. A step predicts, runs the Newton
+iterations (physics/integrators/newton.py: one compiled loop, which asks this module for what
+compiled code cannot do) and accepts; the adaptive stepper cuts failed steps and grows the step
+after successes. The step takes a State and returns a new State: there is no hidden state, so
+reset, snapshots and determinism are trivial.
 """
 
 from __future__ import annotations
@@ -13,24 +17,14 @@ import time as _time
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
+from physics.compiled_call import CompiledCall
 from physics.effects.base import EvaluationContext
 from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError
-from physics.integrators import compiled_newton
-from physics.integrators.compiled_newton import STALL_SPAN, CompiledIterations, dynamic_residual, stalled
-from physics.solvers.sparse import Factorization
-
-
-@njit(cache=True)
-def _newton_update(unknowns, dq, gamma_p, beta_p, q, v, qdd):
-    """q[u] -= dq, v[u] -= gamma' dq, qdd[u] -= beta' dq in one pass (the same products)."""
-    for k in range(unknowns.size):
-        i = unknowns[k]
-        d = dq[k]
-        q[i] -= d
-        v[i] -= gamma_p * d
-        qdd[i] -= beta_p * d
+from physics.force_terms import ConstantForce
+from physics.integrators import newton
+from physics.integrators.newton import STALL_SPAN, Iterate, MassRows, NewtonControl, NewtonWork, StepCoefficients, newton_iterations
+from physics.solvers.factorization import EMPTY_BAND_FACTOR, Factorization
 
 
 def _stalled(t: float, h: float, it: int, history: list) -> ConvergenceError:
@@ -52,6 +46,9 @@ def _not_converged(max_iterations: int, t: float, h: float, history: list) -> Co
 REFACTOR_CONTRACTION = 0.5
 
 NEWTON_MODES = ("full", "modified", "per-step")
+
+# The force terms passed to the Newton core of a scene whose forces it does not evaluate (never read).
+_NO_TERMS = (ConstantForce(np.zeros(0, dtype=np.int64), np.zeros(0)),)
 
 
 @dataclass(frozen=True)
@@ -97,10 +94,10 @@ class IntegratorSettings:
         max_iterations: Newton iterations per attempt.
         stall_after: from this iteration on, an attempt whose residual norm exceeds the first
             iteration's, or more than half the norm STALL_SPAN iterations earlier
-            (compiled_newton.stalled; a contraction worse than 0.84 per iteration), stops at once
-            and the step is cut, as it would be after max_iterations (0: never). Stick-slip switching makes such attempts cycle
-            until max_iterations; stopping them at iteration 7 made the crawl 10-14 % faster
-            (docs/performance.md, "Session 6").
+            (newton.stalled; a contraction worse than 0.84 per iteration), stops at once and the
+            step is cut, as it would be after max_iterations (0: never). Stick-slip switching
+            makes such attempts cycle until max_iterations; stopping them at iteration 7 made the
+            crawl 10-14 % faster (docs/performance.md).
         h_min, h_max: step-size bounds of the adaptive stepper [s].
         grow_after: successful steps at one size before it doubles (up to h_max).
         error_tolerance: optional bound on the local error estimate of a converged step,
@@ -108,9 +105,11 @@ class IntegratorSettings:
             update's error against a third-order expansion) [m for positions, 1 for slopes]; a step
             above it is rejected and halved like a non-converged one. None: no error control (a
             step is accepted once Newton converges).
-        compiled_iterations: run the tangent pass and the iterations on a banded factorisation
-            in compiled calls where the scene allows it (physics/integrators/compiled_newton.py: the
-            same iterations, results equal to round-off); False: always the Python loop.
+        compiled_iterations: the Newton core evaluates the forces itself where the scene's force
+            terms are all compiled (and it has no constraints), and solves with band factors
+            itself; False: every evaluation through Scene.evaluate and every solve through
+            Factorization.solve (LAPACK), the same iterations (results equal to round-off: the
+            band sweeps differ from LAPACK's).
     """
 
     rho_inf: float = 0.8
@@ -153,7 +152,17 @@ class IntegratorSettings:
 
 @dataclass
 class StepStatistics:
-    """Cumulative counters of an integrator (for benchmarks; no physics depends on them)."""
+    """Cumulative counters of an integrator (for benchmarks; no physics depends on them).
+
+    Attributes:
+        steps, rejected, iterations, factorizations: accepted steps, rejected attempts, Newton
+            iterations of the accepted steps, factorisations.
+        assembly_seconds, factorization_seconds, solve_seconds: time in the evaluations, the
+            factorisations and the solves the Newton core asked for.
+        compiled_seconds: time in the Newton core's calls (its own force passes, solves and updates).
+        compiled_iterations: iterations whose forces the core evaluated itself.
+        factorization_methods: {Factorization.method: count}.
+    """
 
     steps: int = 0
     rejected: int = 0
@@ -162,9 +171,9 @@ class StepStatistics:
     assembly_seconds: float = 0.0
     factorization_seconds: float = 0.0
     solve_seconds: float = 0.0
-    compiled_seconds: float = 0.0  # compiled iterations (their forces, solves and updates together)
+    compiled_seconds: float = 0.0
     compiled_iterations: int = 0
-    factorization_methods: dict = field(default_factory=dict)  # {Factorization.method: count}
+    factorization_methods: dict = field(default_factory=dict)
 
 
 class GeneralizedAlpha:
@@ -177,16 +186,23 @@ class GeneralizedAlpha:
 
     def __init__(self, scene, settings: IntegratorSettings | None = None):
         self.scene = scene
-        self.settings = settings or IntegratorSettings()
+        self.settings = s = settings or IntegratorSettings()
         self.stats = StepStatistics()
         self._factor = None  # modified and per-step Newton: (h, Factorization) in use
         # (n_global,) elastic + effect forces (Q_int - f_applied, no inertia) at the state step()
         # returned last: its converged evaluation, for reactions without another evaluation.
         self.last_residual: np.ndarray | None = None
-        # The mass matrix's rows of the unknowns (the constant M of the residual's inertia term).
-        self._mass_unknown_rows = scene.mass_matrix[scene.unknowns].tocsr()
-        self._compiled = CompiledIterations.of(scene, self._mass_unknown_rows) if self.settings.compiled_iterations else None
-        self._compiled_history = np.empty(self.settings.max_iterations + 1)
+        mass_rows = scene.mass_matrix[scene.unknowns].tocsr()
+        self.mass = MassRows(mass_rows.indptr, mass_rows.indices, mass_rows.data, scene.mass_data)
+        self.control = NewtonControl(float(s.rtol), float(s.atol), float(s.constraint_tol), int(s.max_iterations), int(s.stall_after), REFACTOR_CONTRACTION)
+        n, n_u, m = scene.n_coordinates, scene.unknowns.size, scene.n_multipliers
+        self._work = NewtonWork(
+            np.empty(n), np.zeros(n), np.empty(scene.pattern.nnz), np.empty(n_u), np.empty(n_u), np.zeros(n_u), np.zeros(m),
+            np.empty(n_u + m), np.empty(n_u + m), np.empty(n_u + m), np.empty(s.max_iterations + 1), np.zeros(newton.CURSOR_SIZE, dtype=np.int64),
+        )
+        # The core evaluates the forces of a compiled scene itself; constraints need Python.
+        self.compiled_forces = bool(s.compiled_iterations and scene.compiled and not scene.constraints)
+        self._core = CompiledCall(newton_iterations)
 
     # ---- initial state ----------------------------------------------------------------------
     def initial_state(self, q=None, v=None, t: float = 0.0, extras: dict | None = None, h: float | None = None) -> State:
@@ -240,9 +256,11 @@ class GeneralizedAlpha:
         t1 = state.t + h
         u = sc.unknowns
         extras = state.extras
-        # --- predict: keep the previous acceleration as the guess for qdd_{n+1} ---
+        # Predict: the previous acceleration is the guess for qdd_{n+1}; q and v follow from the
+        # Newmark formulas with a_{n+1} = a_tilde + c_qdd qdd_{n+1}; the prescribed coordinates
+        # from the drivers; the scaled multipliers beta h^2 lambda carried over.
         a_tilde = (af * state.qdd - am * state.a) / (1.0 - am)
-        c_qdd = (1.0 - af) / (1.0 - am)  # a_{n+1} = a_tilde + c_qdd qdd_{n+1}
+        c_qdd = (1.0 - af) / (1.0 - am)
         q_base = state.q + h * state.v + h * h * (0.5 - beta) * state.a + h * h * beta * a_tilde
         v_base = state.v + h * (1.0 - gamma) * state.a + h * gamma * a_tilde
         qdd = state.qdd.copy()
@@ -251,113 +269,12 @@ class GeneralizedAlpha:
         q = q_base + h * h * beta * c_qdd * qdd
         v = v_base + h * gamma * c_qdd * qdd
         q[sc.prescribed], v[sc.prescribed] = qp, vp
-        lam_s = beta * h * h * state.lam  # scaled multipliers (Arnold-Bruls)
-        beta_p = (1.0 - am) / (h * h * beta * (1.0 - af))
-        gamma_p = gamma / (h * beta)
-        scale_rows = beta * h * h
-        weights = self.iteration_weights(h)
-        history: list[float] = []
-        constrained = bool(sc.constraints)
-        mass_u = self._mass_unknown_rows
-        inertia, r = np.empty(u.size), np.empty(u.size)
-        # Without constraints g is empty, and C_q^T lambda and the multipliers stay out of the sums.
-        g, cforce_u = np.zeros(0), None
-        # --- Newton on the unknowns and the scaled multipliers ---
-        it = 0
-        while True:
-            # A factorisation made for a step size within 1e-6 of h is reused: the last step of an
-            # advance() lands on t_end with h plus round-off, and refactorising for that costs more
-            # than the 1e-6 relative change of the matrix could.
-            reuse = (
-                s.newton != "full"
-                and self._factor is not None
-                and abs(self._factor[0] - h) <= 1e-6 * h
-                and not (it == 0 and s.newton == "per-step")
-            )
-            band = self._factor[1].band_factor() if reuse and self._compiled is not None else None
-            if band is not None:
-                # The iterations on this factorisation in one compiled call (compiled_newton.py).
-                residual, it = self._compiled_iterations(q, v, qdd, t1, h, extras, (beta_p, gamma_p, scale_rows), it, history, band, False)
-                if residual is not None:
-                    break
-                continue
-            t0 = _time.perf_counter()
-            ctx = EvaluationContext(sc, q, v, t1, 1.0, extras)
-            # The first iteration always needs the tangent. Later ones (after convergence slowed)
-            # first test convergence on the forces alone in the Python loop, so a converged step
-            # never forms an unused tangent; the compiled tangent pass evaluates the same forces
-            # with the tangent for less than the Python force evaluation costs, and convergence
-            # right after a slowed iteration is rare, so compiled scenes take the tangent at once.
-            ev = self._evaluate(ctx, not reuse and (it == 0 or self._compiled is not None), weights)
-            # r = (M qdd)[u] + residual[u] and the squared norms in one compiled pass; a diverging
-            # iterate can overflow them to inf, caught just below (the step is then cut).
-            rr, ii, ff = dynamic_residual(mass_u.indptr, mass_u.indices, mass_u.data, qdd, ev.residual, u, inertia, r)
-            scale = math.sqrt(ii) + math.sqrt(ff)
-            if constrained:
-                lam = lam_s / scale_rows
-                g, cforce = sc.constraint_terms(q, lam, t1, None)
-                cforce_u = cforce[u]
-                r += cforce_u
-                with np.errstate(over="ignore"):
-                    rr = r.dot(r)
-                    scale += math.sqrt(cforce_u.dot(cforce_u))
-            self.stats.assembly_seconds += _time.perf_counter() - t0
-            rnorm = math.sqrt(rr)
-            gnorm = float(np.max(np.abs(g))) if g.size else 0.0
-            history.append(rnorm)
-            if not (math.isfinite(rnorm) and math.isfinite(gnorm)):
-                raise NonFiniteStateError(f"non-finite residual at t = {t1:.6g} s")
-            if rnorm <= s.rtol * scale + s.atol and gnorm <= s.constraint_tol and it > 0:
-                residual = ev.residual
-                break
-            if it == s.max_iterations:
-                self._factor = None
-                raise _not_converged(s.max_iterations, t1, h, history)
-            # (stalled checks the iteration itself; the guard spares the list's conversion before it)
-            if s.stall_after and it >= s.stall_after and stalled(np.asarray(history), it, s.stall_after):
-                self._factor = None
-                raise _stalled(t1, h, it, history)
-            if not reuse:
-                t0 = _time.perf_counter()
-                if ev.combined is None:
-                    ev = self._evaluate(ctx, True, weights)
-                data = ev.combined  # the iteration matrix (iteration_weights)
-                if constrained:
-                    sc.constraint_matrix(q, lam_s, data)
-                self.stats.assembly_seconds += _time.perf_counter() - t0
-                t0 = _time.perf_counter()
-                # Modified and per-step Newton reuse the factorisation for iterates it was not formed
-                # at, so an approximate one serves them as well: the symmetric part (friction's
-                # slip tangent is the only non-symmetric term) by banded Cholesky where it applies.
-                fact = Factorization.of_pattern(
-                    sc.pattern, data, "the generalised-alpha iteration matrix", sc.n_multipliers, symmetric_approximation=s.newton != "full"
-                )
-                self.stats.factorization_seconds += _time.perf_counter() - t0
-                self.stats.factorizations += 1
-                self.stats.factorization_methods[fact.method] = self.stats.factorization_methods.get(fact.method, 0) + 1
-                if s.newton != "full":
-                    self._factor = (h, fact)
-                    band = fact.band_factor() if self._compiled is not None else None
-                    if band is not None:
-                        # This iteration's solve and the next iterations on the new factorisation
-                        # in one compiled call, from the forces just evaluated.
-                        self._compiled.residual[:] = ev.residual
-                        residual, it = self._compiled_iterations(q, v, qdd, t1, h, extras, (beta_p, gamma_p, scale_rows), it, history, band, True)
-                        if residual is not None:
-                            break
-                        continue
-            else:
-                fact = self._factor[1]
-            t0 = _time.perf_counter()
-            dx = fact.solve(np.concatenate([scale_rows * r, g]) if constrained else scale_rows * r)
-            self.stats.solve_seconds += _time.perf_counter() - t0
-            _newton_update(u, dx, gamma_p, beta_p, q, v, qdd)  # dx[:n_u] is dq
-            if constrained:
-                lam_s = lam_s - dx[u.size :]
-            if reuse and len(history) >= 2 and rnorm > REFACTOR_CONTRACTION * history[-2]:
-                self._factor = None  # convergence slowed: refactorise at the next iteration
-            it += 1
-        self.stats.iterations += it
+        iterate = Iterate(q, v, qdd, beta * h * h * state.lam)
+        coefficients = StepCoefficients((1.0 - am) / (h * h * beta * (1.0 - af)), gamma / (h * beta), beta * h * h, *self.iteration_weights(h))
+        # Newton: residual r = M qdd + C_q^T lambda - f, iteration matrix
+        # S = beta h^2 (beta' M + gamma' D + K), solve, update, until the unscaled residual converges.
+        residual, iterations, history = self._newton(iterate, coefficients, t1, h, extras)
+        # Local error control (optional): reject a converged step whose error estimate is too large.
         if s.error_tolerance is not None:
             error = h * h * abs(beta - 1.0 / 6.0) * float(np.max(np.abs(qdd[u] - state.qdd[u]), initial=0.0))
             if not error <= s.error_tolerance:
@@ -365,54 +282,121 @@ class GeneralizedAlpha:
                     f"local error estimate {error:.3g} exceeds error_tolerance = {s.error_tolerance:.3g}",
                     time=t1,
                     step_size=h,
-                    iterations=it,
+                    iterations=iterations,
                     residual_history=history,
                 )
+        # Accept: the algorithmic acceleration, the multipliers unscaled, the history committed.
         self.stats.steps += 1
+        self.stats.iterations += iterations
         self.last_residual = residual
         a1 = a_tilde + c_qdd * qdd
         if sc.history_effects:
             extras = sc.commit_history(EvaluationContext(sc, q, v, t1, 1.0, extras))
-        return State(t=t1, q=q, v=v, a=a1, qdd=qdd, lam=lam_s / scale_rows, h=state.h, extras=extras)
+        return State(t=t1, q=q, v=v, a=a1, qdd=qdd, lam=iterate.lam_s / coefficients.scale_rows, h=state.h, extras=extras)
 
-    def _compiled_iterations(self, q, v, qdd, t1, h, extras, coefficients, it, history, band, forces_given):
-        """Newton iterations it, it + 1, ... on the banded factorisation `band` in one compiled call
-        (CompiledIterations.run), q, v, qdd updated in place and their residual norms appended to
-        history; forces_given: iteration it's forces are those in self._compiled.residual (and its
-        norm is already in history). Returns (the converged forces (n_global,), last iteration), or
-        (None, next iteration) when the convergence slowed: the factorisation is then dropped and
-        the next iteration refactorises. Raises what the Python loop raises."""
-        s = self.settings
-        t0 = _time.perf_counter()
-        buf = self._compiled_history
-        buf[: len(history)] = history  # the stall test reads the step's earlier norms
-        first = it
-        previous = history[-1] if history and not forces_given else -1.0  # the contraction test's reference
-        outcome, it = self._compiled.run(q, v, qdd, t1, extras, coefficients, (s.rtol, s.atol), it, s.max_iterations, s.stall_after, REFACTOR_CONTRACTION, previous, band, buf, forces_given)
-        history.extend(buf[first + 1 if forces_given else first : it + 1].tolist())
-        self.stats.compiled_seconds += _time.perf_counter() - t0
-        self.stats.compiled_iterations += it + 1 - first
-        if outcome == compiled_newton.CONVERGED:
-            return self._compiled.residual.copy(), it
-        if outcome == compiled_newton.NONFINITE_RESIDUAL:
+    def _newton(self, iterate: Iterate, coefficients: StepCoefficients, t1: float, h: float, extras: dict):
+        """The step's Newton iterations (physics/integrators/newton.py), iterate updated in place.
+        Returns (the converged forces Q_int - f (n_global,), iterations, residual history); raises
+        what the iterations failed on. Answers the core's requests: the forces of a scene the
+        core does not evaluate, the factorisation, the solves without band factors."""
+        sc, s, stats = self.scene, self.settings, self.stats
+        work = self._work
+        cursor = work.cursor
+        cursor[:] = 0
+        # A factorisation made for a step size within 1e-6 of h is reused (modified Newton): the
+        # last step of an advance() lands on t_end with h plus round-off, and refactorising for
+        # that costs more than the 1e-6 relative change of the matrix could. Per-step and full
+        # Newton factorise at the first iteration.
+        reused = s.newton == "modified" and self._factor is not None and abs(self._factor[0] - h) <= 1e-6 * h
+        fact = self._factor[1] if reused else None
+        band = self._band_factor(fact)
+        cursor[newton.FACTOR_IN_USE] = reused
+        cursor[newton.BANDED] = band is not None
+        cursor[newton.KEEP_FACTOR] = s.newton != "full"
+        cursor[newton.COMPILED_FORCES] = self.compiled_forces
+        cursor[newton.COMPILED_SOLVES] = s.compiled_iterations
+        terms = sc.force_terms(extras) if self.compiled_forces else _NO_TERMS
+        weights = (coefficients.a, coefficients.b, coefficients.c)
+        u = sc.unknowns
+        while True:
+            t0 = _time.perf_counter()
+            outcome = self._core(terms, u, t1, self.mass, self.control, coefficients, iterate, EMPTY_BAND_FACTOR if band is None else band, work)
+            stats.compiled_seconds += _time.perf_counter() - t0
+            if cursor[newton.DROPPED]:
+                cursor[newton.DROPPED] = 0
+                self._factor = None  # convergence slowed: the next iteration refactorises
+            if outcome == newton.NEEDS_FORCES or outcome == newton.NEEDS_TANGENT:
+                t0 = _time.perf_counter()
+                self._evaluate(iterate, t1, extras, outcome == newton.NEEDS_TANGENT or bool(cursor[newton.WANT_TANGENT]), outcome == newton.NEEDS_FORCES, weights, coefficients.scale_rows)
+                stats.assembly_seconds += _time.perf_counter() - t0
+            elif outcome == newton.NEEDS_FACTORISATION:
+                fact = self._factorise(iterate, h)
+                band = self._band_factor(fact)
+                cursor[newton.FACTOR_IN_USE] = 1
+                cursor[newton.BANDED] = band is not None
+            elif outcome == newton.NEEDS_SOLVE:
+                t0 = _time.perf_counter()
+                work.dx[:] = fact.solve(work.rhs)
+                stats.solve_seconds += _time.perf_counter() - t0
+            else:
+                break
+        it = int(cursor[newton.IT])
+        stats.compiled_iterations += int(cursor[newton.FORCE_PASSES])
+        history = work.history[: it + 1].tolist()
+        if outcome == newton.CONVERGED:
+            return work.residual.copy(), it, history
+        if outcome == newton.NONFINITE_RESIDUAL:
             raise NonFiniteStateError(f"non-finite residual at t = {t1:.6g} s")
-        if outcome == compiled_newton.NONFINITE_SOLVE:
+        if outcome == newton.NONFINITE_SOLVE:
             raise NonFiniteStateError("the linear solve of a Newton step produced NaN or Inf")
-        if outcome == compiled_newton.KERNEL_FAILURE:
-            self._compiled.raise_kernel_failure()
+        if outcome == newton.TERM_FAILURE:
+            sc.raise_term_failure(int(cursor[newton.FAILED_TERM]), terms)
         self._factor = None
-        if outcome == compiled_newton.NOT_CONVERGED:
+        if outcome == newton.NOT_CONVERGED:
             raise _not_converged(s.max_iterations, t1, h, history)
-        if outcome == compiled_newton.STALLED:
-            raise _stalled(t1, h, it, history)
-        return None, it + 1
+        raise _stalled(t1, h, it, history)
 
-    def _evaluate(self, ctx: EvaluationContext, want_tangent: bool, weights):
-        """The scene's forces (and iteration matrix) at ctx: the compiled tangent pass where the
-        scene has compiled iterations (bitwise the scene's own evaluation), else Scene.evaluate."""
-        if want_tangent and self._compiled is not None:
-            return self._compiled.tangent_evaluation(ctx.q, ctx.v, ctx.t, ctx.extras, weights)
-        return self.scene.evaluate(ctx, want_tangent=want_tangent, tangent_weights=weights)
+    def _evaluate(self, iterate: Iterate, t1: float, extras: dict, want_tangent: bool, forces: bool, weights, scale_rows: float) -> None:
+        """The core's NEEDS_FORCES / NEEDS_TANGENT: Scene.evaluate at the iterate into the core's
+        buffers (forces: the residual and the constraint terms; want_tangent: the iteration
+        matrix, without the constraints' blocks, which the factorisation adds)."""
+        sc, work = self.scene, self._work
+        ev = sc.evaluate(EvaluationContext(sc, iterate.q, iterate.v, t1, 1.0, extras), want_tangent, tangent_weights=weights)
+        if want_tangent:
+            np.copyto(work.combined, ev.combined)
+        if forces:
+            np.copyto(work.residual, ev.residual)
+            if sc.constraints:
+                g, cforce = sc.constraint_terms(iterate.q, iterate.lam_s / scale_rows, t1, None)
+                work.g[:] = g
+                work.cforce[:] = cforce[sc.unknowns]
+
+    def _factorise(self, iterate: Iterate, h: float) -> Factorization:
+        """The core's NEEDS_FACTORISATION: the iteration matrix (the tangent pass's values plus
+        the constraints' blocks) factorised; kept for later iterations and steps unless full Newton."""
+        sc, s, stats, work = self.scene, self.settings, self.stats, self._work
+        t0 = _time.perf_counter()
+        data = work.combined
+        if sc.constraints:
+            sc.constraint_matrix(iterate.q, iterate.lam_s, data)
+        stats.assembly_seconds += _time.perf_counter() - t0
+        t0 = _time.perf_counter()
+        # Modified and per-step Newton reuse the factorisation for iterates it was not formed at,
+        # so an approximate one serves them as well: the symmetric part (friction's slip tangent
+        # is the only non-symmetric term) by banded Cholesky where it applies.
+        fact = Factorization.of_pattern(sc.pattern, data, "the generalised-alpha iteration matrix", sc.n_multipliers, symmetric_approximation=s.newton != "full")
+        stats.factorization_seconds += _time.perf_counter() - t0
+        stats.factorizations += 1
+        stats.factorization_methods[fact.method] = stats.factorization_methods.get(fact.method, 0) + 1
+        if s.newton != "full":
+            self._factor = (h, fact)
+        return fact
+
+    def _band_factor(self, fact):
+        """The band factors the core solves with itself, or None (it asks for the solve)."""
+        if fact is None or not self.settings.compiled_iterations:
+            return None
+        return fact.band_factor()
 
     def iteration_weights(self, h: float) -> tuple[float, float, float]:
         """(beta h^2, gamma h, (1 - am)/(1 - af)): Scene.evaluate's tangent_weights for the

@@ -15,7 +15,7 @@ import numpy as np
 from physics.effects.base import EvaluationContext
 from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError, SingularSystemError
 from physics.scene import Scene
-from physics.solvers.sparse import Factorization
+from physics.solvers.factorization import Factorization
 
 
 @dataclass(frozen=True)
@@ -103,7 +103,7 @@ def _force_scale(scene: Scene, q: np.ndarray, lam: float, residual: np.ndarray, 
     applied = np.zeros(scene.n_coordinates)
     ctx = _ctx(scene, q, lam, *te)
     for eff in scene.effects:
-        eff.add_force(ctx, applied)
+        eff.evaluate(ctx, applied, False)
     return float(np.linalg.norm(applied[scene.unknowns]) + np.linalg.norm(residual[scene.prescribed]))
 
 

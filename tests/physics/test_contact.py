@@ -30,7 +30,7 @@ def _assembled_tangent(scene, contact, ctx):
     n = scene.n_coordinates
     K = np.zeros((n, n))
     D = np.zeros((n, n))
-    for dofs, (Kb, Db) in zip(contact.coupling(scene), contact.tangent_blocks(ctx)):
+    for dofs, (Kb, Db) in zip(contact.coupling(scene), contact.evaluate(ctx, np.zeros(scene.n_coordinates), True)):
         for p in range(dofs.shape[0]):
             K[np.ix_(dofs[p], dofs[p])] += Kb[p]
             if Db is not None:
@@ -40,7 +40,7 @@ def _assembled_tangent(scene, contact, ctx):
 
 def _force(contact, scene, q, v, extras):
     f = np.zeros(scene.n_coordinates)
-    contact.add_force(EvaluationContext(scene, q, v, 0.3, 1.0, extras), f)
+    contact.evaluate(EvaluationContext(scene, q, v, 0.3, 1.0, extras), f, False)
     return f
 
 
@@ -64,7 +64,7 @@ def test_tangent_matches_finite_differences(regime):
     extras[contact.history_key] = replace(h, anchor=h.anchor + shift, state=np.full_like(h.state, STICK))
     ctx = EvaluationContext(scene, q, v, 0.3, 1.0, extras)
     f = np.zeros(scene.n_coordinates)
-    contact.add_force(ctx, f)
+    contact.evaluate(ctx, f, False)
     states = np.concatenate([contact._run(ctx, extras[contact.history_key], False, None)[0]])
     assert np.sum(states == (STICK if regime == "stick" else SLIP)) >= 5, states
     K, D = _assembled_tangent(scene, contact, ctx)

@@ -18,7 +18,7 @@ from physics.effects.base import EvaluationContext
 from physics.effects.springs import MassDamping, SpringDamper
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, State
 from physics.ties import Tie
-from physics.validation.cases.dynamics import CallCounter, effect_classes, oscillator_scene
+from physics.validation.cases.dynamics import WRAPPED_METHODS, CallCounter, effect_classes, oscillator_scene
 
 G = np.array([0.0, 0.0, -9.81])
 
@@ -348,7 +348,7 @@ def test_driven_node_moves_clamped_plate_nodes_as_prescribed():
 # ---------------------------------------------------------------------------------------------
 def applied_force(scene, effect, q, v):
     f = np.zeros(scene.n_coordinates)
-    effect.add_force(EvaluationContext(scene, q, v, 0.0), f)
+    assert effect.evaluate(EvaluationContext(scene, q, v, 0.0), f, False) is None
     return f
 
 
@@ -361,8 +361,8 @@ def test_spring_damper_tangent_against_finite_differences(rest_length):
     rng = np.random.default_rng(7)
     q = scene.reference + 0.05 * rng.standard_normal(scene.n_coordinates)
     v = rng.standard_normal(scene.n_coordinates)
-    dofs = spring.coupling(scene)[0]
-    K, D = spring.tangent_blocks(EvaluationContext(scene, q, v, 0.0))
+    [[dofs]] = spring.coupling(scene)  # one block array of one row
+    [(K, D)] = spring.evaluate(EvaluationContext(scene, q, v, 0.0), np.zeros(scene.n_coordinates), True)
     eps = 1e-6
     Kfd = np.zeros((dofs.size, dofs.size))
     Dfd = np.zeros_like(Kfd)
@@ -383,7 +383,7 @@ def test_spring_damper_measurements_and_no_damping_block():
     q = np.array([0.3, 0.4, 0.0])  # L = 0.5 + 0.0: at rest length
     meas = spring.measurements(EvaluationContext(scene, q, np.ones(3), 0.0))
     assert meas["energy"] == pytest.approx(0.0, abs=1e-15) and meas["damping_power"] == 0.0
-    assert spring.tangent_blocks(EvaluationContext(scene, q, np.ones(3), 0.0))[1] is None
+    assert spring.evaluate(EvaluationContext(scene, q, np.ones(3), 0.0), np.zeros(3), True)[0][1] is None
 
 
 def test_mass_damping_power_and_force():
@@ -415,15 +415,14 @@ def test_mass_damping_on_rigid_bodies():
 # The call counter of the effects-only case is a working instrument
 # ---------------------------------------------------------------------------------------------
 def test_call_counter_sees_listed_effects_and_restores_methods():
-    originals = {(c, n): c.__dict__.get(n) for c in effect_classes() for n in ("add_force", "tangent_blocks", "coupling", "measurements")}
+    originals = {(c, n): c.__dict__.get(n) for c in effect_classes() for n in WRAPPED_METHODS}
     scene, v0 = spring_pendulum()
     with CallCounter() as counter:
         ga = GeneralizedAlpha(scene, IntegratorSettings(h_max=1e-3))
         ga.step(ga.initial_state(v=v0), 1e-3)
-    assert counter.calls("SpringDamper", "add_force") >= 1
-    assert counter.calls("SpringDamper", "tangent_blocks") >= 1
+    assert counter.calls("SpringDamper", "evaluate") >= 2  # forces, and forces with the tangent
     assert counter.calls(exclude="Gravity") > 0  # what effects-only asserts to be 0 can be non-zero
-    assert {(c, n): c.__dict__.get(n) for c in effect_classes() for n in ("add_force", "tangent_blocks", "coupling", "measurements")} == originals
+    assert {(c, n): c.__dict__.get(n) for c in effect_classes() for n in WRAPPED_METHODS} == originals
 
 
 # ---------------------------------------------------------------------------------------------

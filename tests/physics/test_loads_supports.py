@@ -200,7 +200,7 @@ def test_nodal_force_acts_on_positions_only_and_scales_with_load_factor():
     assert np.count_nonzero(f) == np.count_nonzero(forces)
     scene = Scene([plate], [load])
     applied = np.zeros(scene.n_coordinates)
-    load.add_force(EvaluationContext(scene=scene, q=scene.reference, load_factor=0.25), applied)
+    assert load.evaluate(EvaluationContext(scene=scene, q=scene.reference, load_factor=0.25), applied, False) is None
     np.testing.assert_array_equal(applied, 0.25 * load.generalised_force())
     with pytest.raises(ValueError):
         NodalForce(plate, [1, 5], np.ones((3, 3)))
@@ -213,7 +213,7 @@ def test_gravity_total_force_and_moment():
     gravity = Gravity(plate, g)
     scene = Scene([plate], [gravity])
     f = np.zeros(scene.n_coordinates)
-    gravity.add_force(EvaluationContext(scene=scene, q=scene.reference), f)
+    gravity.evaluate(EvaluationContext(scene=scene, q=scene.reference), f, False)
     fn = nodal(f, mesh.n_nodes)
     # Reference: m g with m = rho h A (1e-13 relative: round-off).
     np.testing.assert_allclose(fn[:, 0].sum(axis=0), plate.mass * g, rtol=1e-13, atol=1e-13 * plate.mass * 9.81)

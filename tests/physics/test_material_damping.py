@@ -20,14 +20,14 @@ def scene_and_state(seed=0):
 
 def applied(kv, scene, q, v):
     f = np.zeros(scene.n_coordinates)
-    kv.add_force(ph.EvaluationContext(scene, q, v), f)
+    kv.evaluate(ph.EvaluationContext(scene, q, v), f, False)
     return f
 
 
 def test_velocity_tangent_matches_finite_differences():
     scene, kv, q, v = scene_and_state()
-    _, D = kv.tangent_blocks(ph.EvaluationContext(scene, q, v))
-    dofs = kv.coupling(scene)
+    [(_, D)] = kv.evaluate(ph.EvaluationContext(scene, q, v), np.zeros(scene.n_coordinates), True)
+    [dofs] = kv.coupling(scene)
     C = np.zeros((scene.n_coordinates,) * 2)
     for e in range(dofs.shape[0]):
         C[np.ix_(dofs[e], dofs[e])] += D[e]
@@ -83,14 +83,15 @@ def test_rayleigh_is_mass_plus_stiffness_proportional():
     mass = MassDamping([plate], 0.7)
     ctx = ph.EvaluationContext(scene, q, v)
     f_ray, f_sum = np.zeros(scene.n_coordinates), np.zeros(scene.n_coordinates)
-    ray.add_force(ctx, f_ray)
-    mass.add_force(ctx, f_sum)
-    KelvinVoigtDamping(plate, 0.01).add_force(ctx, f_sum)
+    ray.evaluate(ctx, f_ray, False)
+    mass.evaluate(ctx, f_sum, False)
+    KelvinVoigtDamping(plate, 0.01).evaluate(ctx, f_sum, False)
     # Same arithmetic in the same order of the two parts: equal to round-off.
     np.testing.assert_allclose(f_ray, f_sum, rtol=0, atol=1e-12 * np.abs(f_sum).max())
-    _, D = ray.tangent_blocks(ctx)
-    _, Dm = mass.tangent_blocks(ctx)
-    _, Dk = KelvinVoigtDamping(plate, 0.01).tangent_blocks(ctx)
+    scratch = np.zeros(scene.n_coordinates)
+    [(_, D)] = ray.evaluate(ctx, scratch, True)
+    [(_, Dm)] = mass.evaluate(ctx, scratch, True)
+    [(_, Dk)] = KelvinVoigtDamping(plate, 0.01).evaluate(ctx, scratch, True)
     np.testing.assert_allclose(D, Dm + Dk, rtol=0, atol=1e-12 * np.abs(D).max())
     assert ray.measurements(ctx)["power"] == pytest.approx(-float(v @ f_ray), rel=1e-12)
 
@@ -108,7 +109,7 @@ def test_scene_folds_kelvin_voigt_into_the_plate_kernels():
     residual = np.zeros(scene.n_coordinates)
     np.add.at(residual, dofs, fe)
     residual -= applied(kv, scene, q, v)
-    _, Ce = kv.tangent_blocks(ctx)
+    [(_, Ce)] = kv.evaluate(ctx, np.zeros(scene.n_coordinates), True)
     a, b = 2.5e-6, 4e-3  # beta h^2 and gamma h of a 5 ms step
     weighted = np.zeros((scene.n_coordinates,) * 2)
     for e in range(dofs.shape[0]):

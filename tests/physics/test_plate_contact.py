@@ -18,7 +18,8 @@ import physics as ph
 from physics.effects.base import EvaluationContext
 from physics.effects.contact import nodal_areas, plate_nodes
 from physics.effects.friction import FREE, SLIP, STICK
-from physics.effects.plate_contact import PlateContact, _shape_at
+from physics.effects.plate_contact import PlateContact
+from physics.effects.plate_contact.surface import _shape_at
 from physics.elements.ancf_triangle import _combination_matrix, _geometry, shape_values
 from physics.errors import NonFiniteStateError
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
@@ -58,7 +59,7 @@ def _curved_pair(penetration=2e-4, slave_cells=(4, 3), **contact_kw):
 
 def _forces(contact, scene, q, v, extras, t=0.0):
     f = np.zeros(scene.n_coordinates)
-    contact.add_force(EvaluationContext(scene, q, v, t, 1.0, extras), f)
+    contact.evaluate(EvaluationContext(scene, q, v, t, 1.0, extras), f, False)
     return f
 
 
@@ -73,11 +74,11 @@ def _dense_local(contact, scene, q, v, extras):
 
 
 def _dense_scene(contact, scene, q, v, extras):
-    """The same from the blocks the scene scatters (coupling + tangent_blocks)."""
+    """The same from the blocks the scene scatters (coupling + evaluate's tangent)."""
     n = scene.n_coordinates
     K, D = np.zeros((n, n)), np.zeros((n, n))
     ctx = EvaluationContext(scene, q, v, 0.0, 1.0, extras)
-    for dofs, (Kb, Db) in zip(contact.coupling(scene), contact.tangent_blocks(ctx)):
+    for dofs, (Kb, Db) in zip(contact.coupling(scene), contact.evaluate(ctx, np.zeros(scene.n_coordinates), True)):
         for p in range(dofs.shape[0]):
             K[np.ix_(dofs[p], dofs[p])] += Kb[p]
             if Db is not None:
@@ -352,7 +353,7 @@ def test_newton_converges_quadratically_on_a_free_master():
     assert k <= 4, r  # round-off within three iterations
     limited, limited_contact, _ = _free_master_scene(tangent_reach=1e-3)
     r_lim = _residuals_of_one_step(limited, state)
-    limited_contact.tangent_blocks(EvaluationContext(limited, state.q, state.v, state.t, 1.0, state.extras))
+    limited_contact.evaluate(EvaluationContext(limited, state.q, state.v, state.t, 1.0, state.extras), np.zeros(limited.n_coordinates), True)
     assert limited_contact._last_misses > 0
     assert r_lim[3] > 1e-3 * r_lim[0], r_lim
 
@@ -463,7 +464,9 @@ def test_projection_onto_a_ridge_ends_on_the_edge():
     sharing slopes): a point above the ridge has its closest point on the shared edge; each face's
     own foot lies beyond the edge, so the walk bounces and stops there (status EDGE).
     Reference: the ridge line, exactly (each element reproduces its plane exactly)."""
-    from physics.effects.plate_contact import EDGE, _project
+    from physics.effects.plate_contact import EDGE
+    from physics.effects.plate_contact.projection import project
+    from physics.effects.plate_contact.surface import MasterSurface, surface_point
 
     mesh = ph.mesh_from_arrays([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], [[0, 1, 2], [0, 2, 3]])
     master = ph.Plate(mesh, ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0, name="ridge")
@@ -479,10 +482,10 @@ def test_projection_onto_a_ridge_ends_on_the_edge():
             em[e, 3 * i] = (x, y, -abs(u))
             em[e, 3 * i + 1] = (1.0, 0.0, -sign * s)
             em[e, 3 * i + 2] = (0.0, 1.0, sign * s)
-    L, Nb, S, xy = np.zeros(3), np.zeros((6, 9)), np.zeros((6, 3)), np.zeros(2)
-    work = (np.zeros(9), np.zeros((9, 3)), np.zeros((9, 3, 3)))
+    surface = MasterSurface(em, np.zeros_like(em), contact.geometry)
     for start in (0, 1):
-        c = contact._centroid[start]
-        st, e = _project(np.array([0.6, 0.6, 0.1]), start, c[0], c[1], True, em, contact._Cm, contact._gp, contact._X, contact._nbr, contact._size, L, Nb, S, work, xy)
+        c = contact.geometry.centroid[start]
+        p = surface_point()
+        st, e = project(np.array([0.6, 0.6, 0.1]), start, c[0], c[1], True, surface, p)
         assert st == EDGE
-        assert np.allclose(xy, [0.6, 0.6], atol=1e-12) and np.allclose(S[0], [0.6, 0.6, 0.0], atol=1e-12)
+        assert np.allclose(p.xy, [0.6, 0.6], atol=1e-12) and np.allclose(p.S[0], [0.6, 0.6, 0.0], atol=1e-12)

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-import physics.solvers.sparse as sparse_module
+import physics.solvers.factorization as factorization_module
 import physics.solvers.static as static_module
 from physics import (
     Clamp,
@@ -32,7 +32,7 @@ from physics import (
     solve_static,
 )
 from physics.errors import NonFiniteStateError
-from physics.solvers.sparse import SparsePattern
+from physics.solvers.assembly import SparsePattern
 
 # Moderately nonlinear cantilever: L = 1 m, b = 0.2 m, t = 0.01 m, E = 1e6 Pa, nu = 0 on a 4x1
 # mesh (72 unknowns). Tip load P = 2 EI / L^2: tip rotation ~1 rad, deflection ~0.44 L.
@@ -70,7 +70,7 @@ def test_unsupported_plate_under_load_is_singular(nx, ny, expect_dense):
     mesh = rectangle_mesh(1.0, 0.25, nx, ny)
     plate = Plate(mesh, SaintVenantKirchhoff(1.0e6, 0.3), 0.01, 1000.0)
     scene = Scene([plate], [NodalForce(plate, mesh.node_set("right"), (0.0, 0.0, 1.0e-3))])
-    assert (scene.n_unknowns <= sparse_module.DENSE_LIMIT) == expect_dense
+    assert (scene.n_unknowns <= factorization_module.DENSE_LIMIT) == expect_dense
     with pytest.raises(SingularSystemError, match="(?i)singular") as info:
         solve_static(scene, load_steps=1)
     assert isinstance(info.value, PhysicsError)
@@ -239,10 +239,10 @@ def test_dense_banded_and_sparse_paths_agree(monkeypatch):
     # positive definite tangent: the solver takes banded Cholesky by default; CHOLESKY = False forces
     # banded LU, BANDED_LIMIT = 0 SuperLU and a large DENSE_LIMIT dense LU on the same problem.
     scene, plate, tip = cantilever(P=0.5 * EI, nx=12, ny=2)
-    assert scene.n_unknowns > sparse_module.DENSE_LIMIT
+    assert scene.n_unknowns > factorization_module.DENSE_LIMIT
     used = []
 
-    class Recording(sparse_module.Factorization):
+    class Recording(factorization_module.Factorization):
         def __init__(self, *args, **kwargs):
             super().__init__(*args, **kwargs)
             used.append(self.method)
@@ -251,7 +251,7 @@ def test_dense_banded_and_sparse_paths_agree(monkeypatch):
     solutions = {}
     for method, patch in (("banded-cholesky", {}), ("banded", {"CHOLESKY": False}), ("sparse", {"BANDED_LIMIT": 0}), ("dense", {"DENSE_LIMIT": 10**6})):
         for name, value in patch.items():
-            monkeypatch.setattr(sparse_module, name, value)
+            monkeypatch.setattr(factorization_module, name, value)
         used.clear()
         solutions[method] = solve_static(scene, load_steps=1)
         assert used and set(used) == {method}
@@ -272,10 +272,10 @@ def test_banded_paths_report_a_singular_matrix(monkeypatch):
     A = sp.diags([-np.ones(n - 1), main, -np.ones(n - 1)], [-1, 0, 1]).tocsr()
     supported = A + sp.csr_matrix(([1.0], ([0], [0])), shape=(n, n))  # one end held by a spring
     for cholesky, method in ((True, "banded-cholesky"), (False, "banded")):
-        monkeypatch.setattr(sparse_module, "CHOLESKY", cholesky)
-        assert sparse_module.Factorization(supported).method == method
+        monkeypatch.setattr(factorization_module, "CHOLESKY", cholesky)
+        assert factorization_module.Factorization(supported).method == method
         with pytest.raises(SingularSystemError, match="singular"):
-            sparse_module.Factorization(A)
+            factorization_module.Factorization(A)
 
 
 def test_non_symmetric_banded_matrix_takes_banded_lu():
@@ -285,7 +285,7 @@ def test_non_symmetric_banded_matrix_takes_banded_lu():
     A = sp.diags([-np.ones(n - 1), np.full(n, 4.0), -np.ones(n - 1)], [-1, 0, 1]).tolil()
     A[10, 11] = -2.0  # the transpose entry stays -1
     A = A.tocsr()
-    f = sparse_module.Factorization(A)
+    f = factorization_module.Factorization(A)
     assert f.method == "banded"
     b = np.linspace(-1.0, 1.0, n)
     np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
@@ -318,27 +318,25 @@ def test_few_skew_unknowns_take_cholesky_with_an_exact_low_rank_correction():
     # (tolerance 1e-10 on the residual of a well-conditioned system; observed ~1e-15) with or
     # without symmetric_approximation, because the asymmetry (~0.035 scaled) exceeds what that
     # accepts (1e-2).
-    from physics.solvers.sparse import _band_solve, _skew_correct
+    from physics.solvers.factorization import solve_band
 
     n, kl = 400, 40
     pattern = _wide_band_pattern(n, kl)
     A = _slipping_matrix(n, kl, nodes=(30, 200))
     b = np.random.default_rng(1).standard_normal(n)
     for approximate in (False, True):
-        fast = sparse_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=approximate)
-        general = sparse_module.Factorization(A, symmetric_approximation=approximate)
+        fast = factorization_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=approximate)
+        general = factorization_module.Factorization(A, symmetric_approximation=approximate)
         for f in (fast, general):
             assert f.method == "banded-cholesky+skew"
             np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
         assert np.array_equal(fast.solve(b), general.solve(b))
-    # The compiled iterations' solve (compiled_newton._iterate): the band sweeps, then the correction.
-    U, _, _, ku, order, scale_order, index, gain = fast.band_factor()
-    assert ku == -1 and index.size == 6 and gain.shape == (6, n)
-    x = b[order] * scale_order
-    _band_solve(U, x)
-    _skew_correct(x, index, gain)
+    # The Newton core's solve (solve_band): the band sweeps, then the correction; LAPACK's sweeps
+    # in Factorization.solve differ at round-off (1e-12 of a solution of order 1e-2).
+    factor = fast.band_factor()
+    assert factor.ku == -1 and factor.skew_index.size == 6 and factor.skew_gain.shape == (6, n)
     compiled = np.empty(n)
-    compiled[order] = x * scale_order
+    assert solve_band(factor, b, np.empty(n), compiled)
     np.testing.assert_allclose(compiled, fast.solve(b), rtol=0, atol=1e-12)
 
 
@@ -369,7 +367,7 @@ def test_skew_correction_is_exact_under_a_reordering():
             A[i + 2, i + 1] -= sign * 0.2 * A[i + 2, i + 2]  # ... and the other way across
         A = A.tocsr()
         b = rng.standard_normal(n)
-        f = sparse_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=True)
+        f = factorization_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=True)
         methods.add(f.method)
         reference = spla.spsolve(A.tocsc(), b)
         np.testing.assert_allclose(f.solve(b), reference, rtol=0, atol=1e-9 * np.abs(reference).max())
@@ -384,12 +382,12 @@ def test_many_skew_unknowns_or_an_ill_conditioned_correction_take_banded_lu(monk
     n, kl = 400, 40
     b = np.linspace(-1.0, 1.0, n)
     A = _slipping_matrix(n, kl, nodes=(30, 100, 200, 300))
-    f = sparse_module.Factorization(A, symmetric_approximation=True)
+    f = factorization_module.Factorization(A, symmetric_approximation=True)
     assert f.method == "banded"
     np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
-    monkeypatch.setattr(sparse_module, "SKEW_CONDITION_LIMIT", 0.0)
+    monkeypatch.setattr(factorization_module, "SKEW_CONDITION_LIMIT", 0.0)
     A = _slipping_matrix(n, kl, nodes=(30,))
-    f = sparse_module.Factorization(A, symmetric_approximation=True)
+    f = factorization_module.Factorization(A, symmetric_approximation=True)
     assert f.method == "banded"
     np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
 
@@ -417,8 +415,8 @@ def test_factorization_of_pattern_equals_the_general_constructor():
     # 0.03 off the mirror on a diagonal of 5-6: a scaled asymmetry of ~5e-3, below APPROXIMATION_ASYMMETRY.
     for approximate, A in ((False, spd), (True, spd + sp.csr_matrix(([0.03], ([10], [11])), shape=(n, n)))):
         data = _values(pattern, A)
-        fast = sparse_module.Factorization.of_pattern(pattern, data, symmetric_approximation=approximate)
-        general = sparse_module.Factorization(pattern.matrix(data), symmetric_approximation=approximate)
+        fast = factorization_module.Factorization.of_pattern(pattern, data, symmetric_approximation=approximate)
+        general = factorization_module.Factorization(pattern.matrix(data), symmetric_approximation=approximate)
         assert fast.method == general.method == "banded-cholesky"
         assert np.array_equal(fast.scale, general.scale) and np.array_equal(fast._lu[0], general._lu[0])
         assert np.array_equal(fast.solve(b), general.solve(b))
@@ -426,7 +424,7 @@ def test_factorization_of_pattern_equals_the_general_constructor():
     # approximation accepts: banded LU through the general path, exact solve.
     A = (spd + sp.csr_matrix(([0.3], ([10], [11])), shape=(n, n))).tocsr()
     for approximate in (False, True):
-        f = sparse_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=approximate)
+        f = factorization_module.Factorization.of_pattern(pattern, _values(pattern, A), symmetric_approximation=approximate)
         assert f.method == "banded"
         np.testing.assert_allclose(A @ f.solve(b), b, rtol=0, atol=1e-10)
 
@@ -438,14 +436,14 @@ def test_factorization_of_pattern_reports_bad_matrices():
     data = _values(pattern, A)
     data[7] = np.nan
     with pytest.raises(NonFiniteStateError, match="NaN or Inf"):
-        sparse_module.Factorization.of_pattern(pattern, data)
+        factorization_module.Factorization.of_pattern(pattern, data)
     data = _values(pattern, A)
     data[pattern.diagonal_positions[5]] = 0.0
     with pytest.raises(SingularSystemError, match="unknown 5 has a zero diagonal"):
-        sparse_module.Factorization.of_pattern(pattern, data)
+        factorization_module.Factorization.of_pattern(pattern, data)
     # The free chain of unit springs (a rigid mode): Cholesky meets a zero pivot, LU says singular.
     main = np.full(n, 2.0)
     main[[0, -1]] = 1.0
     singular = sp.diags([-np.ones(n - 1), main, -np.ones(n - 1)], [-1, 0, 1])
     with pytest.raises(SingularSystemError, match="singular"):
-        sparse_module.Factorization.of_pattern(pattern, _values(pattern, singular))
+        factorization_module.Factorization.of_pattern(pattern, _values(pattern, singular))

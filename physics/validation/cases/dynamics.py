@@ -313,7 +313,7 @@ def rigid_pendulum() -> list[Metric]:
 # ---------------------------------------------------------------------------------------------
 # A scene evaluates exactly the effects it lists.
 # ---------------------------------------------------------------------------------------------
-WRAPPED_METHODS = ("add_force", "tangent_blocks", "coupling", "measurements")
+WRAPPED_METHODS = ("evaluate", "compiled_term", "coupling", "measurements")
 
 
 def effect_classes() -> list[type]:
@@ -397,6 +397,7 @@ def effects_only() -> list[Metric]:
     return [
         Metric.bound("calls to effects other than Gravity (scene, dynamics)", dyn.calls(exclude="Gravity"), 0),
         Metric.bound("calls to effects other than Gravity (statics)", stat.calls(exclude="Gravity"), 0),
-        Metric.at_least("Gravity.add_force calls (dynamics)", dyn.calls("Gravity", "add_force"), 1),
-        Metric.at_least("Gravity.add_force calls (statics)", stat.calls("Gravity", "add_force"), 1),
+        # A compiled scene evaluates Gravity through its compiled term, built by compiled_term.
+        Metric.at_least("Gravity evaluate or compiled_term calls (dynamics)", dyn.calls("Gravity", "evaluate") + dyn.calls("Gravity", "compiled_term"), 1),
+        Metric.at_least("Gravity evaluate calls (statics)", stat.calls("Gravity", "evaluate"), 1),
     ]

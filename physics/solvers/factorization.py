@@ -1,13 +1,17 @@
-"""Sparse assembly with a pattern computed once, and the linear solver of Newton steps.
+"""The linear solver of Newton steps: a factorised, Jacobi-scaled Newton matrix.
 
-The pattern is built at scene construction from every block of coupled coordinates (each plate
-element's 27 coordinates, each effect's coupling); afterwards Newton iterations only refill the
-CSR value array in place through a precomputed scatter map.
+Paths (Factorization.method): dense LU up to DENSE_LIMIT unknowns; for narrow bands (reverse
+Cuthill-McKee order) banded Cholesky, banded Cholesky of the symmetric part with an exact low-rank
+correction of the skew part, or banded LU; SuperLU otherwise. A banded factorisation also gives
+its factors (Factorization.band_factor, a BandFactor) to compiled code, which solves with them by
+solve_band: the triangular sweeps written here, in a fixed summation order.
 """
 
 from __future__ import annotations
 
 import math
+import weakref
+from typing import NamedTuple
 
 import numpy as np
 import scipy.linalg
@@ -62,32 +66,7 @@ SKEW_CONDITION_LIMIT = 1e10  # the correction's k x k capacitance matrix, beyond
 # to working precision: a free rigid-body mode, a coordinate nothing acts on, or conflicting ties.
 SINGULAR_PIVOT = 1e-13
 
-
-@njit(cache=True)
-def scatter_blocks(blocks, positions, data, weight=1.0):
-    """data[positions[e, i, j]] += weight * blocks[e, i, j] for positions >= 0 (serial: scatter-adds
-    race). weight 1.0 adds the blocks themselves (1.0 * x is x, bitwise)."""
-    m, k, _ = blocks.shape
-    for e in range(m):
-        for i in range(k):
-            for j in range(k):
-                p = positions[e, i, j]
-                if p >= 0:
-                    data[p] += weight * blocks[e, i, j]
-
-
-@njit(cache=True)
-def scatter_vectors(vectors, indices, out):
-    """out[indices[e, i]] += vectors[e, i] (indices >= 0)."""
-    m, k = vectors.shape
-    for e in range(m):
-        for i in range(k):
-            p = indices[e, i]
-            if p >= 0:
-                out[p] += vectors[e, i]
-
-
-# ---- triangular sweeps with the band factors (the compiled iterations' solve, compiled_newton.py) ----
+# ---- the compiled solve with band factors (solve_band: the Newton core's solve) ----------------
 @njit(cache=True)
 def _upper_band_solve(ab, kd, b):
     """b <- U^-1 b for U upper triangular with bandwidth kd in LAPACK band storage, U[i, j] =
@@ -136,9 +115,10 @@ def _band_solve(U, b):
 
 
 @njit(cache=True)
-def _skew_correct(y, index, gain):
-    """y <- y - gain^T y[index] (index (k,), gain (k, n)): Factorization's banded-cholesky+skew
-    solve after the Cholesky solve y (_skew_gain), one axpy per row of gain."""
+def skew_correct(y, index, gain):
+    """y <- y - gain^T y[index] (index (k,), gain (k, n)): the banded-cholesky+skew solve after the
+    Cholesky solve y (_skew_gain), one axpy per row of gain; Factorization.solve and solve_band
+    both apply it here."""
     t = y[index]
     for j in range(index.size):
         c = t[j]
@@ -169,62 +149,55 @@ def _band_lu_solve(ab, piv, kl, ku, b):
     _upper_band_solve(ab, kd, b)
 
 
-class SparsePattern:
-    """CSR pattern over the unknowns (reduced coordinates) of a scene.
 
-    Args:
-        reduced_index: (n_global,) index of each global coordinate among the unknowns, -1 if it is
-            prescribed (eliminated).
-        blocks: arrays (m, k) of global coordinate indices; every pair in a row is coupled.
+class BandFactor(NamedTuple):
+    """The factors of a banded Factorization (Factorization.band_factor), for solve_band.
+
     Attributes:
-        indptr, indices: the CSR structure (n_unknowns x n_unknowns).
-        positions: list of (m, k, k) int64 arrays, one per block array: the CSR value position of
-            each block entry, -1 where a row or column is prescribed.
+        ab: banded-cholesky(+skew): the (kl + 1, n) upper band factor U (LAPACK's dpbtrf storage);
+            banded LU: dgbtrf's (2 kl + ku + 1, n) factors.
+        pivots: (n,) dgbtrf's row interchanges, 0-based (empty for Cholesky).
+        kl, ku: band widths; ku = -1 marks Cholesky.
+        order: (n,) the band (reverse Cuthill-McKee) order; scale_order: (n,) the Jacobi scale in
+            that order.
+        skew_index, skew_gain: (k,), (k, n) the banded-cholesky+skew correction (skew_correct);
+            k = 0 without one.
     """
 
-    def __init__(self, reduced_index: np.ndarray, blocks: list[np.ndarray]):
-        self.n = int(reduced_index.max(initial=-1) + 1)
-        n = self.n
-        keys_all = []
-        reduced_blocks = []
-        for blk in blocks:
-            rb = reduced_index[blk]  # (m, k)
-            reduced_blocks.append(rb)
-            rows = np.broadcast_to(rb[:, :, None], rb.shape + (rb.shape[1],))
-            cols = np.broadcast_to(rb[:, None, :], rows.shape)
-            ok = (rows >= 0) & (cols >= 0)
-            keys_all.append((rows[ok].astype(np.int64) * n + cols[ok]))
-        # The diagonal is always stored, so a coordinate nothing acts on shows up as a zero pivot.
-        keys_all.append(np.arange(n, dtype=np.int64) * (n + 1))
-        keys = np.unique(np.concatenate(keys_all))
-        rows = keys // max(n, 1)
-        self.indices = (keys % max(n, 1)).astype(np.int32)
-        self.indptr = np.zeros(n + 1, dtype=np.int32)
-        np.add.at(self.indptr, rows + 1, 1)
-        np.cumsum(self.indptr, out=self.indptr)
-        self.nnz = len(keys)
-        self.positions = []
-        for rb in reduced_blocks:
-            rows = np.broadcast_to(rb[:, :, None], rb.shape + (rb.shape[1],))
-            cols = np.broadcast_to(rb[:, None, :], rows.shape)
-            ok = (rows >= 0) & (cols >= 0)
-            pos = np.full(rows.shape, -1, dtype=np.int64)
-            pos[ok] = np.searchsorted(keys, rows[ok].astype(np.int64) * n + cols[ok])
-            self.positions.append(pos)
-        self.diagonal_positions = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
-        self._band_plan = None
+    ab: np.ndarray
+    pivots: np.ndarray
+    kl: int
+    ku: int
+    order: np.ndarray
+    scale_order: np.ndarray
+    skew_index: np.ndarray
+    skew_gain: np.ndarray
 
-    def new_data(self) -> np.ndarray:
-        return np.zeros(self.nnz)
 
-    def band_plan(self) -> "_BandPlan":
-        """This pattern's banded layout (_BandPlan), built at the first call."""
-        if self._band_plan is None:
-            self._band_plan = _BandPlan(self.indptr, self.indices, self.n)
-        return self._band_plan
+@njit(cache=True)
+def solve_band(factor, rhs, b, x):
+    """x = A^-1 rhs (all (n,)) with A's band factors (a BandFactor); b (n,) is work.
 
-    def matrix(self, data: np.ndarray) -> sp.csr_matrix:
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+    The same products as Factorization.solve on the banded paths (scaling in the band order, the
+    sweeps, the skew correction, the scaling back); the sweeps are this module's (_band_solve,
+    _band_lu_solve), which agree with LAPACK's dpbtrs/dgbtrs to round-off. Returns False if x is
+    not finite."""
+    order, scale = factor.order, factor.scale_order
+    for k in range(order.size):
+        b[k] = rhs[order[k]] * scale[k]
+    if factor.ku < 0:
+        _band_solve(factor.ab, b)
+        if factor.skew_index.size:
+            skew_correct(b, factor.skew_index, factor.skew_gain)
+    else:
+        _band_lu_solve(factor.ab, factor.pivots, factor.kl, factor.ku, b)
+    finite = True
+    for k in range(order.size):
+        y = b[k] * scale[k]
+        x[order[k]] = y
+        if not math.isfinite(y):
+            finite = False
+    return finite
 
 
 @njit(cache=True)
@@ -302,7 +275,7 @@ def _scaled_symmetric_band(values, diagonal, rows, cols, upper, upper_slots, low
 
 class _BandPlan:
     """Where each stored entry of a CSR structure goes in LAPACK's band storage, in reverse
-    Cuthill-McKee order; built once per structure (SparsePattern.band_plan, _band_plan).
+    Cuthill-McKee order; built once per structure (pattern_band_plan, _band_plan).
 
     Attributes:
         order, where: (n,) the RCM order and its inverse; half_band: kl.
@@ -337,6 +310,18 @@ class _BandPlan:
         self.upper_slots = slots[self.upper]
         self.lower = lower[np.argsort(slots[lower], kind="stable")]
         self.lower_slots = slots[self.lower]
+
+
+def pattern_band_plan(pattern) -> _BandPlan:
+    """The _BandPlan of a SparsePattern's structure, built at the first call and kept for the
+    pattern's lifetime."""
+    plan = _PATTERN_PLANS.get(pattern)
+    if plan is None:
+        plan = _PATTERN_PLANS[pattern] = _BandPlan(pattern.indptr, pattern.indices, pattern.n)
+    return plan
+
+
+_PATTERN_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 def _band_plan(csr: sp.csr_matrix) -> _BandPlan:
@@ -462,6 +447,11 @@ _NO_INDEX = np.zeros(0, dtype=np.int64)
 _NO_GAIN = np.zeros((0, 0))
 
 
+# A BandFactor of the argument types every band_factor() has, for compiled callers that have none
+# (never solved with).
+EMPTY_BAND_FACTOR = BandFactor(np.zeros((2, 2), order="F"), _NO_PIVOTS, 1, -1, np.zeros(2, dtype=np.int64), np.ones(2), _NO_INDEX, _NO_GAIN)
+
+
 class Factorization:
     """A factorised Newton matrix, Jacobi-scaled: dense LU up to DENSE_LIMIT unknowns; for narrow
     bands (reverse Cuthill-McKee order) banded Cholesky if symmetric positive definite, banded
@@ -562,7 +552,7 @@ class Factorization:
         scipy.sparse and numpy calls (docs/performance.md).
         """
         if CHOLESKY and not n_multipliers and pattern.n > DENSE_LIMIT:
-            plan = pattern.band_plan()
+            plan = pattern_band_plan(pattern)
             if plan.half_band <= BANDED_LIMIT:
                 tol = APPROXIMATION_ASYMMETRY if symmetric_approximation else SYMMETRY_TOL
                 cholesky = _banded_cholesky(plan, data, tol, what)
@@ -586,23 +576,23 @@ class Factorization:
         self._skew = cholesky[2]
         self.method = "banded-cholesky" if self._skew is None else "banded-cholesky+skew"
 
-    def band_factor(self):
-        """(ab, piv, kl, ku, order, scale_order, skew_index, skew_gain) of a banded factorisation,
-        else None.
+    def band_factor(self) -> BandFactor | None:
+        """The factors of a banded factorisation for compiled solves (solve_band), else None.
 
-        banded-cholesky(+skew): ab the (kl + 1, n) upper band factor U (LAPACK's dpbtrf storage,
-        Fortran order), piv empty, ku = -1; banded LU: ab, piv, kl, ku of LAPACK's dgbtrf (piv
-        0-based). Both in the band order `order` (n,) of the Jacobi-scaled matrix, scale_order (n,)
-        the scale in that order: solve(b) is x[order] = scale_order * A_band^-1 (scale_order *
-        b[order]). skew_index (k,), skew_gain (k, n): the +skew correction (_skew_gain), k = 0
-        without one: A_band^-1 c = y - skew_gain^T y[skew_index], y = (U^T U)^-1 c."""
+        Compiled callers bind to one argument type (physics.compiled_call): every BandFactor has
+        the arrays of EMPTY_BAND_FACTOR's types, the band factor in Fortran order (LAPACK's) and
+        the rest C-contiguous; a band of one row, both C- and F-contiguous, gives None (the
+        caller then solves through `solve`)."""
+        if not self.method.startswith("banded"):
+            return None
         index, gain = (_NO_INDEX, _NO_GAIN) if self._skew is None else self._skew
-        if self.method.startswith("banded-cholesky"):
-            return self._lu[0], _NO_PIVOTS, self._lu[0].shape[0] - 1, -1, self._order, self._scale_order, index, gain
         if self.method == "banded":
-            lub, piv, kl, ku = self._lu
-            return lub, piv, kl, ku, self._order, self._scale_order, index, gain
-        return None
+            ab, piv, kl, ku = self._lu
+        else:
+            ab, piv, kl, ku = self._lu[0], _NO_PIVOTS, self._lu[0].shape[0] - 1, -1
+        if not (ab.flags.f_contiguous and not ab.flags.c_contiguous):
+            return None
+        return BandFactor(ab, np.ascontiguousarray(piv, dtype=np.int32), int(kl), int(ku), self._order, self._scale_order, np.ascontiguousarray(index, dtype=np.int64), np.ascontiguousarray(gain, dtype=float))
 
     @staticmethod
     def _check_pivots(pivots: np.ndarray, what: str) -> None:
@@ -620,8 +610,7 @@ class Factorization:
             if self.method.startswith("banded-cholesky"):
                 yp, _ = scipy.linalg.lapack.dpbtrs(self._lu[0], b, lower=0)
                 if self._skew is not None:
-                    index, gain = self._skew
-                    yp = yp - gain.T @ yp[index]
+                    skew_correct(yp, *self._skew)
             else:
                 lub, piv, kl, ku = self._lu
                 yp, _ = scipy.linalg.lapack.dgbtrs(lub, kl, ku, b, piv)
@@ -635,3 +624,4 @@ class Factorization:
         if not math.isfinite(x.dot(x)) and not np.all(np.isfinite(x)):
             raise NonFiniteStateError("the linear solve of a Newton step produced NaN or Inf")
         return x
+

@@ -1,0 +1,240 @@
+"""Speed and behaviour of two trees of this repository side by side (a commit before a change and
+the change), each measured in its own subprocess with PYTHONPATH at its tree.
+
+    PYTHONPATH=. python benchmarks/compare_trees.py --base ../tree-before --new . [--rounds 3] [--behaviour]
+
+Speed (the figures of `fufgym bench contact --quick` and `fufgym bench env --quick`): base and new
+alternate over the rounds, one process per measurement, and each figure is the best of its rounds
+(the machine is shared: a burst of foreign load hits both trees alike). One numba and one BLAS
+thread.
+  crawl coarse / medium: configs/experiments/crawl.yaml of each tree on that mesh, the last gait
+      period 8..12 s from the crawl's state at 8 s (reached untimed): real-time factor = 4 s /
+      wall, the fastest of two runs of the window per process;
+  env fast / balanced: FinCrawl-v0 at that fidelity preset, the nominal gait at mu = 0.6, 40 env
+      steps from reset: env steps per CPU second of the steps;
+  requested: the same with IntegratorSettings(compiled_iterations=False), every evaluation
+      through Scene.evaluate and every solve through Factorization.solve.
+Behaviour (--behaviour): the whole 12 s crawl on the coarse and medium meshes (final q, v and the
+marker M at every step), a 5 s env episode per preset (observations, rewards, thrust, marker M
+per env step), and every validation case's metric values; printed as the largest difference
+relative to the base's largest entry, 0 where bitwise equal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+THREADS = {"NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+MESHES = {"coarse": (5, 2), "medium": (5, 4)}
+PRESETS = ("fast", "balanced")
+ENV_STEPS = 40
+WINDOW = (8.0, 12.0)
+
+
+# ---- the measurements (run in a child process, in the tree on PYTHONPATH) -----------------------
+def _crawl_settings(cfg, compiled):
+    from physics.integrators.generalized_alpha import IntegratorSettings
+
+    d = cfg.dynamics
+    return IntegratorSettings(rho_inf=d.rho_inf, h_max=d.step, h_min=d.min_step, rtol=d.rtol, atol=d.atol, newton=d.newton, compiled_iterations=compiled)
+
+
+def crawl_speed(mesh: str, compiled: bool) -> dict:
+    from fufgym.experiments.contact import crawling_fin, load_config
+    from physics.integrators.generalized_alpha import GeneralizedAlpha
+
+    cfg = load_config("crawl")
+    nr, nb = MESHES[mesh]
+    fin, _ = crawling_fin(cfg, n_radial=nr, n_per_bay=nb)
+    settings = _crawl_settings(cfg, compiled)
+    integ = GeneralizedAlpha(fin.scene, settings)
+    state = integ.advance(integ.initial_state(q=fin.form(0.0), extras=fin.initial_extras(), h=cfg.dynamics.step), WINDOW[0])
+    best = float("inf")
+    for _ in range(2):
+        integ = GeneralizedAlpha(fin.scene, settings)
+        start = integ.initial_state(q=state.q, v=state.v, extras=state.extras, t=state.t, h=state.h)
+        t0 = time.perf_counter()
+        integ.advance(start, WINDOW[1])
+        best = min(best, time.perf_counter() - t0)
+    return {"rtf": (WINDOW[1] - WINDOW[0]) / best, "steps": integ.stats.steps, "rejected": integ.stats.rejected}
+
+
+def _env(preset: str, compiled: bool):
+    import gymnasium as gym
+
+    import fufgym  # noqa: F401
+    from fufgym.envs import simulation
+
+    if not compiled:
+        made = simulation.integrator_settings
+        simulation.integrator_settings = lambda fidelity: __import__("dataclasses").replace(made(fidelity), compiled_iterations=False)
+    return gym.make("fufgym/FinCrawl-v0", fidelity=preset).unwrapped
+
+
+def env_speed(preset: str, compiled: bool) -> dict:
+    env = _env(preset, compiled)
+    env.reset(seed=0, options={"friction": 0.6})
+    a = env.action_mapping.nominal_action()
+    c0 = time.process_time()
+    for _ in range(ENV_STEPS):
+        env.step(a)
+    cpu = time.process_time() - c0
+    return {"rate": ENV_STEPS / cpu}
+
+
+def crawl_behaviour(mesh: str, out: str) -> dict:
+    import numpy as np
+
+    from fufgym.experiments.contact import crawling_fin, load_config
+    from physics.integrators.generalized_alpha import GeneralizedAlpha
+
+    cfg = load_config("crawl")
+    nr, nb = MESHES[mesh]
+    fin, _ = crawling_fin(cfg, n_radial=nr, n_per_bay=nb)
+    integ = GeneralizedAlpha(fin.scene, _crawl_settings(cfg, True))
+    marker = fin.scene.offset(fin.plate) + 9 * fin.markers["M"]
+    rows = []
+    state = integ.advance(
+        integ.initial_state(q=fin.form(0.0), extras=fin.initial_extras(), h=cfg.dynamics.step),
+        cfg.periods / fin.spec.frequency,
+        on_step=lambda s: rows.append(s.q[marker : marker + 3].copy()),
+    )
+    np.savez(out, q=state.q, v=state.v, marker=np.array(rows), stats=np.array([integ.stats.steps, integ.stats.rejected, integ.stats.iterations, integ.stats.factorizations]))
+    return {}
+
+
+def env_behaviour(preset: str, out: str) -> dict:
+    import numpy as np
+
+    env = _env(preset, True)
+    obs, info = env.reset(seed=0, options={"friction": 0.6})
+    a = env.action_mapping.nominal_action()
+    observations, rewards, thrust, marker = [obs], [], [], []
+    for _ in range(50):
+        obs, r, term, trunc, info = env.step(a)
+        observations.append(obs)
+        rewards.append(r)
+        thrust.append(info["thrust"])
+        marker.append(info["marker_M"])
+    np.savez(out, obs=np.array(observations), reward=np.array(rewards), thrust=np.array(thrust), marker=np.array(marker), q=env.sim.state.q)
+    return {}
+
+
+def validation(out: str) -> dict:
+    from physics.validation import case_names, run_case
+
+    values = {}
+    for name in case_names():
+        for m in run_case(name).metrics:
+            values[f"{name}: {m.metric}"] = float(m.value)
+    Path(out).write_text(json.dumps(values))
+    return {}
+
+
+CHILD = {"crawl": crawl_speed, "env": env_speed}
+
+
+# ---- the parent ------------------------------------------------------------------------------------
+def _child(tree: Path, *args) -> dict:
+    env = dict(os.environ, **THREADS, PYTHONPATH=str(tree))
+    done = subprocess.run([sys.executable, str(Path(__file__).resolve()), "--child", *map(str, args)], env=env, cwd=tree, capture_output=True, text=True)
+    if done.returncode != 0:
+        raise RuntimeError(f"{tree}: {' '.join(map(str, args))} failed:\n{done.stderr[-3000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _machine() -> str:
+    cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")), "unknown CPU")
+    return f"machine: {cpu}, {os.cpu_count()} logical cores (shared); load average {' '.join(Path('/proc/loadavg').read_text().split()[:3])}"
+
+
+def speed(base: Path, new: Path, rounds: int) -> None:
+    items = [("crawl", m, c) for c in (1, 0) for m in MESHES] + [("env", p, c) for c in (1, 0) for p in PRESETS]
+    best: dict = {}
+    for r in range(rounds):
+        for kind, what, compiled in items:
+            for label, tree in (("base", base), ("new", new)) if r % 2 == 0 else (("new", new), ("base", base)):
+                value = _child(tree, kind, what, compiled)["rtf" if kind == "crawl" else "rate"]
+                key = (kind, what, compiled, label)
+                best[key] = max(best.get(key, 0.0), value)
+                print(f"  round {r + 1}: {kind} {what} {'compiled' if compiled else 'requested'} {label}: {value:.2f}", flush=True)
+    print(f"\n{_machine()} (at the end)")
+    print(f"{'figure':46s} {'base':>8s} {'new':>8s} {'new/base':>9s}")
+    for kind, what, compiled in items:
+        unit = "real-time factor" if kind == "crawl" else "env steps per CPU s"
+        b, n = best[(kind, what, compiled, "base")], best[(kind, what, compiled, "new")]
+        print(f"{f'{kind} {what}, {unit}' + ('' if compiled else ', requested'):46s} {b:8.2f} {n:8.2f} {n / b:9.3f}")
+
+
+def _relative(a, b) -> float:
+    import numpy as np
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    if a.shape != b.shape:
+        return float("inf")
+    scale = np.abs(b).max() if b.size else 0.0
+    return float(np.abs(a - b).max() / scale) if scale > 0 else float(np.abs(a - b).max(initial=0.0))
+
+
+def behaviour(base: Path, new: Path) -> None:
+    import numpy as np
+
+    with tempfile.TemporaryDirectory() as tmp:
+        for kind, names in (("crawl-behaviour", MESHES), ("env-behaviour", PRESETS)):
+            for name in names:
+                files = {label: Path(tmp) / f"{kind}-{name}-{label}.npz" for label in ("base", "new")}
+                for label, tree in (("base", base), ("new", new)):
+                    _child(tree, kind, name, files[label])
+                a, b = np.load(files["new"]), np.load(files["base"])
+                diffs = ", ".join(f"{k} {_relative(a[k], b[k]):.2e}" for k in b.files)
+                print(f"{kind} {name}: max |new - base| / max |base|: {diffs}", flush=True)
+        files = {label: Path(tmp) / f"validation-{label}.json" for label in ("base", "new")}
+        for label, tree in (("base", base), ("new", new)):
+            _child(tree, "validation", files[label])
+        a, b = (json.loads(files[k].read_text()) for k in ("new", "base"))
+        worst = max(((abs(a[k] - b[k]) / abs(b[k]) if b[k] else abs(a[k]), k) for k in b), default=(0.0, ""))
+        equal = sum(a[k] == b[k] for k in b)
+        print(f"validation: {len(b)} metric values in {len({k.split(':')[0] for k in b})} cases, {equal} bitwise equal, largest relative difference {worst[0]:.2e} ({worst[1]})")
+        for k in sorted(b, key=lambda k: -(abs(a[k] - b[k]) / abs(b[k]) if b[k] else abs(a[k])))[:8]:
+            if a[k] != b[k]:
+                print(f"  {k}: base {b[k]!r}, new {a[k]!r}")
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--base", type=Path)
+    p.add_argument("--new", type=Path, default=Path("."))
+    p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--behaviour", action="store_true", help="compare results instead of speed")
+    p.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
+    a = p.parse_args(argv)
+    if a.child:
+        kind, *rest = a.child
+        if kind in CHILD:
+            out = CHILD[kind](rest[0], bool(int(rest[1])))
+        elif kind == "crawl-behaviour":
+            out = crawl_behaviour(*rest)
+        elif kind == "env-behaviour":
+            out = env_behaviour(*rest)
+        else:
+            out = validation(*rest)
+        print(json.dumps(out))
+        return 0
+    base, new = a.base.resolve(), a.new.resolve()
+    print(_machine() + f" (at the start); base {base}, new {new}", flush=True)
+    if a.behaviour:
+        behaviour(base, new)
+    else:
+        speed(base, new, a.rounds)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
