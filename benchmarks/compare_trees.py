@@ -1,15 +1,15 @@
 """Speed and behaviour of two trees of this repository side by side (a commit before a change and
 the change), each measured in its own subprocess with PYTHONPATH at its tree.
 
-    PYTHONPATH=. python benchmarks/compare_trees.py --base ../tree-before --new . [--rounds 3] [--behaviour]
+    PYTHONPATH=. python benchmarks/compare_trees.py --base ../tree-before --new . [--rounds 10] [--behaviour]
 
-Speed (the figures of `fufgym bench contact --quick` and `fufgym bench env --quick`): base and new
-alternate over the rounds, one process per measurement, and each figure is the best of its rounds
-(the machine is shared: a burst of foreign load hits both trees alike). One numba and one BLAS
-thread.
+Speed (the figures of `fufgym bench contact --quick` and `fufgym bench env --quick`): for each
+figure one process per tree sets the measurement up, then the two measure in turn, one run
+each, over the rounds, and each figure is the best of its rounds (the machine is shared: a burst
+of foreign load hits both trees alike). One numba and one BLAS thread.
   crawl coarse / medium: configs/experiments/crawl.yaml of each tree on that mesh, the last gait
       period 8..12 s from the crawl's state at 8 s (reached untimed): real-time factor = 4 s /
-      wall, the fastest of two runs of the window per process;
+      wall;
   env fast / balanced: FinCrawl-v0 at that fidelity preset, the nominal gait at mu = 0.6, 40 env
       steps from reset: env steps per CPU second of the steps;
   requested: the same with IntegratorSettings(compiled_iterations=False), every evaluation
@@ -46,7 +46,8 @@ def _crawl_settings(cfg, compiled):
     return IntegratorSettings(rho_inf=d.rho_inf, h_max=d.step, h_min=d.min_step, rtol=d.rtol, atol=d.atol, newton=d.newton, compiled_iterations=compiled)
 
 
-def crawl_speed(mesh: str, compiled: bool) -> dict:
+def crawl_speed(mesh: str, compiled: bool):
+    """A function timing the crawl's window once: its real-time factor (4 s / wall)."""
     from fufgym.experiments.contact import crawling_fin, load_config
     from physics.integrators.generalized_alpha import GeneralizedAlpha
 
@@ -56,14 +57,15 @@ def crawl_speed(mesh: str, compiled: bool) -> dict:
     settings = _crawl_settings(cfg, compiled)
     integ = GeneralizedAlpha(fin.scene, settings)
     state = integ.advance(integ.initial_state(q=fin.form(0.0), extras=fin.initial_extras(), h=cfg.dynamics.step), WINDOW[0])
-    best = float("inf")
-    for _ in range(2):
+
+    def measure():
         integ = GeneralizedAlpha(fin.scene, settings)
         start = integ.initial_state(q=state.q, v=state.v, extras=state.extras, t=state.t, h=state.h)
         t0 = time.perf_counter()
         integ.advance(start, WINDOW[1])
-        best = min(best, time.perf_counter() - t0)
-    return {"rtf": (WINDOW[1] - WINDOW[0]) / best, "steps": integ.stats.steps, "rejected": integ.stats.rejected}
+        return (WINDOW[1] - WINDOW[0]) / (time.perf_counter() - t0)
+
+    return measure
 
 
 def _env(preset: str, compiled: bool):
@@ -78,15 +80,19 @@ def _env(preset: str, compiled: bool):
     return gym.make("fufgym/FinCrawl-v0", fidelity=preset).unwrapped
 
 
-def env_speed(preset: str, compiled: bool) -> dict:
+def env_speed(preset: str, compiled: bool):
+    """A function running ENV_STEPS env steps from reset once: env steps per CPU second."""
     env = _env(preset, compiled)
-    env.reset(seed=0, options={"friction": 0.6})
-    a = env.action_mapping.nominal_action()
-    c0 = time.process_time()
-    for _ in range(ENV_STEPS):
-        env.step(a)
-    cpu = time.process_time() - c0
-    return {"rate": ENV_STEPS / cpu}
+
+    def measure():
+        env.reset(seed=0, options={"friction": 0.6})
+        a = env.action_mapping.nominal_action()
+        c0 = time.process_time()
+        for _ in range(ENV_STEPS):
+            env.step(a)
+        return ENV_STEPS / (time.process_time() - c0)
+
+    return measure
 
 
 def crawl_behaviour(mesh: str, out: str) -> dict:
@@ -150,6 +156,23 @@ def _child(tree: Path, *args) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def _server(tree: Path, *args) -> subprocess.Popen:
+    """A child that sets a measurement up in `tree`, then measures once per line it reads."""
+    env = dict(os.environ, **THREADS, PYTHONPATH=str(tree))
+    return subprocess.Popen(
+        [sys.executable, str(Path(__file__).resolve()), "--serve", *map(str, args)], env=env, cwd=tree, stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True
+    )
+
+
+def _ask(server: subprocess.Popen) -> float:
+    server.stdin.write("run\n")
+    server.stdin.flush()
+    line = server.stdout.readline()
+    if not line:
+        raise RuntimeError(f"measurement {server.args[3:]} failed (see its stderr)")
+    return float(line)
+
+
 def _machine() -> str:
     cpu = next((line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines() if line.startswith("model name")), "unknown CPU")
     return f"machine: {cpu}, {os.cpu_count()} logical cores (shared); load average {' '.join(Path('/proc/loadavg').read_text().split()[:3])}"
@@ -158,13 +181,19 @@ def _machine() -> str:
 def speed(base: Path, new: Path, rounds: int) -> None:
     items = [("crawl", m, c) for c in (1, 0) for m in MESHES] + [("env", p, c) for c in (1, 0) for p in PRESETS]
     best: dict = {}
-    for r in range(rounds):
-        for kind, what, compiled in items:
-            for label, tree in (("base", base), ("new", new)) if r % 2 == 0 else (("new", new), ("base", base)):
-                value = _child(tree, kind, what, compiled)["rtf" if kind == "crawl" else "rate"]
-                key = (kind, what, compiled, label)
-                best[key] = max(best.get(key, 0.0), value)
-                print(f"  round {r + 1}: {kind} {what} {'compiled' if compiled else 'requested'} {label}: {value:.2f}", flush=True)
+    for kind, what, compiled in items:
+        servers = {"base": _server(base, kind, what, compiled), "new": _server(new, kind, what, compiled)}
+        try:
+            for r in range(rounds):
+                for label in ("base", "new") if r % 2 == 0 else ("new", "base"):
+                    key = (kind, what, compiled, label)
+                    best[key] = max(best.get(key, 0.0), _ask(servers[label]))
+        finally:
+            for server in servers.values():
+                server.stdin.close()
+                server.wait()
+        b, n = best[(kind, what, compiled, "base")], best[(kind, what, compiled, "new")]
+        print(f"  {kind} {what} {'compiled' if compiled else 'requested'}: base {b:.2f}, new {n:.2f}", flush=True)
     print(f"\n{_machine()} (at the end)")
     print(f"{'figure':46s} {'base':>8s} {'new':>8s} {'new/base':>9s}")
     for kind, what, compiled in items:
@@ -211,15 +240,21 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--base", type=Path)
     p.add_argument("--new", type=Path, default=Path("."))
-    p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--rounds", type=int, default=10)
     p.add_argument("--behaviour", action="store_true", help="compare results instead of speed")
     p.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
+    p.add_argument("--serve", nargs=3, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
+    if a.serve:
+        kind, what, compiled = a.serve
+        measure = CHILD[kind](what, bool(int(compiled)))
+        measure()  # warm-up: the first call compiles or loads what is not loaded yet
+        for _ in sys.stdin:
+            print(measure(), flush=True)
+        return 0
     if a.child:
         kind, *rest = a.child
-        if kind in CHILD:
-            out = CHILD[kind](rest[0], bool(int(rest[1])))
-        elif kind == "crawl-behaviour":
+        if kind == "crawl-behaviour":
             out = crawl_behaviour(*rest)
         elif kind == "env-behaviour":
             out = env_behaviour(*rest)

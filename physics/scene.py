@@ -206,7 +206,8 @@ class Scene:
             if term is None:
                 return
             group = term if isinstance(term, list) else [term]
-            bindings.append((eff, term, len(terms), len(terms) + len(group)))
+            if type(eff).bind_term is not Effect.bind_term:  # the others' terms never change
+                bindings.append((eff, term, len(terms), len(terms) + len(group)))
             terms.extend(group)
             owners.extend([eff] * len(group))
         if not terms:  # nothing to evaluate (numba unrolls no empty tuple): one term that adds nothing

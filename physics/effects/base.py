@@ -76,9 +76,9 @@ class Effect:
         the form Int B^T diag(Dm, Db) B dA over a plate's elements (Kelvin-Voigt damping), else None.
         The scene then evaluates the effect inside the plate's own kernels instead of calling it:
         its force in the elastic force pass, and, for a weighted tangent (Scene.evaluate's
-        tangent_weights), its velocity tangent in the elastic tangent pass; `evaluate` is called
-        only for its tangent in unweighted tangent evaluations, with a force it must not add
-        (see Scene.evaluate)."""
+        tangent_weights), its velocity tangent in the elastic tangent pass. Only an unweighted
+        tangent (K and D apart) calls `evaluate`, for the tangent blocks; the force it adds then
+        goes to a discarded vector."""
         return None
 
     def measurements(self, ctx: EvaluationContext) -> dict:

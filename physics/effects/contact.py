@@ -1,4 +1,4 @@
-"""Master-slave frictional contact with a rigid ground (PHYSICS.md section 7).
+"""Master-slave frictional contact with a rigid ground (docs/contact.md).
 
 Master: a plane (any height and normal, so inclines) that may move tangentially at a constant
 velocity (a treadmill). Slaves: points linear in one body's coordinates, x = sum_j w_j q[b_j:b_j+3]
@@ -344,6 +344,7 @@ class GroundContact(PenaltyContact):
                 raise IndexError(f"named point {label!r} = ({k}, {p}) does not exist")
             self.named_points[label] = int(starts[k] + p)
         self._starts = starts
+        self._set_points = [slice(int(a), int(b)) for a, b in zip(starts[:-1], starts[1:])]  # each set's points
         self._normal = np.asarray(plane.normal)
         self._origin = np.asarray(plane.point)
         self._belt = np.asarray(plane.velocity)
@@ -390,12 +391,13 @@ class GroundContact(PenaltyContact):
 
     def bind_term(self, term, extras):
         """The terms with the friction coefficients and the converged history of the state."""
-        history = self._history(EvaluationContext(None, None, extras=extras))
-        for k, set_term in enumerate(term):
-            a, b = self._starts[k], self._starts[k + 1]
-            set_term.friction[0], set_term.friction[1] = self.penalty.mu_s, self.penalty.mu_k
-            np.copyto(set_term.anchors, history.anchor[a:b])
-            np.copyto(set_term.previous, history.state[a:b])
+        history = self._history_in(extras)
+        mu_s, mu_k = self.penalty.mu_s, self.penalty.mu_k
+        for set_term, points in zip(term, self._set_points):
+            set_term.friction[0] = mu_s
+            set_term.friction[1] = mu_k
+            np.copyto(set_term.anchors, history.anchor[points])
+            np.copyto(set_term.previous, history.state[points])
         return term
 
     # ---- evaluation -----------------------------------------------------------------------

@@ -75,7 +75,10 @@ class PenaltyContact(Effect):
 
     def _history(self, ctx):
         """The contact history in ctx.extras (KeyError naming how to get one if it is missing)."""
-        h = (ctx.extras or {}).get(self.history_key)
+        return self._history_in(ctx.extras)
+
+    def _history_in(self, extras: dict | None):
+        h = (extras or {}).get(self.history_key)
         if h is None:
             raise KeyError(f"the state has no contact history {self.history_key!r}: build states with the scene's integrator or Scene.with_history")
         return h

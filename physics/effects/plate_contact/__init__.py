@@ -1,6 +1,6 @@
 """Plate-plate frictional contact: slave points of one plate against the curved surface of a
-master plate (PHYSICS.md section 7, "Plate-on-plate contact"; Wriggers, Computational Contact
-Mechanics, ch. 4 and 5 for the node-to-surface formulation).
+master plate (docs/contact.md; Wriggers, Computational Contact Mechanics, ch. 4 and 5 for the
+node-to-surface formulation).
 
 Slave points: points linear in a body's coordinates (`physics.effects.contact.SlavePoints`; by
 default the slave plate's nodes), each with a gap offset of half the slave's thickness plus half
