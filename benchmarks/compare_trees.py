@@ -18,6 +18,8 @@ Behaviour (--behaviour): the whole 12 s crawl on the coarse and medium meshes (f
 marker M at every step), a 5 s env episode per preset (observations, rewards, thrust, marker M
 per env step), and every validation case's metric values; printed as the largest difference
 relative to the base's largest entry, 0 where bitwise equal.
+--ground-kernel (in the tree on PYTHONPATH): one ground-contact kernel pass against one Newton
+iteration of the crawl.
 """
 
 from __future__ import annotations
@@ -144,6 +146,54 @@ def validation(out: str) -> dict:
     return {}
 
 
+def ground_kernel_cost() -> None:
+    """In this tree: one ground-contact kernel pass with the tangent (GroundContact.evaluate, fastest
+    of 7 x 200) at the crawl's state at 8 s (coarse, medium) and at the fast env's after 2 s,
+    against one Newton iteration there (the following window's wall time over its iterations,
+    each step's first counted: iterations + steps)."""
+    import timeit
+
+    import numpy as np
+
+    from fufgym.experiments.contact import crawling_fin, load_config
+    from physics.effects.base import EvaluationContext
+    from physics.integrators.generalized_alpha import GeneralizedAlpha
+
+    cfg = load_config("crawl")
+    for mesh in MESHES:
+        nr, nb = MESHES[mesh]
+        fin, contact = crawling_fin(cfg, n_radial=nr, n_per_bay=nb)
+        settings = _crawl_settings(cfg, True)
+        integ = GeneralizedAlpha(fin.scene, settings)
+        state = integ.advance(integ.initial_state(q=fin.form(0.0), extras=fin.initial_extras(), h=cfg.dynamics.step), WINDOW[0])
+        ctx = EvaluationContext(fin.scene, state.q, state.v, state.t, 1.0, state.extras)
+        f = np.zeros(fin.scene.n_coordinates)
+        kernel = min(timeit.repeat(lambda: contact.evaluate(ctx, f, True), number=200, repeat=7)) / 200
+        integ = GeneralizedAlpha(fin.scene, settings)
+        start = integ.initial_state(q=state.q, v=state.v, extras=state.extras, t=state.t, h=state.h)
+        t0 = time.perf_counter()
+        integ.advance(start, WINDOW[1])
+        per_iteration = (time.perf_counter() - t0) / (integ.stats.iterations + integ.stats.steps)
+        print(f"crawl {mesh}: {contact.n_points} points, ground kernel with tangent {1e6 * kernel:.1f} us per pass, "
+              f"{1e6 * per_iteration:.0f} us per Newton iteration (iterations + steps over 8..12 s): {100 * kernel / per_iteration:.1f} %")
+    env = _env("fast", True)
+    env.reset(seed=0, options={"friction": 0.6})
+    a = env.action_mapping.nominal_action()
+    for _ in range(20):
+        env.step(a)
+    sim, contact = env.sim, env.sim.model.contact
+    state = sim.state
+    ctx = EvaluationContext(sim.integ.scene, state.q, state.v, state.t, 1.0, state.extras)
+    f = np.zeros(sim.integ.scene.n_coordinates)
+    kernel = min(timeit.repeat(lambda: contact.evaluate(ctx, f, True), number=200, repeat=7)) / 200
+    integ = GeneralizedAlpha(sim.integ.scene, sim.integ.settings)
+    t0 = time.perf_counter()
+    integ.advance(integ.initial_state(q=state.q, v=state.v, extras=state.extras, t=state.t, h=state.h), state.t + 1.0)
+    per_iteration = (time.perf_counter() - t0) / (integ.stats.iterations + integ.stats.steps)
+    print(f"fast env: {contact.n_points} points, ground kernel with tangent {1e6 * kernel:.1f} us per pass, "
+          f"{1e6 * per_iteration:.0f} us per Newton iteration (2..3 s of the nominal gait): {100 * kernel / per_iteration:.1f} %")
+
+
 CHILD = {"crawl": crawl_speed, "env": env_speed}
 
 
@@ -242,6 +292,7 @@ def main(argv=None) -> int:
     p.add_argument("--new", type=Path, default=Path("."))
     p.add_argument("--rounds", type=int, default=10)
     p.add_argument("--behaviour", action="store_true", help="compare results instead of speed")
+    p.add_argument("--ground-kernel", action="store_true", help="the ground contact kernel's cost against a Newton iteration, in the new tree only")
     p.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     p.add_argument("--serve", nargs=3, help=argparse.SUPPRESS)
     a = p.parse_args(argv)
@@ -261,6 +312,9 @@ def main(argv=None) -> int:
         else:
             out = validation(*rest)
         print(json.dumps(out))
+        return 0
+    if a.ground_kernel:
+        ground_kernel_cost()
         return 0
     base, new = a.base.resolve(), a.new.resolve()
     print(_machine() + f" (at the start); base {base}, new {new}", flush=True)

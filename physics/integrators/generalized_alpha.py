@@ -202,6 +202,7 @@ class GeneralizedAlpha:
         )
         # The core evaluates the forces of a compiled scene itself; constraints need Python.
         self.compiled_forces = bool(s.compiled_iterations and scene.compiled and not scene.constraints)
+        self._matrix = None  # the iteration matrix's values of the last requested tangent evaluation
         self._core = CompiledCall(newton_iterations)
 
     # ---- initial state ----------------------------------------------------------------------
@@ -357,13 +358,13 @@ class GeneralizedAlpha:
         raise _stalled(t1, h, it, history)
 
     def _evaluate(self, iterate: Iterate, t1: float, extras: dict, want_tangent: bool, forces: bool, weights, scale_rows: float) -> None:
-        """The core's NEEDS_FORCES / NEEDS_TANGENT: Scene.evaluate at the iterate into the core's
-        buffers (forces: the residual and the constraint terms; want_tangent: the iteration
-        matrix, without the constraints' blocks, which the factorisation adds)."""
+        """The core's NEEDS_FORCES / NEEDS_TANGENT: Scene.evaluate at the iterate (forces: the
+        residual and the constraint terms into the core's buffers; want_tangent: the iteration
+        matrix without the constraints' blocks, kept for _factorise, which adds them)."""
         sc, work = self.scene, self._work
         ev = sc.evaluate(EvaluationContext(sc, iterate.q, iterate.v, t1, 1.0, extras), want_tangent, tangent_weights=weights)
         if want_tangent:
-            np.copyto(work.combined, ev.combined)
+            self._matrix = ev.combined  # for _factorise (the core never reads the matrix)
         if forces:
             np.copyto(work.residual, ev.residual)
             if sc.constraints:
@@ -372,11 +373,12 @@ class GeneralizedAlpha:
                 work.cforce[:] = cforce[sc.unknowns]
 
     def _factorise(self, iterate: Iterate, h: float) -> Factorization:
-        """The core's NEEDS_FACTORISATION: the iteration matrix (the tangent pass's values plus
-        the constraints' blocks) factorised; kept for later iterations and steps unless full Newton."""
-        sc, s, stats, work = self.scene, self.settings, self.stats, self._work
+        """The core's NEEDS_FACTORISATION: the iteration matrix (the tangent pass's values, from
+        the core's own pass or from the last requested evaluation, plus the constraints' blocks)
+        factorised; kept for later iterations and steps unless full Newton."""
+        sc, s, stats = self.scene, self.settings, self.stats
         t0 = _time.perf_counter()
-        data = work.combined
+        data = self._work.combined if self.compiled_forces else self._matrix
         if sc.constraints:
             sc.constraint_matrix(iterate.q, iterate.lam_s, data)
         stats.assembly_seconds += _time.perf_counter() - t0

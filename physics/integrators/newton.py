@@ -117,7 +117,7 @@ class NewtonWork(NamedTuple):
 
     Attributes:
         residual, applied: (n_global,) f_int - f_ext and f_ext (the forces' pass).
-        combined: (pattern.nnz,) the iteration matrix's values.
+        combined: (pattern.nnz,) the iteration matrix's values (the loop's own force pass).
         inertia, r, cforce: (n_u,) (M qdd)[u], the residual, (C_q^T lambda)[u].
         g: (n_multipliers,) the constraint values C(q).
         rhs, dx, band: (n_u + n_multipliers,) the solve's right-hand side, solution and work.
