@@ -97,7 +97,10 @@ def env_speed(preset: str, compiled: bool):
     return measure
 
 
-def crawl_behaviour(mesh: str, out: str) -> dict:
+def crawl_behaviour(mesh: str, out: str, start: str = "") -> dict:
+    """The whole crawl (config.periods) on one mesh, into the .npz `out`: the formed state q0, the
+    final q and v, per step t, marker M and the X friction and normal force totals, and the step
+    statistics; start: an .npz whose q0 to start from instead of this tree's formation."""
     import numpy as np
 
     from fufgym.experiments.contact import crawling_fin, load_config
@@ -105,16 +108,20 @@ def crawl_behaviour(mesh: str, out: str) -> dict:
 
     cfg = load_config("crawl")
     nr, nb = MESHES[mesh]
-    fin, _ = crawling_fin(cfg, n_radial=nr, n_per_bay=nb)
+    fin, contact = crawling_fin(cfg, n_radial=nr, n_per_bay=nb)
+    q0 = np.load(start)["q0"] if start else fin.form(0.0)
     integ = GeneralizedAlpha(fin.scene, _crawl_settings(cfg, True))
     marker = fin.scene.offset(fin.plate) + 9 * fin.markers["M"]
     rows = []
-    state = integ.advance(
-        integ.initial_state(q=fin.form(0.0), extras=fin.initial_extras(), h=cfg.dynamics.step),
-        cfg.periods / fin.spec.frequency,
-        on_step=lambda s: rows.append(s.q[marker : marker + 3].copy()),
-    )
-    np.savez(out, q=state.q, v=state.v, marker=np.array(rows), stats=np.array([integ.stats.steps, integ.stats.rejected, integ.stats.iterations, integ.stats.factorizations]))
+
+    def record(s):
+        h = s.extras[contact.history_key]
+        rows.append((s.t, *s.q[marker : marker + 3], h.friction_force[:, 0].sum(), h.normal_force[:, 2].sum()))
+
+    state = integ.advance(integ.initial_state(q=q0, extras=fin.initial_extras(), h=cfg.dynamics.step), cfg.periods / fin.spec.frequency, on_step=record)
+    r = np.array(rows)
+    np.savez(out, q0=q0, q=state.q, v=state.v, t=r[:, 0], marker=r[:, 1:4], thrust=r[:, 4], normal=r[:, 5], period=1.0 / fin.spec.frequency,
+             stats=np.array([integ.stats.steps, integ.stats.rejected, integ.stats.iterations, integ.stats.factorizations]))
     return {}
 
 
@@ -228,8 +235,10 @@ def _machine() -> str:
     return f"machine: {cpu}, {os.cpu_count()} logical cores (shared); load average {' '.join(Path('/proc/loadavg').read_text().split()[:3])}"
 
 
-def speed(base: Path, new: Path, rounds: int) -> None:
+def speed(base: Path, new: Path, rounds: int, only=None) -> None:
     items = [("crawl", m, c) for c in (1, 0) for m in MESHES] + [("env", p, c) for c in (1, 0) for p in PRESETS]
+    if only:
+        items = [item for item in items if f"{item[0]}-{item[1]}" in only and item[2]]
     best: dict = {}
     for kind, what, compiled in items:
         servers = {"base": _server(base, kind, what, compiled), "new": _server(new, kind, what, compiled)}
@@ -262,26 +271,57 @@ def _relative(a, b) -> float:
     return float(np.abs(a - b).max() / scale) if scale > 0 else float(np.abs(a - b).max(initial=0.0))
 
 
+def _crawl_outputs(a, b) -> str:
+    """The crawl's physical outputs compared: the last-period mean thrust (X friction) of each and
+    the largest distance of marker M between them on a common time grid after the first period."""
+    import numpy as np
+
+    def mean_thrust(f):
+        m = f["t"] >= f["t"][-1] - float(f["period"]) - 1e-12
+        return float(np.trapezoid(f["thrust"][m], f["t"][m]) / (f["t"][m][-1] - f["t"][m][0]))
+
+    grid = np.linspace(float(b["period"]), float(b["t"][-1]), 4001)
+    ma = np.stack([np.interp(grid, a["t"], a["marker"][:, k]) for k in range(3)], axis=1)
+    mb = np.stack([np.interp(grid, b["t"], b["marker"][:, k]) for k in range(3)], axis=1)
+    ta, tb = mean_thrust(a), mean_thrust(b)
+    return (f"last-period mean thrust {tb:.6f} N (base), {ta:.6f} N (new), difference {100 * (ta - tb) / abs(tb):+.4f} %; "
+            f"marker M at most {1e6 * float(np.linalg.norm(ma - mb, axis=1).max()):.3f} um apart; steps/rejected/iterations/factorisations "
+            f"{'/'.join(map(str, b['stats']))} (base), {'/'.join(map(str, a['stats']))} (new)")
+
+
 def behaviour(base: Path, new: Path) -> None:
     import numpy as np
 
     with tempfile.TemporaryDirectory() as tmp:
-        for kind, names in (("crawl-behaviour", MESHES), ("env-behaviour", PRESETS)):
-            for name in names:
-                files = {label: Path(tmp) / f"{kind}-{name}-{label}.npz" for label in ("base", "new")}
-                for label, tree in (("base", base), ("new", new)):
-                    _child(tree, kind, name, files[label])
-                a, b = np.load(files["new"]), np.load(files["base"])
-                diffs = ", ".join(f"{k} {_relative(a[k], b[k]):.2e}" for k in b.files)
-                print(f"{kind} {name}: max |new - base| / max |base|: {diffs}", flush=True)
+        for mesh in MESHES:
+            files = {label: Path(tmp) / f"crawl-{mesh}-{label}.npz" for label in ("base", "new", "new-from-base")}
+            _child(base, "crawl-behaviour", mesh, files["base"])
+            _child(new, "crawl-behaviour", mesh, files["new"])
+            _child(new, "crawl-behaviour", mesh, files["new-from-base"], files["base"])
+            b, a, c = (np.load(files[k]) for k in ("base", "new", "new-from-base"))
+            print(f"crawl {mesh}, formed state: max |new - base| / max |base| {_relative(a['q0'], b['q0']):.2e}", flush=True)
+            print(f"crawl {mesh}, from the base's formed state: " + ", ".join(f"{k} {_relative(c[k], b[k]):.2e}" for k in ("q", "v", "marker", "thrust", "stats")), flush=True)
+            print(f"crawl {mesh}, each tree's own formation: {_crawl_outputs(a, b)}", flush=True)
+        for preset in PRESETS:
+            files = {label: Path(tmp) / f"env-{preset}-{label}.npz" for label in ("base", "new")}
+            for label, tree in (("base", base), ("new", new)):
+                _child(tree, "env-behaviour", preset, files[label])
+            a, b = np.load(files["new"]), np.load(files["base"])
+            print(f"env {preset}, 50 env steps: max |new - base| / max |base|: " + ", ".join(f"{k} {_relative(a[k], b[k]):.2e}" for k in b.files), flush=True)
         files = {label: Path(tmp) / f"validation-{label}.json" for label in ("base", "new")}
         for label, tree in (("base", base), ("new", new)):
             _child(tree, "validation", files[label])
         a, b = (json.loads(files[k].read_text()) for k in ("new", "base"))
-        worst = max(((abs(a[k] - b[k]) / abs(b[k]) if b[k] else abs(a[k]), k) for k in b), default=(0.0, ""))
-        equal = sum(a[k] == b[k] for k in b)
-        print(f"validation: {len(b)} metric values in {len({k.split(':')[0] for k in b})} cases, {equal} bitwise equal, largest relative difference {worst[0]:.2e} ({worst[1]})")
-        for k in sorted(b, key=lambda k: -(abs(a[k] - b[k]) / abs(b[k]) if b[k] else abs(a[k])))[:8]:
+        common = [k for k in b if k in a]
+
+        def rel(k):
+            return abs(a[k] - b[k]) / abs(b[k]) if b[k] else abs(a[k])
+
+        worst = max(common, key=rel)
+        equal = sum(a[k] == b[k] for k in common)
+        print(f"validation: {len(common)} metric values in both trees ({len({k.split(':')[0] for k in common})} cases), {equal} bitwise equal, "
+              f"largest relative difference {rel(worst):.2e} ({worst}); only in base: {sorted(set(b) - set(a))}; only in new: {sorted(set(a) - set(b))}")
+        for k in sorted(common, key=lambda k: -rel(k))[:8]:
             if a[k] != b[k]:
                 print(f"  {k}: base {b[k]!r}, new {a[k]!r}")
 
@@ -291,6 +331,7 @@ def main(argv=None) -> int:
     p.add_argument("--base", type=Path)
     p.add_argument("--new", type=Path, default=Path("."))
     p.add_argument("--rounds", type=int, default=10)
+    p.add_argument("--only", nargs="+", metavar="FIGURE", help="only these figures, default path (crawl-coarse, crawl-medium, env-fast, env-balanced)")
     p.add_argument("--behaviour", action="store_true", help="compare results instead of speed")
     p.add_argument("--ground-kernel", action="store_true", help="the ground contact kernel's cost against a Newton iteration, in the new tree only")
     p.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
@@ -321,7 +362,7 @@ def main(argv=None) -> int:
     if a.behaviour:
         behaviour(base, new)
     else:
-        speed(base, new, a.rounds)
+        speed(base, new, a.rounds, a.only)
     return 0
 
 

@@ -9,6 +9,7 @@ solve_band: the triangular sweeps written here, in a fixed summation order.
 
 from __future__ import annotations
 
+import functools
 import math
 import weakref
 from typing import NamedTuple
@@ -583,6 +584,11 @@ class Factorization:
         the arrays of EMPTY_BAND_FACTOR's types, the band factor in Fortran order (LAPACK's) and
         the rest C-contiguous; a band of one row, both C- and F-contiguous, gives None (the
         caller then solves through `solve`)."""
+        return self._band_factors
+
+    @functools.cached_property
+    def _band_factors(self) -> BandFactor | None:
+        """band_factor's value, built at its first call."""
         if not self.method.startswith("banded"):
             return None
         index, gain = (_NO_INDEX, _NO_GAIN) if self._skew is None else self._skew
