@@ -5,12 +5,14 @@ time: the fin scenes start from the formed state stored with the reference), int
 public API (Scene, GeneralizedAlpha, IntegratorSettings, initial_state, advance) and recorded:
 the final state, the coordinates at every 10th accepted step, and the step statistics.
 
-    PYTHONPATH=<tree> python benchmarks/golden_trajectories.py --write tests/data/golden_trajectories.npz
+    git worktree add ../reference aad4058
+    PYTHONPATH=../reference python benchmarks/golden_trajectories.py --write tests/data/golden_trajectories.npz
     PYTHONPATH=. python benchmarks/golden_trajectories.py --compare tests/data/golden_trajectories.npz
 
---write records the trajectories of the tree on PYTHONPATH (the committed file was written at
-commit aad4058); --compare prints, per scene, the largest difference of each recorded array
-relative to the reference's largest entry, and the step counts.
+--write records the trajectories of the tree on PYTHONPATH (this script runs there through the
+public API only; the committed file was written with the tree of commit aad4058, as above);
+--compare prints, per scene, the largest difference of each recorded array relative to the
+reference's largest entry, and the step counts.
 """
 
 from __future__ import annotations

@@ -310,7 +310,7 @@ class GeneralizedAlpha:
         # Newton factorise at the first iteration.
         reused = s.newton == "modified" and self._factor is not None and abs(self._factor[0] - h) <= 1e-6 * h
         fact = self._factor[1] if reused else None
-        band = self._band_factor(fact)
+        band = fact.band_factor() if reused and s.compiled_iterations else None
         cursor[newton.FACTOR_IN_USE] = reused
         cursor[newton.BANDED] = band is not None
         cursor[newton.KEEP_FACTOR] = s.newton != "full"
@@ -332,7 +332,7 @@ class GeneralizedAlpha:
                 stats.assembly_seconds += _time.perf_counter() - t0
             elif outcome == newton.NEEDS_FACTORISATION:
                 fact = self._factorise(iterate, h)
-                band = self._band_factor(fact)
+                band = fact.band_factor() if s.compiled_iterations else None
                 cursor[newton.FACTOR_IN_USE] = 1
                 cursor[newton.BANDED] = band is not None
             elif outcome == newton.NEEDS_SOLVE:
@@ -393,12 +393,6 @@ class GeneralizedAlpha:
         if s.newton != "full":
             self._factor = (h, fact)
         return fact
-
-    def _band_factor(self, fact):
-        """The band factors the core solves with itself, or None (it asks for the solve)."""
-        if fact is None or not self.settings.compiled_iterations:
-            return None
-        return fact.band_factor()
 
     def iteration_weights(self, h: float) -> tuple[float, float, float]:
         """(beta h^2, gamma h, (1 - am)/(1 - af)): Scene.evaluate's tangent_weights for the

@@ -47,6 +47,7 @@ class SparsePattern:
         indptr, indices: the CSR structure (n_unknowns x n_unknowns).
         positions: list of (m, k, k) int64 arrays, one per block array: the CSR value position of
             each block entry, -1 where a row or column is prescribed.
+        band_plan: the factorisation's banded layout of the structure, once it was needed.
     """
 
     def __init__(self, reduced_index: np.ndarray, blocks: list[np.ndarray]):
@@ -79,6 +80,7 @@ class SparsePattern:
             pos[ok] = np.searchsorted(keys, rows[ok].astype(np.int64) * n + cols[ok])
             self.positions.append(pos)
         self.diagonal_positions = np.searchsorted(keys, np.arange(n, dtype=np.int64) * (n + 1))
+        self.band_plan = None  # the banded layout of this structure (factorization.pattern_band_plan), built at first use
 
     def new_data(self) -> np.ndarray:
         return np.zeros(self.nnz)

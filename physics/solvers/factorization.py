@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import math
-import weakref
 from typing import NamedTuple
 
 import numpy as np
@@ -314,15 +313,11 @@ class _BandPlan:
 
 
 def pattern_band_plan(pattern) -> _BandPlan:
-    """The _BandPlan of a SparsePattern's structure, built at the first call and kept for the
-    pattern's lifetime."""
-    plan = _PATTERN_PLANS.get(pattern)
-    if plan is None:
-        plan = _PATTERN_PLANS[pattern] = _BandPlan(pattern.indptr, pattern.indices, pattern.n)
-    return plan
-
-
-_PATTERN_PLANS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+    """The _BandPlan of a SparsePattern's structure, built at the first call and kept on the
+    pattern (SparsePattern.band_plan)."""
+    if pattern.band_plan is None:
+        pattern.band_plan = _BandPlan(pattern.indptr, pattern.indices, pattern.n)
+    return pattern.band_plan
 
 
 def _band_plan(csr: sp.csr_matrix) -> _BandPlan:
