@@ -20,6 +20,11 @@ import argparse
 import sys
 from typing import Sequence
 
+# Episodes per (policy, mu) of `fufgym evaluate`: several, because a crawl's stick-slip contact
+# can make an episode's result depend on micrometres of its start (docs/calibration.md measures
+# how much); three give a mean and a confidence interval at three times one episode's cost.
+DEFAULT_EPISODES = 3
+
 from fufgym.cli import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE, SUBCOMMANDS as FUFGYM_SUBCOMMANDS, Subcommand
 
 POLICY_CHOICES = ("traveling-wave", "random", "grid-search")
@@ -35,32 +40,48 @@ class UsageError(Exception):
 
 
 def _config_options(parser: argparse.ArgumentParser) -> None:
-    """One --dotted.name option per AgentConfig leaf (default: not given)."""
+    """One --dotted.name option per AgentConfig leaf (default: not given); its help is the field's
+    description, its allowed values and its default."""
     from agents.config import flat_fields
 
     group = parser.add_argument_group("config overrides (over --config; dotted AgentConfig names)")
-    for f in flat_fields():
-        is_tuple = f.hint is tuple or "tuple" in str(f.hint)
-        default = list(f.default) if isinstance(f.default, tuple) else f.default
+    for leaf in flat_fields():
+        default = list(leaf.default) if isinstance(leaf.default, tuple) else leaf.default
+        text = f"{leaf.help} Allowed values: {leaf.allowed}. Default: {_yaml_text(default)}."
         group.add_argument(
-            f"--{f.name}",
-            dest=f"override:{f.name}",
-            metavar="VALUE" if not is_tuple else "V",
-            nargs="+" if is_tuple else None,
+            f"--{leaf.name}",
+            dest=f"override:{leaf.name}",
+            metavar="V" if leaf.is_list else "VALUE",
+            nargs="+" if leaf.is_list else None,
             default=argparse.SUPPRESS,
-            help=f"{f.help + '; ' if f.help else ''}default {default!r}",
+            help=text.replace("%", "%%"),
         )
-    group.add_argument("--env.KEY", dest="_env_doc", metavar="VALUE", default=argparse.SUPPRESS, help="env override, e.g. --env.fidelity balanced or --env.reward.energy_weight 0.5 (EnvConfig keys)")
+    group.add_argument("--env.KEY", dest="_env_doc", metavar="VALUE", default=argparse.SUPPRESS, help=(
+        "An env override, e.g. --env.fidelity balanced or --env.reward.energy_weight 0.5 (EnvConfig keys, checked by "
+        "fufgym.envs.config)."))
+
+
+def _yaml_text(value) -> str:
+    """A default as it is written in YAML or on the command line (null, true, 0.0003, [1, 2])."""
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list):
+        return "[" + ", ".join(_yaml_text(v) for v in value) + "]"
+    return str(value)
 
 
 def _overrides(args: argparse.Namespace) -> dict:
-    from agents.config import parse_cli_value
+    from agents.config import flat_fields, parse_cli_value
 
+    leaves = {leaf.name: leaf for leaf in flat_fields()}
     out = {}
     for key, value in vars(args).items():
         if key.startswith("override:"):
             name = key.split(":", 1)[1]
-            out[name] = [parse_cli_value(v) for v in value] if isinstance(value, list) else parse_cli_value(value)
+            leaf = leaves[name]
+            out[name] = [parse_cli_value(v) for v in value] if isinstance(value, list) else parse_cli_value(value, leaf)
     for name, value in getattr(args, "_env_overrides", {}).items():
         out[f"env.{name}"] = parse_cli_value(value)
     return out
@@ -98,10 +119,12 @@ def _env_mapping(dotted: dict) -> dict:
 
 
 def configure_train(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", metavar="FILE", help="agent config YAML (configs/agents/*.yaml); default: the AgentConfig defaults")
-    parser.add_argument("--run-dir", metavar="DIR", help="run folder (default: OUT/NAME, or OUT/NAME_2, ... if that exists)")
-    parser.add_argument("--resume", metavar="RUN_DIR", help="continue the run in RUN_DIR from its last checkpoint (its stored config, with the overrides given here, e.g. a larger --total_timesteps)")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing run in --run-dir")
+    parser.add_argument("--config", metavar="FILE", help="The agent config YAML (configs/agents/*.yaml). Default: the AgentConfig defaults.")
+    parser.add_argument("--run-dir", metavar="DIR", help="The run folder. Default: OUT/NAME, or OUT/NAME_2, ... if that exists.")
+    parser.add_argument("--resume", metavar="RUN_DIR", help=(
+        "Continue the run in RUN_DIR from its last checkpoint, with its stored config and the overrides given here "
+        "(e.g. a larger --total_timesteps)."))
+    parser.add_argument("--overwrite", action="store_true", help="Replace an existing run in --run-dir.")
     _config_options(parser)
 
 
@@ -132,7 +155,9 @@ def run_train(args: argparse.Namespace) -> int:
         print(f"fufgym train: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     from agents.training import train
+    from fufgym.compilation import announce_compilation
 
+    announce_compilation("train")
     try:
         result = train(config, run_dir=run_dir, resume=bool(args.resume), overwrite=args.overwrite)
     except (FileExistsError, FileNotFoundError) as exc:
@@ -166,7 +191,10 @@ def configure_evaluate(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", choices=("best", "final", "last-checkpoint"), default="best", help="which model of the run: best on the held-out friction coefficients during training (default), final, or the last checkpoint")
     parser.add_argument("--policy", nargs="+", choices=POLICY_CHOICES, default=[], metavar="POLICY", help="baselines to evaluate (traveling-wave, random, grid-search), after the run's agent if --run is given")
     parser.add_argument("--friction", nargs="+", type=float, default=list(DEFAULT_FRICTION), metavar="MU", help=f"friction coefficients (default {' '.join(map(str, DEFAULT_FRICTION))})")
-    parser.add_argument("--episodes", type=int, default=1, metavar="K", help="deterministic episodes per policy and mu (default 1)")
+    parser.add_argument("--episodes", type=int, default=DEFAULT_EPISODES, metavar="K", help=(
+        f"episodes per policy and mu (default {DEFAULT_EPISODES}); episode k uses seed SEED + k, which draws the start's "
+        "randomisation (the formed fin displaced by up to randomization.start_perturbation, 1 um): tables show the mean "
+        "and its 95 %% confidence interval"))
     parser.add_argument("--seed", type=int, default=0, help="episode k starts with reset(seed=SEED + k) (default 0)")
     parser.add_argument("--max-episode-steps", type=int, metavar="N", help="episode length in control steps (default: the run's, else the registered 50)")
     parser.add_argument("--config", metavar="FILE", help="without --run: take the env (env_id, env_config, env) from this agent config YAML")
@@ -187,6 +215,8 @@ def run_evaluate(args: argparse.Namespace) -> int:
     from agents.training import one_thread_per_process
 
     one_thread_per_process()
+    from fufgym.compilation import announce_compilation
+
     import math
     from pathlib import Path
 
@@ -206,7 +236,7 @@ def run_evaluate(args: argparse.Namespace) -> int:
 
     from agents.baselines import AgentPolicy
     from agents.config import GRIDS, Grid
-    from agents.evaluation import evaluate
+    from agents.evaluation import check_grid, evaluate
 
     env_over = _env_mapping(getattr(args, "_env_overrides", {}))
     policies: list = []
@@ -217,9 +247,9 @@ def run_evaluate(args: argparse.Namespace) -> int:
             if args.config or args.env_config or args.env_id:
                 raise UsageError("--run takes the env from the run; do not pass --config, --env-config or --env-id")
             run_config, _ = read_run_config(args.run)
+            model, norm = run_model_paths(args.run, args.model)  # before the env: a run without a model says so
             env_id = run_config.env_id
             env_config = load_config(run_env_config(args.run), **env_over)
-            model, norm = run_model_paths(args.run, args.model)
             policies.append(AgentPolicy(model, norm, name="ppo"))
             out = Path(args.out) if args.out else Path(args.run) / "evaluation"
             max_steps = run_config.max_episode_steps
@@ -248,13 +278,23 @@ def run_evaluate(args: argparse.Namespace) -> int:
             return EXIT_USAGE
         max_steps = args.max_episode_steps
     policies += list(dict.fromkeys(args.policy))
+    if args.n_workers is not None and args.n_workers < 1:
+        print(f"fufgym evaluate: error: --n-workers must be >= 1, got {args.n_workers}", file=sys.stderr)
+        return EXIT_USAGE
     base_grid = GRIDS[args.grid]
-    grid = Grid(
-        tuple(args.grid_amplitude or base_grid.amplitude_deg),
-        tuple(args.grid_lag or base_grid.phase_lag_deg),
-        tuple(args.grid_frequency or base_grid.frequency_hz),
-    )
+    try:
+        grid = Grid(
+            tuple(args.grid_amplitude or base_grid.amplitude_deg),
+            tuple(args.grid_lag or base_grid.phase_lag_deg),
+            tuple(args.grid_frequency or base_grid.frequency_hz),
+        )
+        if "grid-search" in policies:
+            check_grid(grid, env_config)
+    except (AgentConfigError, ConfigError) as exc:
+        print(f"fufgym evaluate: error: --grid-amplitude/--grid-lag/--grid-frequency: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     n_workers = args.n_workers or cpu_count()
+    announce_compilation("evaluate")
     result = evaluate(policies, friction=args.friction, episodes=args.episodes, env_id=env_id, env_config=env_config, seed=args.seed, grid=grid, n_workers=n_workers, out_dir=out, record=args.rrd, max_episode_steps=max_steps)
     from agents.evaluation import format_text
 
@@ -298,32 +338,61 @@ SUBCOMMANDS: tuple[Subcommand, ...] = tuple(FUFGYM_SUBCOMMANDS) + AGENT_SUBCOMMA
 _ENV_OVERRIDE_COMMANDS = ("train", "evaluate")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The `fufgym` parser. Every subcommand is listed; when `command` is given only its options
+    are added ("": none; None: every subcommand's), so that a command line does not import what
+    the other subcommands' options are built from. `parser.subcommand_parsers` maps names to
+    parsers."""
     from fufgym import __version__
 
-    parser = argparse.ArgumentParser(prog="fufgym", description="fufgym: flexible undulatory fin robot physics, validation and learning.")
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser = argparse.ArgumentParser(prog="fufgym", description="fufgym: flexible undulatory fin robot physics, validation and learning.", add_help=False)
+    parser.add_argument("-h", "--help", action="help", help="Show this help message and exit.")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}", help="Show the version and exit.")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    parser.subcommand_parsers = {}
     for sub in SUBCOMMANDS:
-        sub_parser = subparsers.add_parser(sub.name, help=sub.help, description=sub.description)
-        sub.configure(sub_parser)
+        sub_parser = subparsers.add_parser(sub.name, help=sub.help, description=sub.description, add_help=False)
+        sub_parser.add_argument("-h", "--help", action="help", help="Show this help message and exit.")
+        if command is None or command == sub.name:
+            sub.configure(sub_parser)
         sub_parser.set_defaults(_run=sub.run)
+        parser.subcommand_parsers[sub.name] = sub_parser
     return parser
+
+
+def _command_of(argv: list[str]) -> str | None:
+    """The subcommand named on a command line (its first word that is not an option), if any."""
+    names = {sub.name for sub in SUBCOMMANDS}
+    for token in argv:
+        if not token.startswith("-"):
+            return token if token in names else None
+    return None
+
+
+def _unrecognized(sub_parser: argparse.ArgumentParser, tokens: list[str], message: str) -> None:
+    """Exit with `sub_parser`'s usage and `message`, naming the closest option of an unknown one."""
+    import difflib
+
+    options = [o for o in sub_parser._option_string_actions if o.startswith("--")]
+    unknown = [t.split("=", 1)[0] for t in tokens if t.startswith("--") and t.split("=", 1)[0] not in options]
+    close = difflib.get_close_matches(unknown[0], options, n=1, cutoff=0.8) if unknown else []
+    sub_parser.error(message + (f" (did you mean {close[0]}?)" if close else ""))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `fufgym` console script; returns the exit code."""
-    parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(_command_of(argv) or "")
     try:
         args, extra = parser.parse_known_args(argv)
         if extra:
+            sub_parser = parser.subcommand_parsers[args.command]
             if args.command not in _ENV_OVERRIDE_COMMANDS:
-                parser.error(f"unrecognized arguments: {' '.join(extra)}")
+                _unrecognized(sub_parser, extra, f"unrecognized arguments: {' '.join(extra)}")
             try:
                 args._env_overrides = parse_env_tokens(extra)
             except UsageError as exc:
-                parser.error(str(exc))
+                _unrecognized(sub_parser, extra, str(exc))
     except SystemExit as exc:  # --help, --version and usage errors
         return exc.code if isinstance(exc.code, int) else (EXIT_OK if exc.code is None else EXIT_USAGE)
     try:

@@ -22,12 +22,11 @@ from __future__ import annotations
 import csv
 import json
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from agents.baselines import BASELINES, AgentPolicy, RandomPolicy, TravelingWave, Wave, nominal_wave
+from agents.baselines import BASELINES, AgentPolicy, RandomPolicy, TravelingWave, Wave, grid_waves, nominal_wave
 from agents.config import DEFAULT_FRICTION, GRIDS, Grid
 
 
@@ -122,10 +121,13 @@ def _init_worker() -> None:
 
 
 def run_jobs(jobs: list[Job], n_workers: int, progress: bool = True, desc: str = "evaluate") -> list[dict]:
-    """Results of the jobs, in order; n_workers <= 1 runs them in this process."""
-    from tqdm import tqdm
+    """Results of the jobs, in order; n_workers <= 1 runs them in this process.
 
-    bar = tqdm(total=len(jobs), desc=desc, unit="episode", file=sys.stderr, disable=None if progress else True, dynamic_ncols=True)
+    Progress goes to stderr (fufgym.progress: a bar on a terminal, else a line every 30 s).
+    """
+    from fufgym.progress import Progress
+
+    bar = Progress(len(jobs), desc, "episode", enabled=progress)
     results: list = [None] * len(jobs)
     if n_workers <= 1 or len(jobs) <= 1:
         for k, job in enumerate(jobs):
@@ -134,7 +136,7 @@ def run_jobs(jobs: list[Job], n_workers: int, progress: bool = True, desc: str =
         bar.close()
         return results
     import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
     from fufgym.envs.vector import one_thread_environment, warm_up
 
@@ -142,9 +144,13 @@ def run_jobs(jobs: list[Job], n_workers: int, progress: bool = True, desc: str =
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
     with one_thread_environment(), ProcessPoolExecutor(max_workers=min(n_workers, len(jobs)), mp_context=mp.get_context(method), initializer=_init_worker) as pool:
         futures = {pool.submit(run_episode, job): k for k, job in enumerate(jobs)}
-        for fut in as_completed(futures):
-            results[futures[fut]] = fut.result()
-            bar.update(1)
+        pending = set(futures)
+        while pending:
+            done, pending = wait(pending, timeout=bar.every, return_when=FIRST_COMPLETED)
+            for fut in done:
+                results[futures[fut]] = fut.result()
+                bar.update(1)
+            bar.poll()  # a line even while no episode finishes
     bar.close()
     return results
 
@@ -166,6 +172,18 @@ def make_policy(name: str):
     if name == "random":
         return RandomPolicy()
     raise ValueError(f"unknown policy {name!r}; known: {', '.join(BASELINES)}")
+
+
+def check_grid(grid: Grid, env_config) -> None:
+    """Raise ConfigError (naming the wave and the field) if a wave of the grid is not a nominal
+    gait the env config accepts (e.g. a negative amplitude), before any episode runs."""
+    from fufgym.envs.config import ConfigError, load_config
+
+    for wave in grid_waves(grid):
+        try:
+            load_config(env_config, **TravelingWave(wave).env_overrides(env_config))
+        except ConfigError as exc:
+            raise ConfigError(f"grid-search wave {wave.label()}: {exc}") from None
 
 
 def _wave_key(policy, env_config):
@@ -207,10 +225,14 @@ def evaluate(
     from fufgym.envs.config import load_config
 
     start = time.perf_counter()
+    if not (isinstance(n_workers, int) and not isinstance(n_workers, bool) and n_workers >= 1):
+        raise ValueError(f"n_workers must be an integer >= 1, got {n_workers!r}")
     env_config = load_config(env_config)
     rail = env_id.endswith("Rail-v0")
     friction = [float(m) for m in friction]
     grid = grid or default_grid()
+    if "grid-search" in policies:
+        check_grid(grid, env_config)
     named = []
     for p in policies:
         named.append((p, make_policy(p)) if isinstance(p, str) and p != "grid-search" else (p if isinstance(p, str) else p.name, p))
@@ -243,7 +265,7 @@ def evaluate(
                 ids.append(add(policy, mu, k, rrd))
             plan[(name, mu)] = ids
     if any(policy == "grid-search" for _, policy in named):
-        for wave in grid.waves():
+        for wave in grid_waves(grid):
             for mu in friction:
                 grid_plan[(wave, mu)] = [add(TravelingWave(wave, name=f"grid {wave.label()}"), mu, k) for k in range(episodes)]
 
@@ -294,9 +316,10 @@ def _row(policy: str, mu: float, m: dict, gait: str, rail: bool) -> dict:
         "episodes": m["episodes"],
         "thrust": m["thrust"],
         "thrust_std": m["thrust_std"],
+        "thrust_ci95": m["thrust_ci95"],
     }
     if rail:
-        row.update(speed=m["speed"], speed_std=m["speed_std"])
+        row.update(speed=m["speed"], speed_std=m["speed_std"], speed_ci95=m["speed_ci95"])
     row.update(
         positive_work=m["positive_work"],
         mean_positive_power=m["mean_positive_power"],
@@ -304,7 +327,7 @@ def _row(policy: str, mu: float, m: dict, gait: str, rail: bool) -> dict:
     )
     if rail:
         row["speed_per_power"] = m["speed_per_power"]
-    row.update(reward=m["reward"], reward_std=m["reward_std"])
+    row.update(reward=m["reward"], reward_std=m["reward_std"], reward_ci95=m["reward_ci95"])
     for term, value in m["reward_terms"].items():
         row[f"reward_{term}"] = value
     row.update(physics_errors=m["physics_errors"], gait=gait)
@@ -317,7 +340,10 @@ COLUMN_HEADERS = {
     "friction": "mu",
     "episodes": "episodes",
     "thrust": "thrust [N]",
+    "thrust_ci95": "+-95%",
     "speed": "speed [m/s]",
+    "speed_ci95": "+-95%",
+    "reward_ci95": "+-95%",
     "positive_work": "positive work [J]",
     "mean_positive_power": "power [W]",
     "thrust_per_power": "thrust/power [N/W]",
@@ -330,10 +356,10 @@ COLUMN_HEADERS = {
 
 def table_columns(rows: list[dict], rail: bool) -> list[str]:
     """The columns of the printed and Markdown tables."""
-    terms = [k for k in rows[0] if k.startswith("reward_") and k != "reward_std"] if rows else []
-    head = ["policy", "friction"]
-    head += ["speed", "thrust", "positive_work", "speed_per_power"] if rail else ["thrust", "positive_work", "thrust_per_power"]
-    return head + ["reward"] + terms + ["physics_errors", "gait"]
+    terms = [k for k in rows[0] if k.startswith("reward_") and k not in ("reward_std", "reward_ci95")] if rows else []
+    head = ["policy", "friction", "episodes"]
+    head += ["speed", "speed_ci95", "thrust", "positive_work", "speed_per_power"] if rail else ["thrust", "thrust_ci95", "positive_work", "thrust_per_power"]
+    return head + ["reward", "reward_ci95"] + terms + ["physics_errors", "gait"]
 
 
 def _cell(key: str, value) -> str:
@@ -342,6 +368,8 @@ def _cell(key: str, value) -> str:
             return "n/a"
         if key == "friction":
             return f"{value:g}"
+        if key.endswith("_ci95"):
+            return f"{value:.4f}"
         return f"{value:+.4f}" if key.startswith("reward") or key in ("thrust", "speed") else f"{value:.4g}"
     return str(value)
 

@@ -24,8 +24,11 @@ A run folder holds:
     summary.json           timing, steps, best evaluation
     sb3/progress.csv       stable-baselines3's own log (losses, entropy, KL, ...)
 
-`train(..., resume=True)` continues a run from its last checkpoint (model, statistics and step
-count), appending to the curves.
+Checkpoints are written every checkpoint.save_freq steps and every checkpoint.save_seconds of
+wall time (between rollouts), at the end and on Ctrl-C. `train(..., resume=True)` continues a run
+from its last checkpoint (model, statistics and step count), appending to the curves; rows that
+a killed run wrote after that checkpoint are dropped first, so a kill loses the work since the
+last checkpoint and nothing else.
 """
 
 from __future__ import annotations
@@ -36,7 +39,6 @@ import math
 import os
 import re
 import shutil
-import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -101,40 +103,18 @@ def make_eval_env(config: AgentConfig, env_config):
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
     with one_thread_environment():
         venv = SubprocVecEnv(fns, start_method=method)
-    venv.seed(config.eval.seed)
     return venv
 
 
 # ---- loading ------------------------------------------------------------------------------------
-def load_model(path, env=None, device: str = "cpu"):
-    """A saved PPO model (stable-baselines3 .zip)."""
-    from stable_baselines3 import PPO
-
-    return PPO.load(str(path), env=env, device=device)
-
-
-def load_vecnormalize(path, venv=None):
-    """VecNormalize statistics saved with VecNormalize.save, for evaluation (training=False,
-    norm_reward=False); attached to `venv` if given."""
-    import pickle
-
-    with open(path, "rb") as fh:
-        norm = pickle.load(fh)
-    norm.training = False
-    norm.norm_reward = False
-    if venv is not None:
-        norm.set_venv(venv)
-    return norm
-
-
 def read_run_config(run_dir) -> tuple[AgentConfig, dict]:
     """(AgentConfig, resolved env dict) stored in a run folder."""
-    from agents.config import read_yaml
+    from agents.config import read_config_file
 
     path = Path(run_dir) / RUN_MARKER
     if not path.exists():
         raise AgentConfigError(f"{run_dir} is not a training run (no {RUN_MARKER})")
-    data = read_yaml(path)
+    data = read_config_file(path)
     env_resolved = data.pop("env_resolved", None)
     return load_agent_config(data), env_resolved
 
@@ -217,6 +197,21 @@ def _append_csv(path: Path, columns, rows) -> None:
             writer.writerow({k: _fmt(row.get(k, "")) for k in columns})
 
 
+def _drop_rows_after(path: Path, timesteps: int) -> None:
+    """Remove the rows of a curve CSV whose timesteps exceed `timesteps` (no file: nothing)."""
+    if not path.exists():
+        return
+    with path.open(newline="") as fh:
+        reader = csv.DictReader(fh)
+        columns, rows = reader.fieldnames, list(reader)
+    kept = [r for r in rows if int(r["timesteps"]) <= timesteps]
+    if len(kept) < len(rows):
+        with path.open("w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=columns)
+            writer.writeheader()
+            writer.writerows(kept)
+
+
 def _fmt(v):
     if isinstance(v, float):
         return "" if not math.isfinite(v) else repr(v)
@@ -243,6 +238,7 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
             self.best_steps = None
             self.next_eval = None
             self.next_ckpt = None
+            self.last_ckpt = (None, 0.0)  # (steps, perf_counter time) of the last checkpoint
             self.bar = None
             self.last_eval: dict = {}
 
@@ -254,6 +250,9 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
             vec_norm = self.model.get_vec_normalize_env()
             if eval_env.__class__.__name__ == "VecNormalize" and vec_norm is not None:
                 sync_envs_normalization(vec_norm, eval_env)
+            # Every evaluation meets the same episodes (the start states are drawn from the seed),
+            # so that the best model is chosen by the policy, not by its episodes' starts.
+            eval_env.seed(config.eval.seed)
             results = rollout_vec(self.model, eval_env, config.eval.n_eval_episodes)
             t, wall = self.num_timesteps, self.wall()
             rows, rewards = [], []
@@ -275,23 +274,37 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
                     vec_norm.save(str(best / "vecnormalize.pkl"))
                 (best / "best.json").write_text(json.dumps(self.last_eval, indent=2))
             if self.bar is not None:
-                self.bar.set_postfix_str(f"eval {mean:+.3f} (best {self.best:+.3f} @ {self.best_steps})")
+                self.bar.set_postfix(f"eval {mean:+.3f} (best {self.best:+.3f} @ {self.best_steps})")
+
+        def checkpoint_due(self) -> bool:
+            """A step or wall-time interval has passed since the last checkpoint (or the start)."""
+            steps, when = self.last_ckpt
+            if steps == self.num_timesteps:
+                return False
+            by_steps = self.next_ckpt is not None and self.num_timesteps >= self.next_ckpt
+            interval = config.checkpoint.save_seconds
+            return by_steps or bool(interval) and time.perf_counter() - when >= interval
 
         def checkpoint(self) -> None:
             save_checkpoint(self.model, run_dir, config.checkpoint.keep)
+            self.last_ckpt = (self.num_timesteps, time.perf_counter())
+            if self.next_ckpt is not None:
+                while self.next_ckpt <= self.num_timesteps:
+                    self.next_ckpt += config.checkpoint.save_freq
 
         # -- SB3 hooks
         def _on_training_start(self) -> None:
-            from tqdm import tqdm
+            from fufgym.progress import Progress
 
-            if config.progress_bar:
-                self.bar = tqdm(total=config.total_timesteps, initial=self.num_timesteps, desc="train", unit="step", file=sys.stderr, dynamic_ncols=True, smoothing=0.1, mininterval=0.5 if sys.stderr.isatty() else 10.0)
+            if config.progress_bar:  # a bar on a terminal, else a line every 30 s (fufgym.progress)
+                self.bar = Progress(config.total_timesteps, "train", "step", initial=self.num_timesteps)
             previous = _read_best(run_dir)
             if previous is not None:
                 self.best, self.best_steps = previous["mean_reward"], previous["timesteps"]
             ef, cf = config.eval.eval_freq, config.checkpoint.save_freq
             self.next_eval = (self.num_timesteps // ef + 1) * ef if ef else None
             self.next_ckpt = (self.num_timesteps // cf + 1) * cf if cf else None
+            self.last_ckpt = (self.num_timesteps, time.perf_counter())  # the start (or the checkpoint resumed from)
             if self.num_timesteps == 0 or start_steps == self.num_timesteps and not (run_dir / "eval.csv").exists():
                 self.evaluate()
 
@@ -315,10 +328,8 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
         def _on_rollout_start(self) -> None:
             # Evaluate here, after the update that followed the previous rollout, so that the
             # policy evaluated (and checkpointed) at step N is the one trained on the first N steps.
-            if self.next_ckpt is not None and self.num_timesteps >= self.next_ckpt:
+            if self.checkpoint_due():
                 self.checkpoint()
-                while self.next_ckpt <= self.num_timesteps:
-                    self.next_ckpt += config.checkpoint.save_freq
             if self.next_eval is not None and self.num_timesteps >= self.next_eval:
                 self.evaluate()
                 while self.next_eval <= self.num_timesteps:
@@ -341,15 +352,25 @@ def _read_best(run_dir: Path):
 
 def save_checkpoint(model, run_dir: Path, keep: int = 0) -> Path:
     """checkpoints/ppo_<N>_steps.zip and ppo_vecnormalize_<N>_steps.pkl (SB3's CheckpointCallback
-    names); keeps the `keep` latest (0: all)."""
+    names); keeps the `keep` latest (0: all).
+
+    Each file is written under a temporary name and then renamed, the statistics before the
+    model, so a process killed while writing never leaves a partial checkpoint that
+    latest_checkpoint would pick (it looks for the model file).
+    """
     folder = run_dir / "checkpoints"
     folder.mkdir(exist_ok=True)
     steps = model.num_timesteps
     path = folder / f"ppo_{steps}_steps.zip"
-    model.save(path)
     norm = model.get_vec_normalize_env()
     if norm is not None:
-        norm.save(str(folder / f"ppo_vecnormalize_{steps}_steps.pkl"))
+        final = folder / f"ppo_vecnormalize_{steps}_steps.pkl"
+        partial = folder / f"partial_{final.name}"
+        norm.save(str(partial))
+        os.replace(partial, final)
+    partial = folder / f"partial_{path.name}"
+    model.save(partial)
+    os.replace(partial, path)
     if keep:
         found = sorted((int(m.group(1)), p) for p in folder.iterdir() if (m := CHECKPOINT_RE.match(p.name)))
         for s, p in found[:-keep]:
@@ -433,6 +454,8 @@ def train(config: AgentConfig, run_dir: str | Path | None = None, resume: bool =
         if resume:
             model_path, norm_path = ckpt
             steps_done = int(CHECKPOINT_RE.match(model_path.name).group(1))
+            for name in ("curve.csv", "eval.csv"):  # rows a killed run wrote after its last checkpoint
+                _drop_rows_after(run_dir / name, steps_done)
             venv = make_train_env(config, env_config, n_envs, seed + 7919 * steps_done)
             if config.vec_normalize.enabled and norm_path.exists():
                 venv = VecNormalize.load(str(norm_path), venv)
@@ -481,9 +504,9 @@ def train(config: AgentConfig, run_dir: str | Path | None = None, resume: bool =
 
 def _resumable_overrides(config: AgentConfig) -> dict:
     """PPO attributes a resumed run takes from the (possibly changed) config instead of the checkpoint."""
-    from agents.config import parse_schedule
+    from agents.config import sb3_schedule
 
-    return {"learning_rate": parse_schedule(config.ppo.learning_rate), "ent_coef": config.ppo.ent_coef, "n_epochs": config.ppo.n_epochs, "target_kl": config.ppo.target_kl}
+    return {"learning_rate": sb3_schedule(config.ppo.learning_rate), "ent_coef": config.ppo.ent_coef, "n_epochs": config.ppo.n_epochs, "target_kl": config.ppo.target_kl}
 
 
 def _write_summary(run_dir: Path, config: AgentConfig, model, clock: dict, callback, interrupted: bool) -> dict:

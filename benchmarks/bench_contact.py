@@ -5,7 +5,7 @@ Prints tables (no timed assertions). Run it as
     fufgym bench contact [--quick] [--markdown FILE] [--plot FILE.png]
     PYTHONPATH=. python benchmarks/bench_contact.py [--quick] [--markdown FILE] [--plot FILE.png]
 
-The scene is configs/experiments/crawl.yaml (the tethered fin, paper-like gait at 0.25 Hz, ground
+The scene is configs/experiments/crawl.yaml at 0.25 Hz (the tethered fin, the paper's wave, ground
 contact with mu = 0.6, Kelvin-Voigt damping) with the mesh overridden:
 1. contact overhead: from one state in the crawl (t = 6 s, points in contact), the same fixed-step
    window integrated with and without the contact effect in the scene, interleaved, min of rounds;
@@ -45,17 +45,24 @@ OVERHEAD_WINDOW = 0.25  # [s]
 # The real-time factor is measured over the last gait period of the crawl (the one its means use):
 # a whole period, because its cost is uneven. The half in which M and its neighbours touch down
 # (10..12 s) takes 2-3x the steps' time of the other (8..10 s), through stick-slip switching
-# (refactorisations and rejected steps); until session 6 this benchmark timed 4..6 s, an easy
-# half, which overstated the factor by ~1.8x (docs/performance.md, "Session 6").
+# (refactorisations and rejected steps); timing only 4..6 s, an easy half, overstated the factor
+# by ~1.8x (docs/performance.md, "The crawl over a whole gait period").
 RTF_WINDOW = (8.0, 12.0)
 THRUST_WINDOW = (4.0, 8.0)  # the second gait period at 0.25 Hz
 
 
+# The windows above are times of a 0.25 Hz gait (a 4 s period): the benchmark runs the crawl
+# config at that frequency, whatever the experiment's own (the paper's 0.125 Hz).
+BENCH_FREQUENCY = 0.25
+
+
 def _config(step=None):
-    """The crawl config (configs/experiments/crawl.yaml), with its largest step replaced if given."""
+    """The crawl config (configs/experiments/crawl.yaml) at BENCH_FREQUENCY, with its largest
+    step replaced if given."""
     from fufgym.experiments.contact import load_config
 
     cfg = load_config("crawl")
+    cfg = dataclasses.replace(cfg, fin=dataclasses.replace(cfg.fin, frequency=BENCH_FREQUENCY))
     return cfg if step is None else dataclasses.replace(cfg, dynamics=dataclasses.replace(cfg.dynamics, step=step))
 
 
@@ -74,21 +81,22 @@ def _run(fin, q0, extras, t0, t1, step, on_step=None, fixed=False, v0=None, newt
 
 
 def _fin(n_radial, n_per_bay, with_contact=True):
-    from fufgym.experiments.contact import crawling_fin
+    from fufgym.experiments.contact import crawling_fin, fin_spec_of, scene_of
     from physics.effects.material_damping import KelvinVoigtDamping
-    from physics.fin import Fin, FinSpec
+    from physics.fin import Fin
 
     cfg = _config()
     if with_contact:
         return crawling_fin(cfg, n_radial=n_radial, n_per_bay=n_per_bay)
-    spec = FinSpec(**{**cfg.fin, "n_radial": n_radial, "n_per_bay": n_per_bay})
-    return Fin(spec, extra_effects=[lambda fin: KelvinVoigtDamping(fin.plate, cfg.dynamics.retardation_time)]), None
+    spec = fin_spec_of(cfg, n_radial=n_radial, n_per_bay=n_per_bay)
+    return Fin(spec, extra_effects=[lambda fin: KelvinVoigtDamping(fin.plate, scene_of(cfg).damping_time)]), None
 
 
 def overhead(mesh, rounds):
     """Per-step wall time and Newton iterations of one fixed-step window from a crawl state:
     the fin in air (no contact effect), with the contact effect listed but the ground 1 m below
     (evaluated, never active: the pure cost of the effect), and crawling (contact active)."""
+    from fufgym.experiments.contact import friction_of, scene_of
     from physics.effects.contact import GroundContact, Plane, plate_nodes
     from physics.effects.material_damping import KelvinVoigtDamping
     from physics.fin import Fin
@@ -100,9 +108,9 @@ def overhead(mesh, rounds):
     _, _, state = _run(fin, q0, fin.initial_extras(), 0.0, OVERHEAD_START, cfg.dynamics.step)
     air, _ = _fin(nr, nb, with_contact=False)
     c = cfg.contact
-    tau = cfg.dynamics.retardation_time
+    tau = scene_of(cfg).damping_time
     far = Fin(air.spec, extra_effects=[
-        lambda f: GroundContact(Plane(point=(0.0, 0.0, -1.0)), plate_nodes(f.plate), c.normal_stiffness, c.tangential_stiffness, mu_s=c.mu_s, mu_k=c.mu_k, name="ground"),
+        lambda f: GroundContact(Plane(point=(0.0, 0.0, -1.0)), plate_nodes(f.plate), c.normal_stiffness, c.tangential_stiffness, mu_s=friction_of(cfg)[0], mu_k=friction_of(cfg)[1], name="ground"),
         lambda f: KelvinVoigtDamping(f.plate, tau),
     ])
     extras_air = {k: v for k, v in state.extras.items() if not k.startswith("contact/")}
@@ -150,7 +158,7 @@ def real_time(mesh, rounds):
 
 def newton_modes(mesh, rounds):
     """Real-time factor and Newton statistics of the RTF window for each Newton mode and two
-    tolerances (the config's and 1e-6, the config's until session 6) at the config's h_max,
+    tolerances (the config's and 1e-6, its former one) at the config's h_max,
     interleaved rounds, fastest kept."""
     label = mesh[0]
     fin, state, h = _window_start(mesh)
@@ -249,7 +257,7 @@ def solver_error(mesh):
 
     label, nr, nb = mesh
     cfg = _config()
-    grid = np.linspace(1.0 / cfg.fin["frequency"], cfg.periods / cfg.fin["frequency"], 2001)  # after the ramp
+    grid = np.linspace(1.0 / cfg.fin.frequency, cfg.periods / cfg.fin.frequency, 2001)  # after the ramp
     out = {}
     for newton, rtol, h in (SOLVER_REFERENCE,) + SOLVER_VARIANTS:
         c = dataclasses.replace(cfg, dynamics=dataclasses.replace(cfg.dynamics, newton=newton, rtol=rtol, step=h))
@@ -392,7 +400,7 @@ def main(argv=None) -> int:
     print("\n".join(block), flush=True)
     lines += block + [""]
 
-    crawl_seconds = cfg.periods / cfg.fin["frequency"]
+    crawl_seconds = cfg.periods / cfg.fin.frequency
     solver_tables = {}  # {mesh: {(newton, rtol, h_max): (thrust error %, wall s)}}, for the plot
     for mesh in meshes[:1] if args.quick else meshes[:2]:
         errors = solver_error(mesh)

@@ -13,7 +13,7 @@ Knows nothing about reinforcement learning. The public API:
     rigid bodies  ReferenceNode, PointMass, Tie
     more effects  SpringDamper, MassDamping, KelvinVoigtDamping, RayleighDamping
     the fin       physics.fin.Fin, FinSpec; physics.rays.RayKinematics, RayCommands
-    errors        PhysicsError, ConvergenceError, SingularSystemError, NonFiniteStateError
+    errors        PhysicsError, ConvergenceError, SingularSystemError, NonFiniteStateError, FormationError
 
 Nothing is compiled at import: numba kernels compile (or load from the cache) on first use.
 """
@@ -24,11 +24,12 @@ from physics.effects.material_damping import KelvinVoigtDamping, RayleighDamping
 from physics.effects.springs import MassDamping, SpringDamper
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings, State
 from physics.ties import Tie
-from physics.boundary import POSITION, SLOPE_X, SLOPE_Y, Clamp, Fix, Pin, Prescribe, Support
+from physics.boundary import POSITION, SLOPE_X, SLOPE_Y, Clamp, Fix, Pin, Prescribe, PrescribeRotation, Support
 from physics.effects.base import Effect, EvaluationContext
 from physics.effects.loads import Gravity, LineLoad, NodalForce, SurfaceLoad
+from physics.effects.moments import EdgeMoment, NodalMoment
 from physics.elements.quadrature import RULE_NAMES as QUADRATURE_RULES
-from physics.errors import ConvergenceError, NonFiniteStateError, PhysicsError, SingularSystemError
+from physics.errors import ConvergenceError, FormationError, NonFiniteStateError, PhysicsError, SingularSystemError
 from physics.materials import MooneyRivlin, NeoHookean, SaintVenantKirchhoff
 from physics.mesh import Mesh, annular_sector_mesh, mesh_from_arrays, rectangle_mesh, slit_annulus_mesh
 from physics.scene import ConstraintConflictError, Scene
@@ -52,6 +53,7 @@ __all__ = [
     "Clamp",
     "ConstraintConflictError",
     "ConvergenceError",
+    "EdgeMoment",
     "Effect",
     "ElementFailureError",
     "EvaluationContext",
@@ -63,14 +65,17 @@ __all__ = [
     "NeoHookean",
     "NewtonSettings",
     "NodalForce",
+    "NodalMoment",
     "NonFiniteStateError",
     "PhysicsError",
     "Pin",
     "Plate",
     "Prescribe",
+    "PrescribeRotation",
     "SaintVenantKirchhoff",
     "Scene",
     "SingularSystemError",
+    "FormationError",
     "StaticSolution",
     "StaticState",
     "Support",

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 from collections.abc import Callable, Mapping
 from types import MappingProxyType
 
@@ -25,12 +26,17 @@ import numpy as np
 
 __all__ = [
     "Mesh",
+    "MeshBiasWarning",
     "annular_sector_mesh",
     "mesh_from_arrays",
     "rectangle_mesh",
     "sector_radial_line",
     "slit_annulus_mesh",
 ]
+
+class MeshBiasWarning(UserWarning):
+    """A mesh whose diagonal pattern biases the solution (a strip one cell across, one diagonal direction)."""
+
 
 # Relative tolerances, scaled by the bounding-box diagonal L of the mesh: a triangle with
 # |area| <= DEGENERATE_REL * L^2 is degenerate, two nodes closer than DUPLICATE_REL * L coincide.
@@ -516,14 +522,23 @@ def _grid_triangles(n0: int, n1: int, pattern: str) -> np.ndarray:
     return cells.reshape(-1, 3)
 
 
-def rectangle_mesh(length, width, nx, ny, pattern: str = "right", origin=(0.0, 0.0)) -> Mesh:
+def rectangle_mesh(length, width, nx, ny, pattern: str | None = None, origin=(0.0, 0.0)) -> Mesh:
     """Structured mesh of the rectangle [ox, ox+length] x [oy, oy+width] [m].
 
     Grid nodes (nx+1)(ny+1) are numbered x fastest: node = i + (nx+1) j at
     (ox + length i/nx, oy + width j/ny). Patterns: "right" (diagonal lower-left to upper-right),
     "left" (lower-right to upper-left), "alternating" (checkerboard of both, union-jack-like),
     each 2 nx ny triangles; "crossed" adds a node at each cell centre (numbered after the grid
-    nodes, cell i + nx j) and gives 4 nx ny triangles.
+    nodes, cell i + nx j) and gives 4 nx ny triangles. None: "right", with a MeshBiasWarning
+    when the mesh is one cell across (see below).
+
+    Which pattern for which problem (measured: docs/physics.md, "Mesh patterns"): "right" and
+    "left" are not mirror symmetric, and a strip one cell across bends with a sideways drift and
+    a twist (pure bending to a closed circle: 4 % and 3 % of the length at 24 cells, 0.7 % and
+    0.5 % at 48); use them where several cells span the width or the load has no bending
+    direction. "alternating" is symmetric on average (drift 5e-4 at 24 cells). "crossed" is
+    mirror symmetric in both directions (drift and twist at round-off) at twice the elements
+    and 1.5 times the nodes of one cell across: the choice for strips in bending.
 
     Node sets: "left", "right", "bottom", "top", "boundary" (grid boundary nodes) and the
     single-node "corner_lower_left", "corner_lower_right", "corner_upper_left",
@@ -533,6 +548,16 @@ def rectangle_mesh(length, width, nx, ny, pattern: str = "right", origin=(0.0, 0
     width = _check_positive("width", width)
     nx = _check_divisions("nx", nx)
     ny = _check_divisions("ny", ny)
+    if pattern is None:
+        if min(nx, ny) == 1:
+            warnings.warn(
+                f"rectangle_mesh({nx} x {ny}) is one cell across with the default 'right' diagonals: the "
+                "pattern is not mirror symmetric, and such a strip drifts sideways and twists in bending; "
+                "pass pattern='crossed' (symmetric) or pattern='right' explicitly",
+                MeshBiasWarning,
+                stacklevel=2,
+            )
+        pattern = "right"
     pattern = _check_pattern(pattern, RECTANGLE_PATTERNS)
     origin_array = np.asarray(origin, dtype=np.float64)
     if origin_array.shape != (2,) or not np.isfinite(origin_array).all():
@@ -602,15 +627,17 @@ def _polar_mesh(
     n_angular: int,
     pattern: str,
     full: bool,
+    radii: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray], list[tuple[int, int]]]:
     """Nodes, triangles, the common node sets and the slit pairs of a polar grid.
 
-    Node i_r + (n_radial+1) j_a sits at radius r_i, angle a_j = angle j_a / n_angular [rad].
+    Node i_r + (n_radial+1) j_a sits at radius r_i (radii, default evenly spaced from inner to
+    outer), angle a_j = angle j_a / n_angular [rad].
     With `full` (angle = 2 pi) the last radial line is a copy of the first, at bitwise the same
     coordinates, so that the slit faces coincide exactly rather than to within sin(2 pi) ~ 1e-16.
     """
     stride = n_radial + 1
-    radii = np.linspace(inner, outer, stride)
+    radii = np.linspace(inner, outer, stride) if radii is None else radii
     angles = angle * np.arange(n_angular + 1) / n_angular
     cos, sin = np.cos(angles), np.sin(angles)
     if full:
@@ -653,11 +680,14 @@ def _check_angular_divisions(n_angular, angle: float) -> int:
 
 
 def annular_sector_mesh(
-    inner_radius, outer_radius, angle, n_radial, n_angular, pattern: str = "alternating"
+    inner_radius, outer_radius, angle, n_radial, n_angular, pattern: str = "alternating", radial_break=None
 ) -> Mesh:
     """Structured mesh of the annular sector inner_radius <= r <= outer_radius, 0 <= a <= angle.
 
     Material point (r cos a, r sin a) [m]; n_radial divisions in r, n_angular in a [rad];
+    radial_break: optional radius [m] strictly between the two at which a node line must lie
+    (the fin's chuck end): the divisions are then shared between the two rings in proportion to
+    their widths (at least one each) and spaced evenly within each; None spaces all evenly.
     node = i_r + (n_radial+1) j_a, (n_radial+1)(n_angular+1) nodes, 2 n_radial n_angular
     straight-sided triangles (patterns as for `rectangle_mesh` in the (i_r, j_a) grid), so the
     mesh area is (n_angular/2) sin(angle/n_angular) (R^2 - r^2), short of the exact
@@ -684,8 +714,17 @@ def annular_sector_mesh(
     n_radial = _check_divisions("n_radial", n_radial)
     n_angular = _check_angular_divisions(n_angular, angle)
     pattern = _check_pattern(pattern, SECTOR_PATTERNS)
+    radii = None
+    if radial_break is not None:
+        r_b = float(radial_break)
+        if not inner < r_b < outer:
+            raise ValueError(f"radial_break must lie strictly between the radii {inner} and {outer}, got {radial_break!r}")
+        if n_radial < 2:
+            raise ValueError(f"a radial_break needs n_radial >= 2, got {n_radial}")
+        n_in = min(max(int(round(n_radial * (r_b - inner) / (outer - inner))), 1), n_radial - 1)
+        radii = np.concatenate([np.linspace(inner, r_b, n_in + 1), np.linspace(r_b, outer, n_radial - n_in + 1)[1:]])
     nodes, triangles, sets, pairs = _polar_mesh(
-        inner, outer, angle, n_radial, n_angular, pattern, full
+        inner, outer, angle, n_radial, n_angular, pattern, full, radii
     )
     sets["start_edge"] = sets["radial_line_0"]
     sets["end_edge"] = sets[f"radial_line_{n_angular}"]

@@ -14,13 +14,13 @@
 # uses it.
 
 env_id: fufgym/FinCrawl-v0
-env_config: configs/env/fin_crawl.yaml
+env_config: ../env/fin_crawl.yaml    # relative to this file
 env:
   fidelity: fast
   action:
     mode: residual               # a = 0 is the nominal travelling wave
 name: quickstart
-total_timesteps: 4096            # about 5 minutes on 2 cores
+total_timesteps: 4096            # measured: README, "Measured times"
 n_envs: null                     # null: one SubprocVecEnv worker per CPU
 seed: 0
 zero_init_action_mean: true      # the initial policy is the traveling-wave baseline

@@ -24,7 +24,7 @@ from physics.errors import PhysicsError
 
 from fufgym.envs.config import EnvConfig, load_config
 from fufgym.envs.simulation import FinModel, Simulation, check_chuck_resolved, fin_spec
-from fufgym.envs.task import ActionMapping, ObservationLayout, reward_terms, total_reward
+from fufgym.envs.task import ActionMapping, ObservationLayout, is_real_number, reward_terms, total_reward
 from fufgym.envs.threads import limit_physics_threads
 
 
@@ -32,8 +32,10 @@ class FinCrawlEnv(gym.Env):
     """The tethered crawling fin.
 
     Args:
-        render_mode: None or "rerun" (one .rrd per episode in config.recording.folder, or a
-            stream; see fufgym.recording).
+        render_mode: None, "rerun" (one .rrd per episode in config.recording.folder, or a
+            stream; see fufgym.recording; the path is printed on stderr at each reset) or
+            "rgb_array" (render() returns a picture of the fin, fufgym.rendering: for
+            gymnasium.wrappers.RecordVideo and SB3's VecVideoRecorder).
         config: None (defaults), an EnvConfig, a mapping or a YAML path.
         **overrides: top-level EnvConfig keys (sections as mappings), merged over `config`;
             e.g. fidelity="balanced", reward={"energy_weight": 0.5}.
@@ -49,7 +51,7 @@ class FinCrawlEnv(gym.Env):
     that parameter for the episode instead of drawing it.
     """
 
-    metadata = {"render_modes": ["rerun"], "render_fps": 10}
+    metadata = {"render_modes": ["rerun", "rgb_array"], "render_fps": 10}
     rail = False
 
     def __init__(self, render_mode: str | None = None, config=None, **overrides):
@@ -79,6 +81,7 @@ class FinCrawlEnv(gym.Env):
         self._last_obs = None
         self._prev_action = self.action_mapping.nominal_action().astype(np.float64)
         self._recorder = None
+        self._renderer = None
         self.last_measurements: dict = {}
 
     # ---- episode parameters -----------------------------------------------------------------
@@ -94,6 +97,8 @@ class FinCrawlEnv(gym.Env):
         out = {}
         for name in allowed:
             if name in options:
+                if not is_real_number(options[name]):
+                    raise ValueError(f"reset option {name} = {options[name]!r} must be a number (int or float), got {type(options[name]).__name__}")
                 value = float(options[name])
                 if not math.isfinite(value) or value < 0 or (value == 0 and name != "friction"):
                     raise ValueError(f"reset option {name} = {options[name]!r} must be a finite number {'>= 0' if name == 'friction' else '> 0'}")
@@ -116,7 +121,10 @@ class FinCrawlEnv(gym.Env):
         super().reset(seed=seed)
         params = self._draw(dict(options or {}))
         model = self._model(params["base_height"], params["shear_modulus"])
-        self.sim = Simulation(model, params["friction"], rail=self.config.rail if self.rail else None)
+        # Drawn after the episode parameters, so a seed's mu, base height and modulus do not
+        # depend on whether the start is perturbed.
+        q_start = model.perturbed_start(self.np_random, self.config.randomization.start_perturbation)
+        self.sim = Simulation(model, params["friction"], rail=self.config.rail if self.rail else None, q_start=q_start)
         self.episode_parameters = params
         self._failed = False
         self._step_index = 0
@@ -192,7 +200,14 @@ class FinCrawlEnv(gym.Env):
         return info
 
     def render(self):
-        """render_mode "rerun" logs during reset and step; render() itself returns None."""
+        """render_mode "rgb_array": an (H, W, 3) uint8 picture of the fin now (fufgym.rendering).
+        render_mode "rerun" logs during reset and step, so render() returns None; so does no mode."""
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                from fufgym.rendering import FinRenderer
+
+                self._renderer = FinRenderer()
+            return self._renderer.frame(self)
         return None
 
     def close(self):
@@ -206,7 +221,7 @@ class FinCrawlEnv(gym.Env):
         if self._recorder is None:
             from fufgym.recording import RerunRecorder
 
-            self._recorder = RerunRecorder(self.config.recording)
+            self._recorder = RerunRecorder(self.config.recording, announce=True)
         return self._recorder
 
     def _observation(self, meas: dict) -> np.ndarray:

@@ -35,7 +35,7 @@ from physics.fin import Fin, FinSpec, carriage_motion
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 from physics.rays import RayKinematics
 
-from fufgym.envs.config import ConfigError, EnvConfig, Fidelity
+from fufgym.envs.config import UNUSED_LAW_CONSTANTS, ConfigError, EnvConfig, Fidelity, SceneConfig
 
 CONTACT_NAME = "ground"
 HISTORY_KEY = f"contact/{CONTACT_NAME}"
@@ -45,40 +45,43 @@ _FORM_CACHE: dict = {}
 _FORM_CACHE_SIZE = 16
 
 
+def rig_fin_spec(scene: SceneConfig, *, amplitude: float, frequency: float, phase_lag: float, offset: float, ramp_periods: float, n_radial: int, n_per_bay: int, quadrature: str) -> FinSpec:
+    """The FinSpec of the rig `scene` with a nominal gait (amplitude, phase_lag and offset [deg],
+    frequency [Hz], ramp over ramp_periods periods) and a mesh (n_radial x n_per_bay cells per
+    bay, the quadrature rule).
+
+    Every FinSpec field the fin depends on comes from here: the rig's from scene.fin_fields(), the
+    gait and the mesh from the arguments; none is left to FinSpec's own defaults (the physics
+    layer's, not the rig's). A FinSpec field this function does not know (one added to physics)
+    raises TypeError until the rig says what it is."""
+    values = {
+        **scene.fin_fields(),
+        "amplitude": float(amplitude), "frequency": float(frequency), "phase_lag": float(phase_lag), "offset": float(offset),
+        "ramp_periods": float(ramp_periods), "n_radial": int(n_radial), "n_per_bay": int(n_per_bay), "quadrature": quadrature,
+    }
+    unset = [f.name for f in dataclasses.fields(FinSpec) if f.name not in values and f.name not in UNUSED_LAW_CONSTANTS]
+    if unset:
+        raise TypeError(f"FinSpec field(s) {', '.join(unset)} have no value from the rig: add them to SceneConfig.fin_fields (fufgym/envs/config.py) or to rig_fin_spec's gait and mesh")
+    return FinSpec(**values)
+
+
 def fin_spec(config: EnvConfig, base_height: float, shear_modulus: float) -> FinSpec:
-    """The FinSpec of a config at one episode's base height [m] and shear modulus [Pa]."""
-    s, g, f = config.scene, config.gait, config.fidelity
-    return FinSpec(
-        n_rays=s.n_rays,
-        thickness=s.thickness,
-        density=s.density,
-        gravity=s.gravity,
-        shear_modulus=float(shear_modulus),
-        base_height=float(base_height),
-        n_radial=f.n_radial,
-        n_per_bay=f.n_per_bay,
-        quadrature=f.quadrature,
-        amplitude=g.amplitude_deg,
-        frequency=g.frequency_hz,
-        phase_lag=g.phase_lag_deg,
-        offset=g.offset_deg,
-        ramp_periods=g.ramp_periods,
+    """The FinSpec of an env config at one episode's base height [m] and shear modulus [Pa]."""
+    g, f = config.gait, config.fidelity
+    scene = dataclasses.replace(config.scene, base_height=float(base_height), shear_modulus=float(shear_modulus))
+    return rig_fin_spec(
+        scene, amplitude=g.amplitude_deg, frequency=g.frequency_hz, phase_lag=g.phase_lag_deg, offset=g.offset_deg, ramp_periods=g.ramp_periods,
+        n_radial=f.n_radial, n_per_bay=f.n_per_bay, quadrature=f.quadrature,
     )
 
 
 def check_chuck_resolved(spec: FinSpec) -> None:
-    """The Fin ties each ray's chuck to the plate nodes within chuck_length of the inner edge: a
-    radial mesh whose node spacing does not divide chuck_length ties a shorter chuck, a different
-    fin (measured: n_radial = 3 ties 0.033 m instead of 0.06 m and loses half the thrust). Raise
-    ConfigError naming the radial divisions that resolve it."""
-    step = spec.width / spec.n_radial
-    k = spec.chuck_length / step
-    if abs(k - round(k)) > 1e-9:
-        ok = [n for n in range(1, 41) if abs(spec.chuck_length * n / spec.width - round(spec.chuck_length * n / spec.width)) < 1e-9]
-        raise ConfigError(
-            f"fidelity.n_radial = {spec.n_radial} does not resolve the {spec.chuck_length} m ray chuck of the {spec.width} m wide fin "
-            f"(it would tie {np.floor(k + 1e-9) * step:.4g} m); allowed values: {', '.join(map(str, ok[:8]))}, ..."
-        )
+    """The Fin ties each ray's chuck to the plate nodes within chuck_length of the inner edge and
+    puts a node line at the chuck's end (physics.fin.Fin), which takes two radial divisions or
+    more; one division holds the chuck only if it spans the whole width. Raise ConfigError
+    naming the field otherwise."""
+    if spec.n_radial < 2 and spec.chuck_length < spec.width:
+        raise ConfigError(f"fidelity.n_radial = {spec.n_radial} cannot hold the {spec.chuck_length} m ray chuck of the {spec.width} m wide fin; allowed values: an integer >= 2")
 
 
 def integrator_settings(fidelity: Fidelity) -> IntegratorSettings:
@@ -93,6 +96,28 @@ def integrator_settings(fidelity: Fidelity) -> IntegratorSettings:
     )
 
 
+def build_fin(spec: FinSpec, normal_stiffness: float, tangential_stiffness: float | None = None, mu_s: float = 0.6, mu_k: float | None = None, damping_time: float = 0.0, normal_damping: float = 0.0, tangential_damping: float = 0.0):
+    """(fin, ground contact) of the rig: the Fin of `spec` on the ground plane z = 0, every plate
+    node a slave on the plate's face (marker points named), with Kelvin-Voigt material damping of
+    retardation time damping_time [s] (none at 0). Penalties per unit area [N/m^3] (tangential
+    default: the normal one), damping per unit area [N s/m^3]."""
+    made = {}
+
+    def contact(fin):
+        made["contact"] = GroundContact(
+            Plane(), plate_nodes(fin.plate), normal_stiffness, tangential_stiffness, mu_s=mu_s, mu_k=mu_k,
+            normal_damping=normal_damping, tangential_damping=tangential_damping,
+            named_points={name: (0, node) for name, node in fin.markers.items()}, name=CONTACT_NAME,
+        )
+        return made["contact"]
+
+    effects = [contact]
+    if damping_time > 0:
+        effects.append(lambda fin: KelvinVoigtDamping(fin.plate, damping_time))
+    fin = Fin(spec, extra_effects=effects)
+    return fin, made["contact"]
+
+
 class FinModel:
     """The fin scene of one spec: Fin with GroundContact (all plate nodes on the face, marker M
     named) and Kelvin-Voigt damping, rate limits from the action config, and the formed q0."""
@@ -102,20 +127,8 @@ class FinModel:
         self.spec = spec = fin_spec(config, base_height, shear_modulus)
         fid, scene = config.fidelity, config.scene
         check_chuck_resolved(spec)
-        effects = [
-            lambda fin: GroundContact(
-                Plane(),
-                plate_nodes(fin.plate),
-                normal_stiffness=fid.contact_stiffness,
-                mu_s=0.6,
-                named_points={"M": (0, fin.markers["M"])},
-                name=CONTACT_NAME,
-            )
-        ]
-        if scene.damping_time > 0:
-            effects.append(lambda fin: KelvinVoigtDamping(fin.plate, scene.damping_time))
-        self.fin = fin = Fin(spec, extra_effects=effects)
-        self.contact = next(e for e in fin.scene.effects if isinstance(e, GroundContact))
+        self.fin, self.contact = build_fin(spec, fid.contact_stiffness, mu_s=scene.friction, mu_k=scene.friction * scene.kinetic_friction_ratio, damping_time=scene.damping_time)
+        fin = self.fin
         a = config.action
         fin.kinematics = RayKinematics(
             spec.n_rays,
@@ -127,7 +140,9 @@ class FinModel:
             frequency_rate=a.frequency_rate_hz,
             min_transition=a.min_transition,
         )
-        key = (spec, fid.contact_stiffness, scene.damping_time)
+        # The rest formation does not depend on the nominal gait (its rays rest at the offset):
+        # waves that differ only in amplitude, lag or frequency share it.
+        key = (dataclasses.replace(spec, amplitude=0.0, frequency=1.0, phase_lag=0.0, ramp_periods=0.0), fid.contact_stiffness, scene.damping_time)
         if key not in _FORM_CACHE:
             if len(_FORM_CACHE) >= _FORM_CACHE_SIZE:
                 _FORM_CACHE.pop(next(iter(_FORM_CACHE)))
@@ -136,9 +151,28 @@ class FinModel:
             _FORM_CACHE[key] = q0
         self.q0 = _FORM_CACHE[key]
         self.plate_mass = float(fin.plate.mass)
+        # Global indices (n_free, 3) of the position coordinates of the plate nodes not tied to a ray.
+        off = fin.scene.offset(fin.plate)
+        positions = off + 9 * np.arange(fin.mesh.n_nodes)[:, None] + np.arange(3)
+        free = np.isin(positions, fin.scene.unknowns).all(axis=1)
+        self._free_positions = positions[free]
         n_edge = (spec.n_rays - 1) * spec.n_per_bay + 1
         self.edge_index = np.arange(0, n_edge, spec.n_per_bay // 2)
         self._plate_slice = fin.scene.body_slice(fin.plate)
+
+    def perturbed_start(self, rng: np.random.Generator, radius: float) -> np.ndarray:
+        """(n_global,) the formed fin with every free plate node displaced by a vector drawn
+        uniformly from the ball of `radius` [m] (slopes and tied nodes unchanged); radius 0
+        returns q0 itself."""
+        if radius == 0.0:
+            return self.q0
+        n = self._free_positions.shape[0]
+        direction = rng.standard_normal((n, 3))
+        direction /= np.linalg.norm(direction, axis=1, keepdims=True)
+        length = radius * rng.random(n) ** (1.0 / 3.0)  # uniform in the ball's volume
+        q = self.q0.copy()
+        q[self._free_positions] += direction * length[:, None]
+        return q
 
     # ---- cheap reads of a state -------------------------------------------------------------
     def friction_x(self, state) -> float:
@@ -185,10 +219,11 @@ class Simulation:
 
     Args:
         model: FinModel; friction: mu_s of the episode (mu_k = ratio mu_s); rail: carriage mass
-            and damping (RailConfig) or None for the tethered fin.
+            and damping (RailConfig) or None for the tethered fin; q_start: (n_global,) start
+            coordinates (default: the formed fin, model.q0; see FinModel.perturbed_start).
     """
 
-    def __init__(self, model: FinModel, friction: float, rail=None):
+    def __init__(self, model: FinModel, friction: float, rail=None, q_start: np.ndarray | None = None):
         self.model = model
         cfg = model.config
         fin = model.fin
@@ -203,7 +238,7 @@ class Simulation:
         if rail is not None:
             extras["carriage"] = (0.0, 0.0, 0.0, 0.0)
             self.total_mass = rail.carriage_mass + model.plate_mass
-        self.state = self.integ.initial_state(q=model.q0, extras=extras, h=cfg.fidelity.h_max)
+        self.state = self.integ.initial_state(q=model.q0 if q_start is None else q_start, extras=extras, h=cfg.fidelity.h_max)
         self._power = model.ray_power(self.state)
 
     @property

@@ -1,67 +1,83 @@
-"""The paper's ground experiments: static contact, crawling, friction sweep (issue 4, section 4).
+"""The paper's ground experiments: static contact, crawling, friction sweep.
 
-Each experiment reads its config from configs/experiments/<name>.yaml, which states every assumed
-value (the paper's Table 1 was not available; DESIGN.md lists the paper-like defaults). The
-config's `fin` section holds FinSpec fields, `contact` the ground's penalty and friction, and
-`integrator` the generalised-alpha settings; unknown keys raise an error naming the allowed ones.
+Each experiment reads its config from configs/experiments/<name>.yaml (a CrawlConfig; the file
+holds overrides of its defaults): `scene` names the rig (a scene of
+fufgym.envs.config.SCENE_PRESETS, by default the calibrated `paper-rig`, or a mapping of scene
+values over it), `fin` holds the gait and the mesh (the FinSpec fields that are not the rig's),
+`contact` the ground's penalties (and, optionally, a friction coefficient other than the scene's)
+and `dynamics` the integrator settings. It is loaded like every config (fufgym.configuration):
+unknown keys and invalid values raise ConfigError naming the key and the allowed keys or values.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Mapping, Optional
 
 import numpy as np
+from pydantic import Field
 
+from fufgym.configuration import ConfigError, Integer, ListOf, Number, fields_of, load, number, read_config, section
+from fufgym.envs.config import FIN_NAMES, FIN_SCENE_FIELDS, BayDivisions, NewtonMode, Quadrature, SceneConfig
 from fufgym.experiments.common import experiment, pyplot, write_csv
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "configs" / "experiments"
 
 
-@dataclass(frozen=True)
+@section("contact")
 class ContactSettings:
-    """Ground contact of the fin: penalties per unit area, friction, damping (SI units)."""
+    """Ground contact of the fin: penalties and damping per unit area, and the friction
+    coefficients (null: the scene's friction, mu_k = kinetic_friction_ratio mu_s)."""
 
-    normal_stiffness: float = 1e7
-    tangential_stiffness: float = 1e7
-    mu_s: float = 0.6
-    mu_k: float = 0.6
-    normal_damping: float = 0.0
-    tangential_damping: float = 0.0
+    normal_stiffness: Number = Field(1e7, gt=0, description="Normal penalty per unit area [N/m^3].")
+    tangential_stiffness: Number = Field(1e7, gt=0, description="Tangential (stick) penalty per unit area [N/m^3].")
+    mu_s: Optional[Number] = Field(None, ge=0, description="Static friction coefficient; null means the scene's friction.")
+    mu_k: Optional[Number] = Field(None, ge=0, description="Kinetic friction coefficient; null means kinetic_friction_ratio times mu_s.")
+    normal_damping: Number = Field(0.0, ge=0, description="Normal contact damping per unit area [N s/m^3].")
+    tangential_damping: Number = Field(0.0, ge=0, description="Tangential contact damping per unit area [N s/m^3].")
 
 
-@dataclass(frozen=True)
+@section("dynamics")
 class DynamicsSettings:
-    """Material damping and integrator settings of a crawl run."""
+    """Integrator settings of a crawl run (the rubber's material damping is the scene's
+    damping_time)."""
 
-    retardation_time: float = 0.01  # Kelvin-Voigt tau of the rubber [s]
-    rho_inf: float = 0.8
-    step: float = 5e-3  # largest step [s]
-    min_step: float = 1e-6
-    rtol: float = 1e-6
-    atol: float = 1e-8
-    newton: str = "modified"
+    rho_inf: Number = Field(0.8, ge=0, le=1, description="Spectral radius at infinity of generalised-alpha (numerical damping).")
+    step: Number = Field(5e-3, gt=0, description="Largest time step of the adaptive stepper [s].")
+    min_step: Number = Field(1e-6, gt=0, description="Smallest time step before the step raises a ConvergenceError [s].")
+    rtol: Number = Field(1e-6, ge=0, description="Newton tolerance relative to the force terms.")
+    atol: Number = Field(1e-8, ge=0, description="Newton absolute tolerance [N].")
+    newton: NewtonMode = Field("modified", description="Newton mode of the integrator: 'full', 'modified' or 'per-step'.")
 
 
-@dataclass(frozen=True)
+@section("fin")
+class FinSettings:
+    """The crawl's gait and mesh: the FinSpec fields (same names) that are not the rig's. The
+    defaults are the paper's crawl (its Fig. 9) on the 5 x 4 mesh."""
+
+    amplitude: Number = Field(30.0, ge=0, le=90, description="Amplitude of the ray angles [deg].")
+    frequency: Number = Field(0.125, gt=0, description="Gait frequency [Hz].")
+    phase_lag: Number = Field(90.0, description="Phase lag between neighbouring rays [deg]; positive is a wave towards +X.")
+    offset: Number = Field(0.0, ge=-90, le=90, description="Offset of the ray angles [deg].")
+    ramp_periods: Number = Field(1.0, ge=0, description="The amplitude ramps in over this many gait periods from the start.")
+    n_radial: Integer = Field(5, ge=1, description="Plate elements across the fin width.")
+    n_per_bay: BayDivisions = Field(4, description="Plate elements along the base between two rays.")
+    quadrature: Quadrature = Field("gauss6", description="Force quadrature rule of the plate elements.")
+
+
+@section("")
 class CrawlConfig:
-    """One ground experiment: the fin, its contact, its dynamics and the run's length."""
+    """One ground experiment: the rig (scene), the fin's gait and mesh, its contact, its dynamics
+    and the run's length."""
 
-    fin: dict = field(default_factory=dict)
-    contact: ContactSettings = ContactSettings()
-    dynamics: DynamicsSettings = DynamicsSettings()
-    periods: float = 3.0  # simulated gait periods (the first one is the amplitude ramp)
-    base_heights: tuple = ()  # static-contact: the base heights to press at [m]
-    frictions: tuple = ()  # friction-sweep: the coefficients (mu_s = mu_k)
-
-
-def _build(cls, values: dict, where: str):
-    allowed = {f.name for f in dataclasses.fields(cls)}
-    unknown = sorted(set(values) - allowed)
-    if unknown:
-        raise ValueError(f"unknown key(s) {', '.join(map(repr, unknown))} in {where}; allowed: {', '.join(sorted(allowed))}")
-    return cls(**values)
+    scene: SceneConfig = Field(default_factory=SceneConfig, description="The rig: a scene name (paper-rig, light-touch) or a mapping of scene values.")
+    fin: FinSettings = Field(default_factory=FinSettings, description="The gait and the mesh.")
+    contact: ContactSettings = Field(default_factory=ContactSettings, description="The ground contact.")
+    dynamics: DynamicsSettings = Field(default_factory=DynamicsSettings, description="The integrator settings.")
+    periods: Number = Field(3.0, gt=0, description="Simulated gait periods; the first one is the amplitude ramp.")
+    base_heights: ListOf(number(gt=0), non_empty=False) = Field((), description="Base heights the static-contact experiment presses the fin at [m].")
+    frictions: ListOf(number(ge=0), non_empty=False) = Field((), description="Friction coefficients of the friction sweep (mu_s = mu_k).")
 
 
 # The reduced runs of `run_experiment(..., quick=True)` and of the behaviour tests: the coarse mesh
@@ -79,61 +95,69 @@ def quick_config(config: CrawlConfig, periods: float = QUICK_PERIODS) -> CrawlCo
     base heights, two mus."""
     return dataclasses.replace(
         config,
-        fin={**config.fin, **QUICK_FIN},
+        fin=dataclasses.replace(config.fin, **QUICK_FIN),
         periods=min(config.periods, periods),
         base_heights=config.base_heights[1::3] if config.base_heights else (),
         frictions=(config.frictions[0], config.frictions[-1]) if config.frictions else (),
     )
 
 
-def load_config(name_or_path) -> CrawlConfig:
-    """A CrawlConfig from configs/experiments/<name>.yaml or from a path; errors name the key."""
-    import yaml
-
-    from physics.fin import FinSpec
-
+def load_config(name_or_path, overrides: Mapping | None = None) -> CrawlConfig:
+    """A CrawlConfig from configs/experiments/<name>.yaml or from a path, with `overrides` (a
+    nested mapping in the file's format) over it; errors name the file and the key."""
     path = Path(name_or_path)
     if not path.suffix:
         path = CONFIG_DIR / f"{name_or_path}.yaml"
     if not path.is_file():
         raise FileNotFoundError(f"no experiment config {path}")
-    raw = yaml.safe_load(path.read_text()) or {}
-    if not isinstance(raw, dict):
-        raise ValueError(f"{path}: the config must be a mapping of sections")
-    raw = dict(raw)
-    fin = dict(raw.pop("fin", {}) or {})
-    _build(FinSpec, fin, f"{path.name}: fin")  # validates names and values now
-    contact = _build(ContactSettings, dict(raw.pop("contact", {}) or {}), f"{path.name}: contact")
-    dynamics = _build(DynamicsSettings, dict(raw.pop("dynamics", {}) or {}), f"{path.name}: dynamics")
-    for key in ("base_heights", "frictions"):
-        if key in raw:
-            raw[key] = tuple(float(x) for x in raw[key])
-    return _build(CrawlConfig, {**raw, "fin": fin, "contact": contact, "dynamics": dynamics}, path.name)
+    data = read_config(CrawlConfig, path)
+    fin = data.get("fin")
+    if isinstance(fin, Mapping):
+        by_fin_name = {FIN_NAMES.get(n, n): n for n in FIN_SCENE_FIELDS}
+        owned = [k for k in fin if k in by_fin_name and k not in fields_of(FinSettings)]
+        if owned:
+            raise ConfigError(f"{path}: fin.{owned[0]} belongs to the rig: set it in the scene section (scene: {{preset: NAME, {by_fin_name[owned[0]]}: ...}})")
+    config = load(CrawlConfig, data, source=path)
+    return load(CrawlConfig, overrides, config) if overrides else config
+
+
+def scene_of(config: CrawlConfig) -> SceneConfig:
+    """The config's SceneConfig."""
+    return config.scene
+
+
+def friction_of(config: CrawlConfig) -> tuple[float, float]:
+    """(mu_s, mu_k) of a config: the contact section's, else the scene's."""
+    scene = config.scene
+    mu_s = config.contact.mu_s if config.contact.mu_s is not None else scene.friction
+    mu_k = config.contact.mu_k if config.contact.mu_k is not None else mu_s * scene.kinetic_friction_ratio
+    return float(mu_s), float(mu_k)
+
+
+def fin_spec_of(config: CrawlConfig, **fin_overrides):
+    """The FinSpec of a config (fufgym.envs.simulation.rig_fin_spec of its scene, gait and mesh),
+    then fin_overrides (FinSpec fields)."""
+    from fufgym.envs.simulation import rig_fin_spec
+
+    spec = rig_fin_spec(config.scene, **dataclasses.asdict(config.fin))
+    return dataclasses.replace(spec, **fin_overrides) if fin_overrides else spec
+
+
+def with_friction(config: CrawlConfig, mu: float) -> CrawlConfig:
+    """config with mu_s = mu_k = mu."""
+    return dataclasses.replace(config, contact=dataclasses.replace(config.contact, mu_s=float(mu), mu_k=float(mu)))
 
 
 def crawling_fin(config: CrawlConfig, **fin_overrides):
     """(fin, contact effect) of the fin on the ground plane z = 0, with Kelvin-Voigt damping."""
-    from physics.effects.contact import GroundContact, Plane, plate_nodes
-    from physics.effects.material_damping import KelvinVoigtDamping
-    from physics.fin import Fin, FinSpec
+    from fufgym.envs.simulation import build_fin
 
-    spec = FinSpec(**{**config.fin, **fin_overrides})
     c = config.contact
-    made = {}
-
-    def contact(fin):
-        made["contact"] = GroundContact(
-            Plane(), plate_nodes(fin.plate), c.normal_stiffness, c.tangential_stiffness, mu_s=c.mu_s, mu_k=c.mu_k,
-            normal_damping=c.normal_damping, tangential_damping=c.tangential_damping,
-            named_points={name: (0, node) for name, node in fin.markers.items()}, name="ground",
-        )
-        return made["contact"]
-
-    extra = [contact]
-    if config.dynamics.retardation_time > 0:
-        extra.append(lambda fin: KelvinVoigtDamping(fin.plate, config.dynamics.retardation_time))
-    fin = Fin(spec, extra_effects=extra)
-    return fin, made["contact"]
+    mu_s, mu_k = friction_of(config)
+    return build_fin(
+        fin_spec_of(config, **fin_overrides), normal_stiffness=c.normal_stiffness, tangential_stiffness=c.tangential_stiffness,
+        mu_s=mu_s, mu_k=mu_k, damping_time=config.scene.damping_time, normal_damping=c.normal_damping, tangential_damping=c.tangential_damping,
+    )
 
 
 def simulate_crawl(config: CrawlConfig, progress: bool = True, **fin_overrides) -> dict:
@@ -304,7 +328,7 @@ def friction_sweep_runs(config: CrawlConfig, progress: bool = True) -> list[dict
     """crawl_summary of a crawl run per friction coefficient in config.frictions (mu_s = mu_k)."""
     out = []
     for mu in config.frictions:
-        cfg = dataclasses.replace(config, contact=dataclasses.replace(config.contact, mu_s=mu, mu_k=mu))
+        cfg = with_friction(config, mu)
         summary = crawl_summary(simulate_crawl(cfg, progress=progress))
         out.append({"mu": mu, **summary})
     return out
@@ -348,15 +372,15 @@ def static_contact_shapes(config: CrawlConfig, progress: bool = True) -> dict:
 
     from physics.solvers.static import NewtonSettings, solve_static
 
-    frictionless = dataclasses.replace(config, contact=dataclasses.replace(config.contact, mu_s=0.0, mu_k=0.0))
-    amplitude = float(config.fin.get("amplitude", 30.0))
+    frictionless = with_friction(config, 0.0)
+    amplitude = config.fin.amplitude
     out = {}
     for H in tqdm(config.base_heights, desc="static contact", unit="height", disable=not progress):
-        from physics.fin import Fin, FinSpec
+        from physics.fin import Fin
 
         fin, contact = crawling_fin(frictionless, base_height=H)
         # The same fin without the ground (same coordinate layout): the waveform in air.
-        q_air = Fin(FinSpec(**{**config.fin, "base_height": H})).form(amplitude)
+        q_air = Fin(fin_spec_of(config, base_height=H)).form(amplitude)
         extras = {"ray_angles": fin.wave_angles(amplitude)}
         sol = solve_static(fin.scene, load_steps=1, settings=NewtonSettings(rtol=1e-8, max_iterations=80, line_search="energy"), q_start=q_air, extras=extras)
         q = sol.final.q

@@ -1,4 +1,5 @@
-"""Master-slave frictional contact with a rigid ground (docs/contact.md).
+"""Master-slave frictional contact with a rigid ground (docs/formulation.md, eqs. (7.1)-(7.5);
+docs/contact.md).
 
 Master: a plane (any height and normal, so inclines) that may move tangentially at a constant
 velocity (a treadmill). Slaves: points linear in one body's coordinates, x = sum_j w_j q[b_j:b_j+3]

@@ -6,6 +6,8 @@ import json
 
 import pytest
 
+pytest.importorskip("stable_baselines3", reason="the agents layer needs the rl extra (pip install -e '.[rl]')", exc_type=ImportError)
+
 from agents.cli import main
 
 STEPS = 3  # control steps per episode: the schema does not need long episodes
@@ -18,7 +20,7 @@ def evaluated(tmp_path_factory):
     return code, out
 
 
-ROW_KEYS = {"policy", "friction", "episodes", "thrust", "thrust_std", "positive_work", "mean_positive_power", "thrust_per_power", "reward", "reward_std", "reward_thrust", "reward_energy", "reward_smoothness", "physics_errors", "gait"}
+ROW_KEYS = {"policy", "friction", "episodes", "thrust", "thrust_std", "thrust_ci95", "positive_work", "mean_positive_power", "thrust_per_power", "reward", "reward_std", "reward_ci95", "reward_thrust", "reward_energy", "reward_smoothness", "physics_errors", "gait"}
 
 
 def test_exit_code_and_files(evaluated):
@@ -67,6 +69,22 @@ def test_evaluate_usage_errors(capsys):
     assert "energy_weight" in capsys.readouterr().err  # fufgym's config names the allowed keys
 
 
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["--policy", "grid-search", "--grid-amplitude", "-10"], "gait.amplitude_deg = -10.0 is invalid"),
+        (["--policy", "grid-search", "--grid-lag", "nan"], "grid.phase_lag_deg = (nan,) is invalid"),
+        (["--policy", "random", "--n-workers", "0"], "--n-workers must be >= 1, got 0"),
+        (["--policy", "random", "--n-workers", "-1"], "--n-workers must be >= 1, got -1"),
+    ],
+)
+def test_evaluate_rejects_bad_grid_values_and_worker_counts(argv, message, capsys, tmp_path):
+    assert main(["evaluate", *argv, "--friction", "0.6", "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()  # rejected before any episode ran
+
+
 def test_train_usage_errors(capsys, tmp_path):
     assert main(["train", "--ppo.n_steps", "0", "--run-dir", str(tmp_path / "r")]) == 2
     assert "ppo.n_steps" in capsys.readouterr().err
@@ -74,6 +92,40 @@ def test_train_usage_errors(capsys, tmp_path):
     assert "'balanced'" in capsys.readouterr().err
     assert main(["train", "--bogus", "1"]) == 2
     assert not (tmp_path / "r").exists()  # nothing is started for a bad command line
+
+
+def test_yaml_syntax_errors_name_the_file_line_and_column(capsys, tmp_path):
+    agent = tmp_path / "agent.yaml"
+    agent.write_text("total_timesteps: 64\nppo:\n  n_steps: [16\n  batch_size: 16\n")
+    env = tmp_path / "env.yaml"
+    env.write_text("fidelity: fast\n reward: {}\n")
+    calls = [
+        (["train", "--config", str(agent), "--run-dir", str(tmp_path / "r")], "agent.yaml' is not valid YAML: line 4, column 13"),
+        (["evaluate", "--policy", "random", "--config", str(agent)], "agent.yaml' is not valid YAML: line 4, column 13"),
+        (["evaluate", "--policy", "random", "--env-config", str(env)], "env.yaml' is not valid YAML: line 2, column 8"),
+    ]
+    for argv, message in calls:
+        assert main(argv) == 2, argv
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "r").exists()
+
+
+def test_evaluate_shows_progress_lines_in_a_log(capsys, tmp_path):
+    """stderr is not a terminal under capsys: plain progress lines, not a silent bar."""
+    assert main(["evaluate", "--policy", "traveling-wave", "random", "--friction", "0.6", "--episodes", "1", "--max-episode-steps", "2", "--n-workers", "1", "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert "evaluate: started, 0/2 episodes (0 %)" in err and "evaluate: finished, 2/2 episodes (100 %)" in err
+
+
+def test_evaluate_a_run_without_a_model_says_so(capsys, tmp_path):
+    """A run folder whose training died before any checkpoint: the missing model is the error,
+    not the env config its config.yaml names (relative, and not found from here)."""
+    run = tmp_path / "killed"
+    run.mkdir()
+    (run / "config.yaml").write_text("env_config: no/such/env.yaml\nname: killed\n")
+    assert main(["evaluate", "--run", str(run), "--policy", "random"]) == 2
+    err = capsys.readouterr().err
+    assert "holds no model" in err and "no/such/env.yaml" not in err
 
 
 def test_the_console_script_reuses_fufgyms_subcommands():

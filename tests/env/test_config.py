@@ -9,9 +9,10 @@ import gymnasium as gym
 import pytest
 
 import fufgym
-from fufgym.envs.config import FIDELITY_PRESETS, ConfigError, EnvConfig, Fidelity, load_config, read_yaml
+from fufgym.envs.config import FIDELITY_PRESETS, SCENE_PRESETS, ConfigError, EnvConfig, Fidelity, SceneConfig, load_config, read_yaml
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "env"
+SCENES = CONFIGS.parent / "scenes"
 
 
 def test_defaults_are_frozen():
@@ -84,10 +85,38 @@ def test_fidelity_yaml_files_spell_out_the_presets(name):
     assert load_config(path).fidelity == FIDELITY_PRESETS[name]
 
 
+@pytest.mark.parametrize("name", list(SCENE_PRESETS))
+def test_scene_yaml_files_spell_out_the_scenes(name):
+    """configs/scenes/NAME.yaml writes the scene out in full (with the provenance of its values);
+    it must equal the Python scene, and the paper-rig scene is the default."""
+    path = SCENES / f"{name}.yaml"
+    data = read_yaml(path)
+    assert set(data["scene"]) == {f.name for f in dataclasses.fields(SceneConfig)} | {"preset"}
+    assert load_config(path).scene == SCENE_PRESETS[name]
+    assert load_config(scene=name).scene == SCENE_PRESETS[name]
+    assert EnvConfig().scene == SCENE_PRESETS["paper-rig"]
+
+
+def test_scene_overrides_are_named_custom():
+    scene = load_config(scene={"preset": "light-touch", "base_height": 0.04}).scene
+    assert scene.name == "custom" and scene.base_height == 0.04 and scene.thickness == SCENE_PRESETS["light-touch"].thickness
+    with pytest.raises(ConfigError, match=r"scene = 'heavy-touch' is invalid; allowed values: 'paper-rig', 'light-touch'"):
+        load_config(scene="heavy-touch")
+    with pytest.raises(ConfigError, match="scene.rest_buckles"):
+        load_config(scene={"rest_buckles": [1, 1, 1]})
+
+
 def test_unknown_key_in_yaml_file(tmp_path):
     p = tmp_path / "bad.yaml"
     p.write_text("gait:\n  amplitude: 30\n")
     with pytest.raises(ConfigError, match="gait.amplitude.*amplitude_deg"):
+        load_config(p)
+
+
+def test_yaml_syntax_error_names_file_line_and_column(tmp_path):
+    p = tmp_path / "broken.yaml"
+    p.write_text("gait:\n  amplitude_deg: 30\n frequency_hz: 1\n")  # line 3 is indented by one space
+    with pytest.raises(ConfigError, match=r"broken\.yaml' is not valid YAML: line 3, column 2"):
         load_config(p)
 
 
@@ -118,10 +147,10 @@ def test_import_fufgym_does_not_import_gymnasium():
 
 
 def test_radial_mesh_must_resolve_the_ray_chuck():
-    """The chuck (0.06 m of the 0.1 m width) is tied node by node: n_radial = 3 would tie only
-    0.033 m, a different fin; the env refuses it and names the divisions that work."""
-    with pytest.raises(ConfigError, match=r"n_radial = 3 .*allowed values: 5, 10"):
-        gym.make("fufgym/FinCrawl-v0", fidelity={"n_radial": 3})
+    """The chuck (0.06 m of the 0.1 m width) is tied node by node at a node line the mesh puts at
+    its end; one radial division has no such line: the env refuses it and names the field."""
+    with pytest.raises(ConfigError, match=r"n_radial = 1 .*allowed values: an integer >= 2"):
+        gym.make("fufgym/FinCrawl-v0", fidelity={"n_radial": 1})
 
 
 def test_newton_modes_match_the_integrator():

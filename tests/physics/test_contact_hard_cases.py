@@ -1,4 +1,4 @@
-"""Hard contact cases stay numerically stable (issue 4, section 5).
+"""Hard contact cases stay numerically stable.
 
 Each case completes without NaN, with bounded energy and with bounded stick/slip switching
 (adaptive steps allowed). Runs are short and on a coarse fin (the cases probe robustness, not
@@ -26,6 +26,8 @@ from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSe
 from physics.materials import NeoHookean
 from physics.mesh import rectangle_mesh
 from physics.scene import Scene
+
+pytestmark = pytest.mark.slow  # minutes on a loaded 2-core machine: not in the fast subset
 
 COARSE = dict(n_per_bay=2, n_radial=5)  # the 0.06 m chuck ends on a node
 

@@ -2,12 +2,12 @@
 
 References used below (each test says which one it compares with):
   * exact integrals of monomials in area coordinates, Int_T L1^a L2^b L3^c dA = 2A a! b! c! / (a+b+c+2)!;
-  * the interpolation properties of Specht's triangle stated in PHYSICS.md section 1 (Kronecker
+  * the interpolation properties of Specht's triangle stated in docs/formulation.md, section 1 (Kronecker
     property, partition of unity, exact complete quadratics);
   * a 6x6 collapsed Gauss rule built here (exact to degree 10 > 8, the degree of S^T S);
-  * central finite differences of the kernels' own forces and energies (PHYSICS.md section 3);
+  * central finite differences of the kernels' own forces and energies (docs/formulation.md, eqs. (3.4)-(3.8));
   * the small-strain plane-stress matrix D = E/(1-nu^2) [[1, nu, 0], [nu, 1, 0], [0, 0, (1-nu)/2]]
-    with E = 3 mu (neo-Hookean) or 6 (c1 + c2) (Mooney-Rivlin), nu = 1/2 (PHYSICS.md section 2).
+    with E = 3 mu (neo-Hookean) or 6 (c1 + c2) (Mooney-Rivlin), nu = 1/2 (docs/formulation.md, eq. (2.10)).
 """
 
 from __future__ import annotations
@@ -209,7 +209,7 @@ def test_unknown_quadrature_rule_names_the_allowed_ones():
 
 
 def test_kronecker_property_at_the_vertices():
-    # PHYSICS.md section 1: N_i interpolates r_i, N_ix r_i,x, N_iy r_i,y at the vertices.
+    # docs/formulation.md, eq. (1.6): N_i interpolates r_i, N_ix r_i,x, N_iy r_i,y at the vertices.
     sv = shape_values(TRIANGLE[None], np.eye(3))
     expected_N = np.zeros((3, 9))
     expected_Nx = np.zeros((3, 9))
@@ -348,7 +348,7 @@ def perturbed_grid_mesh():
 
 @pytest.mark.parametrize("rule", ["gauss3", "radon7"])
 def test_bending_patch_test_on_an_irregular_mesh(rule):
-    # PHYSICS.md section 1: Specht's functions pass the (weak-continuity) patch test on irregular
+    # docs/formulation.md, section 1: Specht's functions pass the (weak-continuity) patch test on irregular
     # meshes. A constant-curvature field w = quadratic (small deflection: the tangent at the flat
     # reference) needs no force at interior nodes. The nodal normal slopes are non-conforming, so
     # this is what the edge parameters mu_i of g7..g9 are for; the Kronecker and quadratic tests
@@ -480,7 +480,7 @@ def _check_directional_derivatives(plate, q, n_directions, seed):
         Fm, _, Um = assemble(plate, q - h * v, False)
         Kv = K @ v
         # Central differences, step 1e-6 on O(1) coordinates: truncation ~1e-12, round-off
-        # ~1e-16 |F| / h = 1e-10 |F|; the tolerance 1e-6 relative is the brief's bound.
+        # ~1e-16 |F| / h = 1e-10 |F|; the tolerance 1e-6 relative leaves both far below it.
         assert np.linalg.norm((Fp - Fm) / (2 * h) - Kv) <= 1e-6 * np.linalg.norm(Kv)
         assert abs((Up - Um) / (2 * h) - F @ v) <= 1e-6 * np.linalg.norm(F)
 
@@ -508,7 +508,8 @@ def test_full_tangent_and_gradient_match_finite_differences(material_name):
         Fm, _, Um = assemble(plate, q - dq, False)
         K_fd[:, j] = (Fp - Fm) / (2 * h)
         F_fd[j] = (Up - Um) / (2 * h)
-    # Relative error <= 1e-6 (the brief's bound; observed ~1e-10, see the step-size note above).
+    # Relative error <= 1e-6 (the tangent-fd validation case's bound; observed ~1e-10, see the
+    # step-size note above).
     assert np.linalg.norm(K_fd - K) <= 1e-6 * np.linalg.norm(K)
     assert np.linalg.norm(F_fd - F) <= 1e-6 * np.linalg.norm(F)
     # Exact symmetry of the assembled tangent (hyperelastic: K is a Hessian); FD agrees with it.
@@ -591,3 +592,28 @@ def test_non_finite_coordinates_raise_instead_of_returning_nan(material_name):
     for want_tangent in (False, True):
         with pytest.raises(PhysicsError):
             plate.elastic_forces(q, plate.element_coordinates, want_tangent)
+
+
+@pytest.mark.parametrize("rule, passes", [("gauss3", False), ("gauss6", True), ("radon7", True), ("duffy16", True)])
+def test_membrane_patch_test_needs_a_rule_exact_for_cubics(rule, passes):
+    # A homogeneous stretch imposed on the boundary of an irregular patch: the interior must
+    # follow exactly (tolerance 1e-9) when the rule integrates the cubic N_x exactly (degree >= 3).
+    # gauss3 (degree 2) does not: its interior error is ~0.1 (docs/physics.md, "Accuracy per DOF").
+    import physics as ph
+    from physics.validation.cases.plate import _irregular_mesh
+
+    mesh = _irregular_mesh()
+    boundary = mesh.node_set("boundary")
+    interior = np.setdiff1d(np.arange(mesh.n_nodes), boundary)
+    F = np.array([[1.3, 0.2], [0.1, 1.15], [0.0, 0.0]])
+    exact = np.zeros((mesh.n_nodes, 3, 3))
+    exact[:, 0] = mesh.nodes @ F.T
+    exact[:, 1], exact[:, 2] = F[:, 0], F[:, 1]
+    exact = exact.reshape(mesh.n_nodes, 9)
+    plate = ph.Plate(mesh, ph.SaintVenantKirchhoff(1.5e6, 0.3), 0.01, 1000.0, quadrature=rule)
+    scene = ph.Scene([plate], [], [ph.Prescribe(plate, boundary, range(9), exact[boundary])])
+    start = exact.copy()
+    start[interior, :3] += 0.01 * np.random.default_rng(5).uniform(-1, 1, (interior.size, 3))
+    sol = ph.solve_static(scene, load_steps=1, q_start=start.ravel())
+    err = np.abs(sol.body_coordinates(plate).reshape(-1, 9)[interior] - exact[interior]).max()
+    assert (err < 1e-9) if passes else (err > 1e-3), err

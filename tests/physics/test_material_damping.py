@@ -24,6 +24,7 @@ def applied(kv, scene, q, v):
     return f
 
 
+@pytest.mark.slow
 def test_velocity_tangent_matches_finite_differences():
     scene, kv, q, v = scene_and_state()
     [(_, D)] = kv.evaluate(ph.EvaluationContext(scene, q, v), np.zeros(scene.n_coordinates), True)
@@ -65,7 +66,7 @@ def test_rigid_velocity_fields_are_not_damped():
 
 
 def test_bad_retardation_time_is_rejected():
-    mesh = ph.rectangle_mesh(1, 1, 1, 1)
+    mesh = ph.rectangle_mesh(1, 1, 1, 1, pattern="right")
     plate = ph.Plate(mesh, ph.NeoHookean(5e5), 0.002, 1200.0)
     with pytest.raises(ValueError, match="retardation_time"):
         KelvinVoigtDamping(plate, -1.0)

@@ -214,7 +214,7 @@ def test_the_compiled_pass_is_the_python_loop_bitwise(scene, t):
 def test_constant_force_terms_are_the_loads_bitwise():
     """Gravity's and a nodal load's compiled terms add what their evaluate adds, bitwise, at load
     factor 0.3 (statics)."""
-    plate = Plate(rectangle_mesh(0.2, 0.1, 2, 1), NeoHookean(5e5), 0.002, 1200.0, "gauss3")
+    plate = Plate(rectangle_mesh(0.2, 0.1, 2, 1, "right"), NeoHookean(5e5), 0.002, 1200.0, "gauss3")
     effects = [Gravity([plate]), NodalForce(plate, [1, 2], [0.5, -0.2, 1.0])]
     sc = Scene([plate], effects)
     assert sc.compiled

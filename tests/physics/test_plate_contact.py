@@ -139,7 +139,7 @@ def _point_cloud_scene(points, contact_kw=None, master_cells=(6, 3)):
     contact is evaluated, so the slave's own shape does not matter)."""
     n = len(points)
     master = ph.Plate(ph.rectangle_mesh(0.2, 0.1, *master_cells, origin=(-0.1, -0.05)), ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0, name="master")
-    slave = ph.Plate(ph.rectangle_mesh(0.1, 0.1, n - 1, 1), ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0, name="cloud")
+    slave = ph.Plate(ph.rectangle_mesh(0.1, 0.1, n - 1, 1, pattern="right"), ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0, name="cloud")
     nodes = np.arange(n)  # the bottom row of nodes carries the points
     contact = PlateContact(master, plate_nodes(slave, nodes), **(contact_kw or {}))
     # The master is held (its bent shape given as Prescribe values would do as well; here only
@@ -164,6 +164,7 @@ def _cloud(rng, n, spread_z=0.0015):
     return np.stack([rho * np.sin(th), y, rho * np.cos(th) - R], 1)
 
 
+@pytest.mark.slow
 def test_projection_on_curved_master_matches_independent_solve_and_cylinder():
     """Closest points on the cylindrically bent master. References: (1) scipy least_squares on
     shape_values: distance and material point agree to 1e-10 m (both converge to round-off);
@@ -218,6 +219,7 @@ def test_projection_walks_across_elements_and_frees_points_off_the_master():
     assert np.all(np.isfinite(cold.forces))
 
 
+@pytest.mark.slow
 def test_grid_search_finds_the_same_contacts_as_brute_force():
     """Candidate grid + walking projection against projecting every point on every element:
     the same contact points, states and forces (1e-9 relative) on 300 points near a finer master."""
@@ -330,6 +332,7 @@ def _residuals_of_one_step(scene, state, h=1e-3, iterations=6):
     return np.array(info.value.residual_history)
 
 
+@pytest.mark.slow
 def test_newton_converges_quadratically_on_a_free_master():
     """A flexible master (sagging 0.7 mm) with the slave pressed on it and sliding: 0.1 s at
     h = 1 ms with at most 3.5 Newton iterations per step on average, and the residuals of a
@@ -470,7 +473,7 @@ def test_projection_onto_a_ridge_ends_on_the_edge():
 
     mesh = ph.mesh_from_arrays([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]], [[0, 1, 2], [0, 2, 3]])
     master = ph.Plate(mesh, ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0, name="ridge")
-    slave = ph.Plate(ph.rectangle_mesh(0.1, 0.1, 1, 1), ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0)
+    slave = ph.Plate(ph.rectangle_mesh(0.1, 0.1, 1, 1, pattern="right"), ph.SaintVenantKirchhoff(1e7, 0.3), H, 1000.0)
     contact = PlateContact(master, slave)
     s = 1.0 / np.sqrt(2.0)
     em = np.zeros((2, 9, 3))
