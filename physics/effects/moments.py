@@ -104,27 +104,27 @@ class NodalMoment(Effect):
     def _global_slopes(self, scene) -> np.ndarray:
         return scene.offset(self.body) + self._slopes
 
-    def add_force(self, ctx: EvaluationContext, f: np.ndarray) -> None:
+    def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
+        """Add Q_x, Q_y to f; with want_tangent return [(K (n, 6, 6) = -dQ/de on each node's
+        slopes, None)] from the same evaluation (complex steps in the six slopes)."""
         dofs = self._global_slopes(ctx.scene)
         e = ctx.q[dofs]
-        Qx, Qy = slope_forces(e[:, :3], e[:, 3:], self._factor(ctx) * self.moments, self.follower)
-        np.add.at(f, dofs, np.hstack([Qx, Qy]))
-
-    def coupling(self, scene):
-        return self._global_slopes(scene)
-
-    def tangent_blocks(self, ctx: EvaluationContext):
-        """(K (n, 6, 6) = -dQ/de on each node's slopes, None)."""
-        dofs = self._global_slopes(ctx.scene)
-        e = ctx.q[dofs].astype(complex)
         moments = self._factor(ctx) * self.moments
+        Qx, Qy = slope_forces(e[:, :3], e[:, 3:], moments, self.follower)
+        np.add.at(f, dofs, np.hstack([Qx, Qy]))
+        if not want_tangent:
+            return None
+        ec = e.astype(complex)
         K = np.empty((len(dofs), 6, 6))
         for k in range(6):
-            ek = e.copy()
+            ek = ec.copy()
             ek[:, k] += 1j * _COMPLEX_STEP
             Qx, Qy = slope_forces(ek[:, :3], ek[:, 3:], moments, self.follower)
             K[:, :, k] = -np.hstack([Qx, Qy]).imag / _COMPLEX_STEP
-        return K, None
+        return [(K, None)]
+
+    def coupling(self, scene):
+        return [self._global_slopes(scene)]
 
     def measurements(self, ctx: EvaluationContext) -> dict:
         """"moment": the applied moment vectors (n, 3) [N m] in global axes at this state."""

@@ -70,9 +70,9 @@ def test_moment_tangent_matches_finite_differences(follower, load_type):
     rng = np.random.default_rng(2)
     q = scene.reference + 0.2 * rng.standard_normal(scene.n_coordinates)
     ctx = ph.EvaluationContext(scene=scene, q=q, load_factor=0.7)
-    K, D = load.tangent_blocks(ctx)
+    [(K, D)] = load.evaluate(ctx, np.zeros(scene.n_coordinates), True)
     assert D is None
-    dofs = load.coupling(scene)
+    [dofs] = load.coupling(scene)
     h = 1e-6
     for n in range(len(dofs)):
         Kfd = np.empty((6, 6))
@@ -82,8 +82,8 @@ def test_moment_tangent_matches_finite_differences(follower, load_type):
             qp, qm = q.copy(), q.copy()
             qp[dofs[n, k]] += h
             qm[dofs[n, k]] -= h
-            load.add_force(ph.EvaluationContext(scene=scene, q=qp, load_factor=0.7), fp)
-            load.add_force(ph.EvaluationContext(scene=scene, q=qm, load_factor=0.7), fm)
+            load.evaluate(ph.EvaluationContext(scene=scene, q=qp, load_factor=0.7), fp, False)
+            load.evaluate(ph.EvaluationContext(scene=scene, q=qm, load_factor=0.7), fm, False)
             Kfd[:, k] = -(fp[dofs[n]] - fm[dofs[n]]) / (2 * h)
         np.testing.assert_allclose(K[n], Kfd, rtol=0, atol=1e-7 * np.abs(Kfd).max())
 
@@ -92,7 +92,7 @@ def test_fixed_direction_moment_tangent_is_not_symmetric_in_3d():
     _, scene, load = _moment_scene(False, "nodal")
     rng = np.random.default_rng(3)
     q = scene.reference + 0.2 * rng.standard_normal(scene.n_coordinates)
-    K, _ = load.tangent_blocks(ph.EvaluationContext(scene=scene, q=q))
+    [(K, _)] = load.evaluate(ph.EvaluationContext(scene=scene, q=q), np.zeros(scene.n_coordinates), True)
     assert np.abs(K - np.swapaxes(K, 1, 2)).max() > 1e-3 * np.abs(K).max()
 
 
