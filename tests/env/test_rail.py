@@ -24,11 +24,13 @@ def test_heavy_carriage_reproduces_the_tethered_fin():
     marker M (measured 6e-9 m: the two runs stop Newton at different iterates within rtol 1e-8)
     over the first 0.2 s, before the first step rejection: after one, the rail's coupling intervals (each its own advance() call) change
     the adaptive step sequence and the trajectories differ at the solver-tolerance level
-    (measured: 6e-6 m at 0.3 s; 0.2 mm and 3 mN once contact starts)."""
+    (measured: 6e-6 m at 0.3 s; 0.2 mm and 3 mN once contact starts). So the check runs the
+    light-touch scene, whose fin makes no ground contact in those 0.2 s; the paper-rig's is pressed
+    from the start (its thrusts differ by 2e-5 N at 0.1 s)."""
     tight = {"rtol": 1e-8, "atol": 1e-10}
     still = {"start_perturbation": 0.0}  # the formed fin itself: a perturbed start rejects a step earlier
-    tethered = run("fufgym/FinCrawl-v0", steps=2, fidelity=tight, randomization=still)
-    rail = run("fufgym/FinCrawlRail-v0", steps=2, rail={"carriage_mass": 1e9}, fidelity=tight, randomization=still)
+    tethered = run("fufgym/FinCrawl-v0", steps=2, scene="light-touch", fidelity=tight, randomization=still)
+    rail = run("fufgym/FinCrawlRail-v0", steps=2, scene="light-touch", rail={"carriage_mass": 1e9}, fidelity=tight, randomization=still)
     for t, r in zip(tethered, rail):
         assert abs(r["carriage_position"]) < 1e-9
         assert abs(t["thrust"] - r["thrust"]) < 1e-6
