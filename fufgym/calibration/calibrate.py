@@ -86,7 +86,7 @@ class CalibrationSettings:
     map_points: int = 5
     axes: tuple | None = None
     frictions: tuple = (0.2, 0.4, 0.6, 0.8, 1.0)
-    mesh_ladder: tuple = ((5, 8), (10, 8), (10, 16), (20, 16), (20, 32))
+    mesh_ladder: tuple = ((5, 8), (10, 8), (5, 16), (10, 16), (20, 16))
     workers: int = 2
 
     @staticmethod
