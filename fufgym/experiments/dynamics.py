@@ -10,13 +10,14 @@ from fufgym.experiments.common import experiment, pyplot as _pyplot, write_csv a
 
 
 @experiment("static-deformation", "outer-edge shape Z(X) and Y(X) of the formed fin at amplitudes 0, 10, 20, 30, 40 deg")
-def static_deformation(out: Path) -> list[Path]:
+def static_deformation(out: Path, quick: bool = False) -> list[Path]:
     from tqdm import tqdm
 
-    from fufgym.experiments.contact import fin_spec_of, load_config
+    from fufgym.experiments.contact import fin_spec_of, load_config, quick_config
     from physics.fin import Fin
 
     config = load_config("crawl")  # the rig and the mesh of the crawl experiment
+    config = quick_config(config) if quick else config  # (quick: its coarse mesh)
     fin = Fin(fin_spec_of(config))
     amplitudes = (0.0, 10.0, 20.0, 30.0, 40.0)
     rows, edges = [], {}
