@@ -33,7 +33,6 @@ import hashlib
 import json
 import math
 import os
-import platform
 import subprocess
 import time
 from pathlib import Path
@@ -324,14 +323,9 @@ def _config_yaml(config: BenchmarkConfig) -> str:
 
 def machine() -> dict:
     """The CPU model, its count, the load average and the commit the tables were made at."""
-    cpu = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    from fufgym.machine import cpu_model
+
+    cpu = cpu_model()
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=Path(__file__).resolve().parent, check=False).stdout.strip() or "unknown"
     except OSError:

@@ -35,14 +35,9 @@ def machine_line() -> str:
     import numpy
     import scipy
 
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        cpu = platform.processor() or cpu
+    from fufgym.machine import cpu_model
+
+    cpu = cpu_model()
     load = ""
     try:
         load = f"; load average {Path('/proc/loadavg').read_text().split()[0]} at start"

@@ -60,14 +60,9 @@ def _machine_line() -> str:
     import numpy
     import scipy
 
-    cpu = "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        cpu = platform.processor() or cpu
+    from fufgym.machine import cpu_model
+
+    cpu = cpu_model()
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return (
         f"machine: {cpu}, {os.cpu_count()} logical cores, load average {load:.1f} at start; python {platform.python_version()}, "
