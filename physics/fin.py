@@ -55,6 +55,8 @@ class FinSpec:
     base_height: float = 0.045
     n_radial: int = 5
     n_per_bay: int = 4
+    radial_grading: float = 1.0  # width ratio of successive radial cells outside the chuck (< 1: finer at the outer edge)
+    chuck_cells: int | None = None  # radial cells within the chuck; None: the share of its length (n_radial * chuck_length / width)
     quadrature: str = "gauss6"
     gravity: float = 9.81
     amplitude: float = 30.0
@@ -176,8 +178,12 @@ class Fin:
         # the even radial spacing has none there, the divisions are shared between the chuck
         # and the free part by their widths.
         k = spec.chuck_length / spec.width * spec.n_radial
-        graded = spec.n_radial >= 2 and abs(k - round(k)) > 1e-9
-        self.mesh = annular_sector_mesh(r_in, r_in + spec.width, self.phi, spec.n_radial, (N - 1) * spec.n_per_bay, radial_break=r_in + spec.chuck_length if graded else None)
+        graded = spec.n_radial >= 2 and (abs(k - round(k)) > 1e-9 or spec.chuck_cells is not None)
+        self.mesh = annular_sector_mesh(
+            r_in, r_in + spec.width, self.phi, spec.n_radial, (N - 1) * spec.n_per_bay,
+            radial_break=r_in + spec.chuck_length if graded else None, radial_grading=spec.radial_grading,
+            break_cells=spec.chuck_cells,
+        )
         self.plate = Plate(self.mesh, spec.material_law(), spec.thickness, spec.density, spec.quadrature, name="fin")
         self.kinematics = RayKinematics(N, spec.nominal_commands(), ramp_time=spec.ramp_periods / max(spec.frequency, 1e-9))
         # The last (kinematics, filter state, t, poses of all rays) is kept: a ray node asked for

@@ -679,8 +679,16 @@ def _check_angular_divisions(n_angular, angle: float) -> int:
     return n_angular
 
 
+def _graded(start: float, end: float, n: int, ratio: float) -> np.ndarray:
+    """(n + 1,) radii from start to end whose successive cell widths grow by `ratio`."""
+    widths = ratio ** np.arange(n, dtype=float)
+    edges = start + (end - start) * np.concatenate([[0.0], np.cumsum(widths) / widths.sum()])
+    edges[-1] = end
+    return edges
+
+
 def annular_sector_mesh(
-    inner_radius, outer_radius, angle, n_radial, n_angular, pattern: str = "alternating", radial_break=None
+    inner_radius, outer_radius, angle, n_radial, n_angular, pattern: str = "alternating", radial_break=None, radial_grading: float = 1.0, break_cells: int | None = None
 ) -> Mesh:
     """Structured mesh of the annular sector inner_radius <= r <= outer_radius, 0 <= a <= angle.
 
@@ -688,6 +696,11 @@ def annular_sector_mesh(
     radial_break: optional radius [m] strictly between the two at which a node line must lie
     (the fin's chuck end): the divisions are then shared between the two rings in proportion to
     their widths (at least one each) and spaced evenly within each; None spaces all evenly.
+    break_cells: the radial divisions inside the break (1 .. n_radial - 1), instead of the
+    proportional share.
+    radial_grading: width ratio of each radial cell to the one inside it, in the ring outside the
+    break (all rings without one): 1 spaces evenly, < 1 refines toward the outer edge (where the
+    fin touches the ground) at the same node count.
     node = i_r + (n_radial+1) j_a, (n_radial+1)(n_angular+1) nodes, 2 n_radial n_angular
     straight-sided triangles (patterns as for `rectangle_mesh` in the (i_r, j_a) grid), so the
     mesh area is (n_angular/2) sin(angle/n_angular) (R^2 - r^2), short of the exact
@@ -714,15 +727,26 @@ def annular_sector_mesh(
     n_radial = _check_divisions("n_radial", n_radial)
     n_angular = _check_angular_divisions(n_angular, angle)
     pattern = _check_pattern(pattern, SECTOR_PATTERNS)
+    if isinstance(radial_grading, bool) or not isinstance(radial_grading, numbers.Real) or not 0.0 < radial_grading < math.inf:
+        raise ValueError(f"radial_grading must be a finite number > 0, got {radial_grading!r}")
     radii = None
+    r_b, n_in = inner, 0
     if radial_break is not None:
         r_b = float(radial_break)
         if not inner < r_b < outer:
             raise ValueError(f"radial_break must lie strictly between the radii {inner} and {outer}, got {radial_break!r}")
         if n_radial < 2:
             raise ValueError(f"a radial_break needs n_radial >= 2, got {n_radial}")
-        n_in = min(max(int(round(n_radial * (r_b - inner) / (outer - inner))), 1), n_radial - 1)
-        radii = np.concatenate([np.linspace(inner, r_b, n_in + 1), np.linspace(r_b, outer, n_radial - n_in + 1)[1:]])
+        if break_cells is None:
+            n_in = min(max(int(round(n_radial * (r_b - inner) / (outer - inner))), 1), n_radial - 1)
+        elif isinstance(break_cells, bool) or not isinstance(break_cells, numbers.Integral) or not 1 <= break_cells <= n_radial - 1:
+            raise ValueError(f"break_cells must be an integer in [1, n_radial - 1 = {n_radial - 1}], got {break_cells!r}")
+        else:
+            n_in = int(break_cells)
+        radii = np.concatenate([np.linspace(inner, r_b, n_in + 1), _graded(r_b, outer, n_radial - n_in, 1.0)[1:]])
+    if radial_grading != 1.0:
+        outer_ring = _graded(r_b, outer, n_radial - n_in, float(radial_grading))
+        radii = outer_ring if radii is None else np.concatenate([radii[: n_in + 1], outer_ring[1:]])
     nodes, triangles, sets, pairs = _polar_mesh(
         inner, outer, angle, n_radial, n_angular, pattern, full, radii
     )

@@ -71,6 +71,12 @@ class Fidelity:
     name: str = Field("fast", description="Preset name; a mapping that changes a knob is named 'custom' unless it sets the name.")
     n_radial: Integer = Field(5, ge=1, description="Plate elements across the fin width (the ray chuck must end on a node line: 2 or more).")
     n_per_bay: BayDivisions = Field(2, description="Plate elements along the base between two rays.")
+    radial_grading: Number = Field(1.0, gt=0, description=(
+        "Width ratio of successive radial plate cells outside the ray chucks: 1 spaces them evenly, "
+        "< 1 refines toward the outer edge, where the fin touches the ground."))
+    chuck_cells: Optional[Integer] = Field(None, ge=1, description=(
+        "Radial plate cells within the ray chucks (the rest lie outside, where the fin bends and touches the ground); "
+        "null: the chuck's share of the width (n_radial x chuck_length / width, rounded)."))
     quadrature: Quadrature = Field("gauss3", description="Force quadrature rule of the plate elements (physics.QUADRATURE_RULES).")
     h_max: Number = Field(0.005, gt=0, description="Largest time step of the adaptive stepper [s].")
     h_min: Number = Field(1e-6, gt=0, description="Smallest time step before the step raises a ConvergenceError [s].")

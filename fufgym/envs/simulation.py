@@ -45,10 +45,11 @@ _FORM_CACHE: dict = {}
 _FORM_CACHE_SIZE = 16
 
 
-def rig_fin_spec(scene: SceneConfig, *, amplitude: float, frequency: float, phase_lag: float, offset: float, ramp_periods: float, n_radial: int, n_per_bay: int, quadrature: str) -> FinSpec:
+def rig_fin_spec(scene: SceneConfig, *, amplitude: float, frequency: float, phase_lag: float, offset: float, ramp_periods: float, n_radial: int, n_per_bay: int, quadrature: str, radial_grading: float = 1.0, chuck_cells: int | None = None) -> FinSpec:
     """The FinSpec of the rig `scene` with a nominal gait (amplitude, phase_lag and offset [deg],
     frequency [Hz], ramp over ramp_periods periods) and a mesh (n_radial x n_per_bay cells per
-    bay, the quadrature rule).
+    bay, the quadrature rule, the radial grading: width ratio of successive radial cells outside
+    the chuck; the radial cells within the chuck, None for its share of the width).
 
     Every FinSpec field the fin depends on comes from here: the rig's from scene.fin_fields(), the
     gait and the mesh from the arguments; none is left to FinSpec's own defaults (the physics
@@ -58,6 +59,7 @@ def rig_fin_spec(scene: SceneConfig, *, amplitude: float, frequency: float, phas
         **scene.fin_fields(),
         "amplitude": float(amplitude), "frequency": float(frequency), "phase_lag": float(phase_lag), "offset": float(offset),
         "ramp_periods": float(ramp_periods), "n_radial": int(n_radial), "n_per_bay": int(n_per_bay), "quadrature": quadrature,
+        "radial_grading": float(radial_grading), "chuck_cells": None if chuck_cells is None else int(chuck_cells),
     }
     unset = [f.name for f in dataclasses.fields(FinSpec) if f.name not in values and f.name not in UNUSED_LAW_CONSTANTS]
     if unset:
@@ -71,7 +73,7 @@ def fin_spec(config: EnvConfig, base_height: float, shear_modulus: float) -> Fin
     scene = dataclasses.replace(config.scene, base_height=float(base_height), shear_modulus=float(shear_modulus))
     return rig_fin_spec(
         scene, amplitude=g.amplitude_deg, frequency=g.frequency_hz, phase_lag=g.phase_lag_deg, offset=g.offset_deg, ramp_periods=g.ramp_periods,
-        n_radial=f.n_radial, n_per_bay=f.n_per_bay, quadrature=f.quadrature,
+        n_radial=f.n_radial, n_per_bay=f.n_per_bay, quadrature=f.quadrature, radial_grading=f.radial_grading, chuck_cells=f.chuck_cells,
     )
 
 

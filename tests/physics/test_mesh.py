@@ -813,3 +813,46 @@ def test_crossed_strip_bends_without_drift_and_right_diagonals_drift():
         _, tips, y_ref = _end_moment_strip(24, True, pattern)
         drift = np.abs(tips[:, :, 1].mean(axis=1) - y_ref.mean()).max()
         assert low <= drift <= high, (pattern, drift)
+
+
+def _radii(mesh, n_radial):
+    """The radii of the first radial line (node i_r + 0), inner to outer."""
+    return np.linalg.norm(mesh.nodes[: n_radial + 1], axis=1)
+
+
+def test_sector_radial_grading_grows_cells_by_the_ratio():
+    # Exact: cell widths of a geometric grading are w0 * g^k (tolerance: round-off, 1e-12 relative).
+    mesh = annular_sector_mesh(R_IN, R_OUT, ANGLE, 4, 3, radial_grading=0.5)
+    w = np.diff(_radii(mesh, 4))
+    np.testing.assert_allclose(w[1:] / w[:-1], 0.5, rtol=1e-12)
+    assert abs(w.sum() - (R_OUT - R_IN)) < 1e-12
+
+
+def test_sector_radial_grading_applies_outside_the_break_only():
+    r_b = R_IN + 0.5 * (R_OUT - R_IN)
+    mesh = annular_sector_mesh(R_IN, R_OUT, ANGLE, 5, 3, radial_break=r_b, radial_grading=0.7, break_cells=2)
+    r = _radii(mesh, 5)
+    assert abs(r[2] - r_b) < 1e-12
+    np.testing.assert_allclose(np.diff(r[:3]), (r_b - R_IN) / 2, rtol=1e-12)  # even inside the break
+    w = np.diff(r[2:])
+    np.testing.assert_allclose(w[1:] / w[:-1], 0.7, rtol=1e-12)
+
+
+def test_sector_grading_one_and_proportional_break_cells_are_the_default_mesh():
+    r_b = R_IN + 0.3 * (R_OUT - R_IN)
+    a = annular_sector_mesh(R_IN, R_OUT, ANGLE, 5, 3, radial_break=r_b)
+    b = annular_sector_mesh(R_IN, R_OUT, ANGLE, 5, 3, radial_break=r_b, radial_grading=1.0, break_cells=None)
+    np.testing.assert_array_equal(a.nodes, b.nodes)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"radial_grading": 0.0}, "radial_grading"),
+    ({"radial_grading": float("nan")}, "radial_grading"),
+    ({"radial_grading": True}, "radial_grading"),
+    ({"break_cells": 0}, "break_cells"),
+    ({"break_cells": 5}, "break_cells"),
+    ({"break_cells": 2.0}, "break_cells"),
+])
+def test_sector_bad_grading_or_break_cells_raise(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        annular_sector_mesh(R_IN, R_OUT, ANGLE, 5, 3, radial_break=R_IN + 0.5 * (R_OUT - R_IN), **kwargs)
