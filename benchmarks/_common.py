@@ -51,6 +51,17 @@ def machine_line() -> str:
     )
 
 
+def stage_line(name: str) -> str:
+    """'[name] HH:MM:SS, load average L': printed with each stage's table (read as the stage ends,
+    the 1-minute load average covers the stage), so its figures can be read against the load they
+    were measured under."""
+    try:
+        load = f"{os.getloadavg()[0]:.2f}"
+    except (AttributeError, OSError):
+        load = "unknown"
+    return f"[{name}] {time.strftime('%H:%M:%S')}, load average (last minute) {load}"
+
+
 def interleaved_min(variants: dict, rounds: int) -> dict:
     """{name: min over `rounds` of fn()} for {name: fn}, where fn() returns seconds (or a tuple whose
     first item is seconds: then the whole tuple of the fastest round is kept)."""

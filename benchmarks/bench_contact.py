@@ -33,7 +33,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks._common import interleaved_min, machine_line, reexec_single_core, table  # noqa: E402
+from benchmarks._common import interleaved_min, machine_line, reexec_single_core, stage_line, table  # noqa: E402
 
 # (label, n_radial, n_per_bay)
 MESHES = (("coarse", 5, 2), ("medium", 5, 4), ("fine", 10, 8))  # n_radial: the 0.06 m chuck ends on a node
@@ -357,6 +357,7 @@ def main(argv=None) -> int:
         air, far, crawl = best["air"], best["far"], best["crawl"]
         rows.append([label, n, active, f"{1e3 * air[0]:.2f}", f"{1e3 * far[0]:.2f}", f"{far[0] / air[0]:.2f}", f"{1e3 * crawl[0]:.2f}", f"{crawl[0] / air[0]:.2f}", f"{air[1]:.2f}", f"{far[1]:.2f}", f"{crawl[1]:.2f}"])
     block = [
+        stage_line("contact overhead"),
         f"Contact overhead (fixed h = 2.5 ms, {OVERHEAD_WINDOW:g} s from the crawl state at t = {OVERHEAD_START:g} s; min of interleaved rounds)",
         "air: no contact effect; listed: contact effect evaluated, ground 1 m below (never active); crawl: contact active",
     ] + table(
@@ -373,7 +374,7 @@ def main(argv=None) -> int:
     d = cfg.dynamics
     settings = f"the config: {d.newton} Newton, rtol {d.rtol:g}, adaptive steps up to {1e3 * d.step:g} ms"
     mid = 0.5 * (RTF_WINDOW[0] + RTF_WINDOW[1])
-    block = [f"Crawl real-time factor ({settings}; the last gait period {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s and its halves, fastest of {2 if args.quick else 3} runs)"] + table(
+    block = [stage_line("real-time factor"), f"Crawl real-time factor ({settings}; the last gait period {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s and its halves, fastest of {2 if args.quick else 3} runs)"] + table(
         ["mesh", "unknowns", "steps", "rejected", "steps/s", "real-time factor", f"{RTF_WINDOW[0]:g}..{mid:g} s", f"{mid:g}..{RTF_WINDOW[1]:g} s"], rows
     )
     print("\n".join(block), flush=True)
@@ -381,7 +382,7 @@ def main(argv=None) -> int:
 
     label, n, best = newton_modes(meshes[0], rounds=1 if args.quick else 2)
     rows = [[label, n, newton, f"{rtol:.0e}", f"{rtf:.2f}", f"{its:.2f}", f"{facts:.2f}", rej] for (newton, rtol), (_, rtf, its, facts, rej) in best.items()]
-    block = [f"Newton modes on the crawl ({label} mesh, adaptive steps up to {1e3 * d.step:g} ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings})"] + table(
+    block = [stage_line("Newton modes"), f"Newton modes on the crawl ({label} mesh, adaptive steps up to {1e3 * d.step:g} ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings})"] + table(
         ["mesh", "unknowns", "newton", "rtol", "real-time factor", "it/step", "fact/step", "rejected"], rows
     )
     print("\n".join(block), flush=True)
@@ -390,7 +391,7 @@ def main(argv=None) -> int:
     label, n, paths, windows = solver_paths(meshes[0], rounds=1 if args.quick else 2)
     total = sum(count for count, _, _ in paths.values())
     rows = [[label, n, method, count, f"{100 * count / total:.0f}", f"{own:.3f}", f"{lu:.3f}", f"{lu / own:.2f}"] for method, (count, own, lu) in sorted(paths.items())]
-    block = [f"Linear-solver paths in the crawl ({label} mesh, {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings}): Factorization.of_pattern as the integrator calls it, against banded LU of the same matrices (up to 20 per path, fastest of 3 x 5 calls)"] + table(
+    block = [stage_line("solver paths"), f"Linear-solver paths in the crawl ({label} mesh, {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings}): Factorization.of_pattern as the integrator calls it, against banded LU of the same matrices (up to 20 per path, fastest of 3 x 5 calls)"] + table(
         ["mesh", "unknowns", "path", "factorisations", "share %", "ms each", "banded LU ms", "LU/path"], rows
     )
     rows = [[label, name, f"{rtf:.2f}", f"{fact:.3f}", steps, rej] for name, (_, rtf, fact, steps, rej) in windows.items()]
@@ -410,7 +411,7 @@ def main(argv=None) -> int:
             [mesh[0], newton, f"{rtol:.0e}", f"{1e3 * h:g}", f"{T:.5f}", "reference" if (newton, rtol, h) == SOLVER_REFERENCE else f"{percent[(newton, rtol, h)][0]:+.2f}", f"{1e3 * dM:.3f}", steps, rej, f"{wall:.1f}", f"{crawl_seconds / wall:.2f}"]
             for (newton, rtol, h), (T, dM, wall, steps, rej) in errors.items()
         ]
-        block = [f"Solver settings against full Newton at rtol 1e-8, h 2.5 ms on the same mesh ({mesh[0]}): last-cycle mean thrust and max marker M distance after the ramp, whole crawl"] + table(
+        block = [stage_line("solver settings"), f"Solver settings against full Newton at rtol 1e-8, h 2.5 ms on the same mesh ({mesh[0]}): last-cycle mean thrust and max marker M distance after the ramp, whole crawl"] + table(
             ["mesh", "newton", "rtol", "h_max ms", "thrust N", "thrust error %", "M error mm", "steps", "rejected", "wall s", "real-time factor"], rows
         )
         print("\n".join(block), flush=True)
@@ -429,7 +430,7 @@ def main(argv=None) -> int:
         err = abs(thrust - ref) / abs(ref) if (label, h) != ref_key else 0.0
         thrust_rows[(label, h)] = (err, wall)
         rows.append([label, f"{1e3 * h:g}", f"{thrust:.5f}", f"{100 * err:.1f}" if (label, h) != ref_key else "reference", nsteps, f"{wall:.1f}", f"{(THRUST_WINDOW[1]) / wall:.2f}"])
-    block = [f"Mean thrust over {THRUST_WINDOW[0]:g}..{THRUST_WINDOW[1]:g} s (second gait period) vs the finest run ({ref_key[0]}, h = {1e3 * ref_key[1]:g} ms)"] + table(
+    block = [stage_line("thrust vs mesh and step"), f"Mean thrust over {THRUST_WINDOW[0]:g}..{THRUST_WINDOW[1]:g} s (second gait period) vs the finest run ({ref_key[0]}, h = {1e3 * ref_key[1]:g} ms)"] + table(
         ["mesh", "h_max ms", "mean thrust N", "error %", "steps", "wall s (0..8 s)", "real-time factor"], rows
     )
     print("\n".join(block), flush=True)

@@ -1,8 +1,8 @@
-"""Env benchmark: speed of the fin envs per fidelity preset, and their accuracy against a converged
-reference, measured side by side in one run.
+"""Env benchmark: speed of the fin envs per fidelity preset, the Newton modes and linear-solver
+paths behind it, and the rail's carriage coupling.
 
     fufgym bench env [--quick] [--markdown FILE]
-    PYTHONPATH=. python benchmarks/bench_env.py [--quick] [--speed-only | --accuracy-only] [--markdown FILE]
+    PYTHONPATH=. python benchmarks/bench_env.py [--quick] [--speed-only | --rail-only] [--markdown FILE]
 
 Speed: env steps per second at 10 Hz control (one env step = 0.1 s simulated) of
 FinCrawl-v0 for each preset, (a) a single env in this process, (b) 2 SubprocVecEnv workers.
@@ -15,13 +15,9 @@ Newton modes and linear solvers: each preset with newton = modified and per-step
 factorisations per physics step), and the factorisation time of each preset's iteration matrix
 through the dense, banded and SuperLU paths.
 
-Accuracy: the nominal gait (30 deg, 90 deg lag, 1 Hz, ramp 0.5 s) at mu = 0.6 for T seconds
-on each preset and on a converged reference (finer mesh and step, tight Newton, the DESIGN
-penalty 1e7 N/m^3); errors of the mean thrust over [t_a, T] and of marker M's trajectory
-(sampled every 0.1 s) against the reference, and the CPU time per simulated second. A coarser
-reference (ref-mesh: the balanced mesh at the reference's step and tolerances) shows how much
-mesh error the reference may still hold. Rail: the staggered carriage
-coupling at the fast preset against a 4x smaller coupling interval (distance after T).
+Rail: the staggered carriage coupling at the fast preset against a 4x smaller coupling interval
+(distance after T). Each preset's error against the converged reference is `fufgym bench
+fidelity` (benchmarks/bench_fidelity.py).
 
 The measuring process runs with NUMBA_NUM_THREADS=1 and OPENBLAS_NUM_THREADS=1 (it re-executes
 itself with them set if needed).
@@ -43,16 +39,8 @@ THREAD_VARS = {"NUMBA_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_T
 PRESETS = ("fast", "balanced", "accurate")
 SPEED_STEPS = 40  # env steps per speed run (4 s simulated)
 QUICK_SPEED_STEPS = 15
-ACCURACY_SECONDS = 4.0
-THRUST_WINDOW = (1.0, 4.0)  # mean thrust over this window [s] (after ramp and start-up transient)
+RAIL_SECONDS = 4.0
 MU = 0.6
-# The converged reference: twice `accurate`'s radial mesh, 1 ms steps, tight Newton, the DESIGN
-# penalty. REFERENCE_CHECK, the `balanced` mesh at the reference's step and tolerances, shows
-# how far the mesh (the dominant error) is from converged.
-REFERENCE = {"preset": "accurate", "name": "reference", "n_radial": 10, "n_per_bay": 6, "h_max": 0.001, "rtol": 1e-8, "atol": 1e-10, "contact_stiffness": 1e7}
-REFERENCE_CHECK = dict(REFERENCE, name="ref-mesh", n_radial=5, n_per_bay=4)
-# fast with its former Newton tolerance (1e-3): shows that 1e-2 costs no accuracy.
-FAST_TIGHT = {"preset": "fast", "name": "fast@1e-3", "rtol": 1e-3}
 
 
 def _machine_line() -> str:
@@ -120,21 +108,21 @@ def speed_table(quick: bool) -> list[str]:
 
     n = QUICK_SPEED_STEPS if quick else SPEED_STEPS
     lines = [f"single env, nominal gait, {n} env steps of 0.1 s from reset (ramp included), mu = {MU}", ""]
-    head = f"{'preset':9s} {'DOF':>5s} {'env st/s wall':>13s} {'env st/s CPU':>12s} {'RTF(CPU)':>8s} {'phys st/env st':>14s} {'rejected':>8s}  target (fast: >= 50 env st/s per core, aim 200)"
+    head = f"{'preset':9s} {'DOF':>5s} {'env st/s wall':>13s} {'env st/s CPU':>12s} {'RTF(CPU)':>8s} {'phys st/env st':>14s} {'rejected':>8s}  target (per CPU s: fast >= 100, floor 50; balanced >= 30; accurate >= 8)"
     lines += [head, "-" * len(head)]
     for name in PRESETS:
         from fufgym.envs.simulation import FinModel
         from fufgym.envs.config import load_config
 
-        dof = FinModel(load_config(fidelity=name), 0.045, 5e5).fin.scene.n_unknowns
+        cfg = load_config(fidelity=name)
+        dof = FinModel(cfg, cfg.scene.base_height, cfg.scene.shear_modulus).fin.scene.n_unknowns
         r = run_nominal(name, n / 10.0)
         if r["error"]:
             lines.append(f"{name:9s} {dof:5d} physics error after {r['env_steps']} steps: {r['error'][:80]}")
             continue
         rate_w, rate_c = r["env_steps"] / r["wall"], r["env_steps"] / r["cpu"]
-        target = ""
-        if name == "fast":
-            target = f"{'met' if rate_c >= 50 else 'missed'} (x{rate_c / 50:.2f} of 50)"
+        goal = {"fast": 100.0, "balanced": 30.0, "accurate": 8.0}[name]
+        target = f"{'met' if rate_c >= goal else 'missed'} (x{rate_c / goal:.2f} of {goal:g})"
         lines.append(f"{name:9s} {dof:5d} {rate_w:13.2f} {rate_c:12.2f} {rate_c / 10:8.3f} {r['physics_steps'] / r['env_steps']:14.1f} {r['rejected']:8d}  {target}")
     lines.append("")
     lines.append("2 SubprocVecEnv workers (one thread each), the same nominal gait, after a warm-up step:")
@@ -267,52 +255,15 @@ def _vec_line(name: str, n: int) -> str:
     return f"{name:9s} {steps / wall:21.2f} {steps / cpu:26.2f}"
 
 
-def accuracy_table(quick: bool) -> list[str]:
-    import numpy as np
-
-    seconds = ACCURACY_SECONDS
-    runs = {}
-    special = {"reference": REFERENCE, "ref-mesh": REFERENCE_CHECK, "fast@1e-3": FAST_TIGHT}
-    names = ["fast", "fast@1e-3", "balanced", "accurate", "ref-mesh", "reference"]
-    for name in names:
-        runs[name] = run_nominal(special.get(name, name), seconds)
-    ref = runs["reference"]
-    t = np.arange(1, ref["env_steps"] + 1) / 10.0
-    win = (t > THRUST_WINDOW[0] + 1e-9) & (t <= THRUST_WINDOW[1] + 1e-9)
-    ref_thrust = float(ref["thrust"][win].mean())
-    excursion = float(np.max(np.linalg.norm(ref["marker"] - ref["marker"][0], axis=1)))
-    lines = [
-        f"nominal gait (30 deg, lag 90 deg, 1 Hz, ramp 0.5 s), tethered, mu = {MU}, {seconds:g} s; mean thrust over t in ({THRUST_WINDOW[0]:g}, {THRUST_WINDOW[1]:g}] s;",
-        f"marker M sampled every 0.1 s (max excursion from its start in the reference: {excursion * 1e3:.1f} mm); reference: " + ", ".join(f"{k}={v}" for k, v in REFERENCE.items() if k not in ("preset", "name")) + " (other knobs as accurate)",
-        "",
-    ]
-    head = f"{'fidelity':12s} {'DOF':>5s} {'thrust[N]':>9s} {'err[N]':>8s} {'err[%]':>7s} {'work[J]':>8s} {'work err%':>9s} {'M max err[mm]':>13s} {'M rms err[mm]':>13s} {'CPU s/sim s':>11s} {'wall s/sim s':>12s} {'rej':>5s}"
-    lines += [head, "-" * len(head)]
-    from fufgym.envs.config import fidelity_preset, load_config
-    from fufgym.envs.simulation import FinModel
-
-    ref_work = float(ref["work"][win].sum())
-    for name in names:
-        r = runs[name]
-        fid = fidelity_preset(special.get(name, name))
-        dof = FinModel(load_config(fidelity=fid), 0.045, 5e5).fin.scene.n_unknowns
-        if r["error"]:
-            lines.append(f"{name:12s} {dof:5d} physics error after {r['env_steps']} steps: {r['error'][:80]}")
-            continue
-        th = float(r["thrust"][win].mean())
-        wk = float(r["work"][win].sum())
-        dm = np.linalg.norm(r["marker"] - ref["marker"], axis=1)
-        lines.append(
-            f"{name:12s} {dof:5d} {th:9.4f} {th - ref_thrust:+8.4f} {100 * (th - ref_thrust) / abs(ref_thrust):+7.1f} {wk:8.4f} {100 * (wk - ref_work) / ref_work:+9.1f} "
-            f"{1e3 * dm.max():13.2f} {1e3 * np.sqrt(np.mean(dm**2)):13.2f} {r['cpu'] / seconds:11.2f} {r['wall'] / seconds:12.2f} {r['rejected']:5d}"
-        )
-    lines.append("work = positive actuator work over the thrust window; rej = physics steps rejected and cut by the adaptive stepper.")
-    # Rail: staggered coupling error at the fast preset (everything else equal).
-    lines += ["", f"rail (FinCrawlRail-v0, carriage 1 kg, fast preset), nominal gait, mu = {MU}, {seconds:g} s: coupling interval against a 4x smaller one"]
-    head = f"{'coupling[s]':>11s} {'distance[mm]':>12s} {'err[mm]':>8s} {'final v[mm/s]':>13s} {'CPU s/sim s':>11s}"
-    lines += [head, "-" * len(head)]
+def rail_table(quick: bool) -> list[str]:
+    """The rail env's staggered carriage coupling at the fast preset against a 4x smaller
+    coupling interval (everything else equal): distance after the episode."""
     from fufgym.envs.config import FIDELITY_PRESETS
 
+    seconds = RAIL_SECONDS
+    lines = [f"rail (FinCrawlRail-v0, carriage 1 kg, fast preset), nominal gait, mu = {MU}, {seconds:g} s: coupling interval against a 4x smaller one"]
+    head = f"{'coupling[s]':>11s} {'distance[mm]':>12s} {'err[mm]':>8s} {'final v[mm/s]':>13s} {'CPU s/sim s':>11s}"
+    lines += [head, "-" * len(head)]
     dc = FIDELITY_PRESETS["fast"].coupling_interval
     rail = {}
     for c in (dc, dc / 2, dc / 4):
@@ -328,42 +279,44 @@ def accuracy_table(quick: bool) -> list[str]:
     return lines
 
 
-def measure(quick: bool, speed: bool = True, accuracy: bool = True) -> list[str]:
+def measure(quick: bool, speed: bool = True, rail: bool = True) -> list[str]:
     from fufgym.envs.vector import warm_up
 
     warm_up()
     lines = [f"fufgym env benchmark ({'quick' if quick else 'full'}), {time.strftime('%Y-%m-%d %H:%M')}", _machine_line(), ""]
+    from benchmarks._common import stage_line
+
     if speed:
-        lines += speed_table(quick)
-        lines += [""] + newton_table(quick)
-    if accuracy and not quick:
-        lines += [""] + accuracy_table(quick)
+        lines += speed_table(quick) + [stage_line("speed")]
+        lines += [""] + newton_table(quick) + [stage_line("Newton modes and solver paths")]
+    if rail and not quick:
+        lines += [""] + rail_table(quick) + [stage_line("rail coupling")]
     return lines
 
 
-def run(quick: bool = False, markdown: str | None = None, speed: bool = True, accuracy: bool = True) -> int:
+def run(quick: bool = False, markdown: str | None = None, speed: bool = True, rail: bool = True) -> int:
     if any(os.environ.get(k) != v for k, v in THREAD_VARS.items()):
         env = dict(os.environ, **THREAD_VARS)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
         cmd = [sys.executable, str(Path(__file__).resolve())] + (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else [])
-        cmd += [] if speed else ["--accuracy-only"]
-        cmd += [] if accuracy else ["--speed-only"]
+        cmd += [] if speed else ["--rail-only"]
+        cmd += [] if rail else ["--speed-only"]
         return subprocess.run(cmd, env=env, cwd=os.getcwd()).returncode
     if str(REPO_ROOT) not in sys.path:
         sys.path.insert(0, str(REPO_ROOT))
     from benchmarks._common import publish
 
-    return publish(measure(quick, speed, accuracy), markdown)
+    return publish(measure(quick, speed, rail), markdown)
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="shorter speed runs, vec env for fast only, no accuracy table")
+    p.add_argument("--quick", action="store_true", help="shorter speed runs, vec env for fast only, no rail table")
     p.add_argument("--speed-only", action="store_true", help="only the speed tables")
-    p.add_argument("--accuracy-only", action="store_true", help="only the accuracy tables")
+    p.add_argument("--rail-only", action="store_true", help="only the rail coupling table")
     p.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
     a = p.parse_args(argv)
-    return run(quick=a.quick, markdown=a.markdown, speed=not a.accuracy_only, accuracy=not a.speed_only)
+    return run(quick=a.quick, markdown=a.markdown, speed=not a.rail_only, rail=not a.speed_only)
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ paper-rig, in one run on one core.
     fufgym bench fidelity [--quick] [--json] [--markdown FILE]       presets against the stored reference
     fufgym bench fidelity --stage reference [--plot FILE]            the convergence study; rewrites the reference
     fufgym bench fidelity --stage pareto [--plot FILE]               error against cost over the knob combinations tried
+    fufgym bench fidelity --stage ranking [--json]                   do the presets rank the grid's gaits as a fine mesh does?
 
 The episode (benchmarks/fidelity_runs.py): the nominal gait of the tethered env at mu = 0.6 for
 4 s; thrust and positive work over t in (1, 4] s, marker M every 0.1 s. The reference is stored
@@ -31,7 +32,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks._common import REPO_ROOT, machine_line, publish, reexec_single_core, table  # noqa: E402
+from benchmarks._common import REPO_ROOT, machine_line, publish, reexec_single_core, stage_line, table  # noqa: E402
 
 REFERENCE_FILE = REPO_ROOT / "benchmarks" / "reference" / "fidelity.json"
 PRESETS = ("fast", "balanced", "accurate")
@@ -42,7 +43,7 @@ TARGETS = {
     "balanced": {"error": 0.02, "marker_rms_mm": 1.0, "rate": 30.0},
     "accurate": {"error": 0.005, "marker_rms_mm": 0.3, "rate": 8.0},
 }
-STAGES = ("presets", "reference", "pareto")
+STAGES = ("presets", "reference", "pareto", "ranking")
 
 
 def load_reference(path: Path = REFERENCE_FILE) -> dict:
@@ -50,12 +51,6 @@ def load_reference(path: Path = REFERENCE_FILE) -> dict:
     if not path.exists():
         raise FileNotFoundError(f"no stored fidelity reference at {path}: run `fufgym bench fidelity --stage reference` to compute it")
     return json.loads(path.read_text())
-
-
-def stage_line(name: str, when: str) -> str:
-    from benchmarks.fidelity_runs import load_average
-
-    return f"[{name}] {when} {time.strftime('%Y-%m-%d %H:%M:%S')}, load average {load_average():.2f}"
 
 
 def met(preset: str, row: dict) -> str:
@@ -84,7 +79,7 @@ def preset_rows(quick: bool, progress=print) -> tuple[list[dict], list[str]]:
 
     reference = load_reference()
     rounds = 2 if quick else 3
-    log = [stage_line("presets", "start")]
+    log = [stage_line("presets start")]
     best: dict[str, dict] = {}
     ratio: dict[str, float] = {}
     for k in range(rounds):
@@ -103,7 +98,7 @@ def preset_rows(quick: bool, progress=print) -> tuple[list[dict], list[str]]:
                 best[name]["rate"] = max(best[name]["rate"], m["env_steps_per_cpu_s"])
         for name in PRESETS:
             ratio[name] = max(ratio.get(name, 0.0), rates[name] / rates["fast"])
-    log.append(stage_line("presets", "end"))
+    log.append(stage_line("presets end"))
     cpu, load = cpu_model(), round(load_average(), 2)
     rows = []
     for name in PRESETS:
@@ -180,6 +175,11 @@ def run(quick: bool = False, markdown: str | None = None, plot: str | None = Non
         lines = fidelity_study.reference_study(quick=quick, fresh=fresh, plot=plot, progress=say)
     elif stage == "pareto":
         lines = fidelity_study.pareto_study(quick=quick, fresh=fresh, plot=plot, progress=say)
+    elif stage == "ranking":
+        lines, rows = fidelity_study.ranking_study(progress=say)
+        if json_out:
+            print(json.dumps(rows, indent=1))
+            return 0
     else:
         raise ValueError(f"unknown stage {stage!r}; choose one of {', '.join(STAGES)}")
     return publish(header + lines, markdown)
@@ -197,9 +197,9 @@ def _argv(quick, markdown, plot, json_out, stage, fresh) -> list[str]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--stage", choices=STAGES, default="presets", help="presets (default): against the stored reference; reference: the convergence study; pareto: error against cost")
+    p.add_argument("--stage", choices=STAGES, default="presets", help="presets (default): against the stored reference; reference: the convergence study; pareto: error against cost; ranking: the grid's gaits ranked per preset against a fine mesh")
     p.add_argument("--quick", action="store_true", help="presets: 2 rounds instead of 3 (about 2 minutes)")
-    p.add_argument("--json", action="store_true", help="presets: print the rows as a JSON list")
+    p.add_argument("--json", action="store_true", help="presets, ranking: print the rows as a JSON list")
     p.add_argument("--fresh", action="store_true", help="reference/pareto: re-run cached episodes")
     p.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
     p.add_argument("--plot", metavar="FILE", help="reference/pareto: draw the figure to FILE (PNG)")

@@ -6,8 +6,9 @@ Prints tables (no timed assertions). Run it as
     PYTHONPATH=. python benchmarks/bench_fin.py [--quick] [--markdown FILE] [--compare REV]
 
 For three meshes (FinSpec(n_radial, n_per_bay), about 100 / 1,000 / 5,000 free DOF) it times
-fin.form(0.0) and then integrates the driven fin (frequency 1 Hz, amplitude 30 deg, ramp 0.5
-periods) at a fixed step h = 1e-3 s with full and with modified Newton, reporting steps/s, the
+fin.form(0.0), integrates the driven fin (frequency 1 Hz, amplitude 30 deg, ramp 0.5 periods)
+untimed through the ramp to t = 0.6 s, and from that steady state times a window at a fixed step
+h = 1e-3 s with full and with modified Newton, reporting steps/s, the
 real-time factor, Newton iterations per step and the split of the wall time taken from
 integ.stats. Full and modified Newton run interleaved over a few rounds; each keeps its fastest.
 
@@ -46,7 +47,7 @@ if __package__ in (None, ""):
     # puts an older physics package there).
     sys.path.append(str(Path(__file__).resolve().parents[1]))
 
-from benchmarks._common import REPO_ROOT, THREAD_VARS, interleaved_min, machine_line, publish, reexec_single_core, table
+from benchmarks._common import REPO_ROOT, THREAD_VARS, interleaved_min, machine_line, publish, reexec_single_core, stage_line, table
 
 H = 1e-3  # fixed step [s]
 # (label, n_radial, n_per_bay, simulated window [s], rounds)
@@ -54,6 +55,9 @@ MESHES = (("coarse", 5, 1, 0.1, 5), ("medium", 5, 6, 0.1, 3), ("fine", 15, 10, 0
 QUICK_MESHES = (("coarse", 5, 1, 0.05, 3), ("medium", 5, 6, 0.02, 1))
 TARGETS = {"coarse": 1000.0, "fine": 20.0}  # steps/s
 COMPARE_ROUNDS = 3
+# The timed windows start here [s], after the amplitude ramp (0.5 s): inside the ramp the fin
+# barely deforms and a step costs a fraction of a steady one.
+STEADY_START = 0.6
 
 
 def _spec(n_radial, n_per_bay):
@@ -77,6 +81,16 @@ def _integrate(fin, q0, newton, h, t_end, on_step=None, compiled=True):
     return time.perf_counter() - t0, integ, state
 
 
+def _integrate_from(fin, state, newton, h, window, compiled=True):
+    """(wall seconds, integrator, final state) of a fixed-step run of `window` seconds from `state`."""
+    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+
+    integ = GeneralizedAlpha(fin.scene, IntegratorSettings(rho_inf=0.8, h_max=h, h_min=h / 64, newton=newton, compiled_iterations=compiled))
+    t0 = time.perf_counter()
+    end = integ.advance(state, state.t + window)
+    return time.perf_counter() - t0, integ, end
+
+
 def _step_table(quick: bool) -> list[str]:
     from physics.errors import PhysicsError
     from physics.fin import Fin
@@ -92,8 +106,9 @@ def _step_table(quick: bool) -> list[str]:
             rows.append([label, dof, f"form failed: {type(exc).__name__}: {str(exc)[:80]}"] + [""] * 13)
             continue
         t_form = time.perf_counter() - t0
-        variants = {newton: (lambda newton=newton: _integrate(fin, q0, newton, H, window)) for newton in ("full", "modified")}
         try:
+            _, _, steady = _integrate(fin, q0, "modified", H, STEADY_START)  # untimed: through the ramp
+            variants = {newton: (lambda newton=newton: _integrate_from(fin, steady, newton, H, window)) for newton in ("full", "modified")}
             for fn in variants.values():
                 fn()  # warm-up
             best = interleaved_min(variants, rounds)
@@ -119,7 +134,7 @@ def _step_table(quick: bool) -> list[str]:
     meshes = QUICK_MESHES if quick else MESHES
     return table(head, rows, "lrrlrrrrrrrrrrrl") + [
         "",
-        f"h = {H:g} s fixed (h_min = h/64), rho_inf = 0.8; windows: " + ", ".join(f"{m[0]} {m[3]:g} s" for m in meshes)
+        f"h = {H:g} s fixed (h_min = h/64), rho_inf = 0.8; windows from t = {STEADY_START:g} s (after the ramp): " + ", ".join(f"{m[0]} {m[3]:g} s" for m in meshes)
         + "; fastest of " + ", ".join(f"{m[4]}" for m in meshes) + " interleaved rounds (full, modified, full, ...);",
         "RTF = simulated s / wall s; it/step = Newton iterations (corrections) per step; fact/st = factorisations per step;",
         "asm/fact/solve = shares of the wall time of advance() from integ.stats (asm: Scene.evaluate, mass and constraint terms);",
@@ -141,7 +156,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
     sc = fin.scene
     q0 = fin.form(0.0)
     window = 0.1
-    _, _, mid = _integrate(fin, q0, "modified", H, 0.05)
+    _, _, mid = _integrate(fin, q0, "modified", H, STEADY_START)  # a steady state after the ramp
     ctx = EvaluationContext(sc, mid.q, mid.v, mid.t, 1.0, mid.extras)
 
     def cost(fn, number=200):
@@ -175,7 +190,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
 
         sc.evaluate = counting
         try:
-            _, integ_c, _ = _integrate(fin, q0, newton, H, window, compiled=False)
+            _, integ_c, _ = _integrate_from(fin, mid, newton, H, window, compiled=False)
         finally:
             del sc.evaluate
         s = integ_c.stats
@@ -187,8 +202,8 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
             "prescribed motion": 1.0,
             "residual M qdd + f": (s.iterations + s.steps) / s.steps,  # once per Newton iteration
         }
-        step_time = min(_integrate(fin, q0, newton, H, window, compiled=False)[0] for _ in range(5)) / s.steps
-        compiled_time = min(_integrate(fin, q0, newton, H, window)[0] for _ in range(5)) / s.steps
+        step_time = min(_integrate_from(fin, mid, newton, H, window, compiled=False)[0] for _ in range(5)) / s.steps
+        compiled_time = min(_integrate_from(fin, mid, newton, H, window)[0] for _ in range(5)) / s.steps
         accounted = 0.0
         for part, n in per_step.items():
             t = n * unit[part]
@@ -199,7 +214,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
         rows.append([newton, "step (measured)", "", "", f"{1e6 * step_time:.1f}", "100.0"])
         rows.append([newton, "step, compiled core (measured)", "", "", f"{1e6 * compiled_time:.1f}", f"{100 * compiled_time / step_time:.1f}"])
     head = ["newton", "part", "per step", "us each", "us/step", "% of step"]
-    return [f"step budget, {label} mesh ({nr} x {nb}, {sc.n_unknowns} unknowns), h = {H:g} s, {window:g} s window"] + table(head, rows, "llrrrr") + [
+    return [f"step budget, {label} mesh ({nr} x {nb}, {sc.n_unknowns} unknowns), h = {H:g} s, {window:g} s window from t = {STEADY_START:g} s"] + table(head, rows, "llrrrr") + [
         "per step: calls per step counted in the run; us each: that call alone at a state of the run (fastest of 7 x 200 calls);",
         "evaluate F / FT = Scene.evaluate without / with tangent (plate kernel + scatter + gravity); residual M qdd + f = (M qdd)[u] + f[u] and its norms, once per iteration;",
         "rest = measured step - sum of the parts: prediction, residual/norm/update arithmetic, EvaluationContext/State objects, stats;",
@@ -278,11 +293,11 @@ def measure(quick: bool, compare: str | None = None) -> list[str]:
     q = warm.form(0.0)
     _integrate(warm, q, "full", H, 3 * H)
     _integrate(warm, q, "modified", H, 3 * H)
-    lines += _step_table(quick)
+    lines += _step_table(quick) + [stage_line("steps")]
     if not quick:
-        lines += [""] + _budget_table(5, 1, "coarse")
+        lines += [""] + _budget_table(5, 1, "coarse") + [stage_line("step budget")]
     if compare:
-        lines += [""] + _compare(compare)
+        lines += [""] + _compare(compare) + [stage_line("before/after")]
     return lines
 
 

@@ -45,12 +45,14 @@ def resolve(knobs) -> dict:
 # Knobs at these values leave the physics as it was before the knob existed: they stay out of the
 # key, so runs cached before a knob was added remain valid.
 NEUTRAL_KNOBS = {"radial_grading": 1.0, "chuck_cells": None}
+# Knobs the tethered env does not read (the rail's carriage coupling).
+UNUSED_KNOBS = ("name", "coupling_interval")
 
 
 def key_of(fidelity: dict, seconds: float = SECONDS, mu: float = MU) -> str:
-    """Cache key of a run: every knob except the name (and NEUTRAL_KNOBS at their neutral
-    value), the episode length and mu."""
-    fields = {k: v for k, v in sorted(fidelity.items()) if k != "name" and not (k in NEUTRAL_KNOBS and v == NEUTRAL_KNOBS[k])}
+    """Cache key of a run: every knob the tethered env reads (NEUTRAL_KNOBS only away from their
+    neutral value), the episode length and mu."""
+    fields = {k: v for k, v in sorted(fidelity.items()) if k not in UNUSED_KNOBS and not (k in NEUTRAL_KNOBS and v == NEUTRAL_KNOBS[k])}
     text = json.dumps({"fidelity": fields, "seconds": seconds, "mu": mu, "scene": "paper-rig"}, sort_keys=True)
     return hashlib.sha1(text.encode()).hexdigest()[:20]
 

@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from benchmarks._common import REPO_ROOT, machine_line, table
+from benchmarks._common import REPO_ROOT, machine_line, stage_line, table
 from benchmarks.fidelity_runs import EPISODE, cached_episode, errors, load_average, measures, resolve
 
 # The model's knobs of the reference: the accurate preset's quadrature and Newton mode, the ground
@@ -69,7 +69,7 @@ def richardson(values: list[float], ratio: float = 2.0) -> tuple[float, float] |
 
 def reference_study(quick: bool = False, fresh: bool = False, plot: str | None = None, progress=print) -> list[str]:
     """Run the families, print the convergence table, write the reference file (and the plot)."""
-    lines = [f"[reference] start {time.strftime('%H:%M:%S')}, load average {load_average():.2f}", f"episode: {EPISODE}", ""]
+    lines = [stage_line("reference start"), f"episode: {EPISODE}", ""]
     runs: dict[str, dict] = {}
     plan = [(fam, k) for fam, ks in FAMILIES.items() for k in ks]
     for i, (fam, knobs) in enumerate(plan):
@@ -144,7 +144,7 @@ def reference_study(quick: bool = False, fresh: bool = False, plot: str | None =
     if plot:
         _plot_convergence(runs, plot)
         lines.append(f"wrote {plot}")
-    lines.append(f"[reference] end {time.strftime('%H:%M:%S')}, load average {load_average():.2f}")
+    lines.append(stage_line("reference end"))
     return lines
 
 
@@ -178,11 +178,36 @@ def _plot_convergence(runs: dict, path: str) -> None:
 # ---- the front ----------------------------------------------------------------------------------
 # Knob combinations tried for the presets: the mesh (radial cells, their split between chuck and
 # free part, grading toward the edge), the quadrature, the step, the Newton tolerance and mode,
-# and the ground penalty. Each is a mapping over a preset.
+# and the ground penalty. Each sets every knob the episode reads, so it names the same physics
+# whatever the presets are defined as (the presets are added by name).
+LOOSE = {"quadrature": "gauss3", "h_max": 0.005, "rtol": 1e-2, "newton": "per-step"}  # the solver knobs of the former fast preset
+TIGHT = {"quadrature": "gauss6", "h_max": 0.005, "rtol": 1e-5, "newton": "modified"}  # those of the former balanced preset
+
+
+def _combination(nr: int, nb: int, chuck: int | None, grading: float, solver: dict, penalty: float, **change) -> dict:
+    return {"preset": "fast", "n_radial": nr, "n_per_bay": nb, "chuck_cells": chuck, "radial_grading": grading, **solver, "contact_stiffness": penalty, **change}
+
+
 def _candidates() -> list[dict]:
-    out = []
-    for preset in ("fast", "balanced", "accurate"):
-        out.append({"preset": preset})
+    out: list[dict] = [{"preset": p} for p in ("fast", "balanced", "accurate")]
+    # The former fast preset (5 x 2, three of five radial cells in the chuck, penalty 3e5) and one knob changed.
+    out.append(_combination(5, 2, None, 1.0, LOOSE, 3e5))
+    for change in ({"rtol": 1e-4}, {"quadrature": "gauss6"}, {"contact_stiffness": 3e6}, {"contact_stiffness": 1e7}, {"newton": "modified"}, {"h_max": 0.0025}):
+        out.append(_combination(5, 2, None, 1.0, LOOSE, 3e5, **change))
+    # Meshes at the tight solver knobs and the model's penalty 1e7 N/m^3.
+    meshes = [
+        (5, 2, 2, 1.0), (4, 2, 1, 1.0), (5, 4, None, 1.0), (5, 4, 1, 1.0), (5, 4, 2, 1.0), (6, 4, 2, 1.0), (6, 4, 3, 1.0), (8, 4, 4, 1.0),
+        (10, 4, None, 1.0), (10, 6, None, 1.0), (10, 8, None, 1.0), (5, 6, 2, 1.0), (5, 8, 2, 1.0),
+        (5, 4, 2, 0.6), (6, 4, 2, 0.6), (6, 4, 3, 0.6), (8, 4, 3, 0.6), (10, 8, None, 0.6), (8, 8, 3, 0.7),
+    ]
+    for nr, nb, chuck, grading in meshes:
+        out.append(_combination(nr, nb, chuck, grading, TIGHT, 1e7))
+    out.append(_combination(10, 8, None, 1.0, TIGHT, 1e7, quadrature="gauss3"))
+    # The 5 x 4 mesh with two cells in the chuck: solver knobs and penalty.
+    for penalty, change in ((3e5, {}), (1e7, {}), (3e6, {}), (1e7, {"quadrature": "gauss6"}), (1e7, {"rtol": 1e-3}), (1e7, {"h_max": 0.01})):
+        out.append(_combination(5, 4, 2, 1.0, LOOSE, penalty, **change))
+    for change in ({"rtol": 1e-3}, {"newton": "per-step"}, {"quadrature": "gauss3"}):
+        out.append(_combination(5, 4, 2, 1.0, TIGHT, 1e7, **change))
     return out
 
 
@@ -208,7 +233,7 @@ def pareto_study(quick: bool = False, fresh: bool = False, plot: str | None = No
 
     reference = load_reference()
     candidates = candidates or CANDIDATES
-    lines = [f"[pareto] start {time.strftime('%H:%M:%S')}, load average {load_average():.2f}", f"episode: {EPISODE}; reference: {reference['label']}", ""]
+    lines = [stage_line("pareto start"), f"episode: {EPISODE}; reference: {reference['label']}", ""]
     rows = []
     for i, knobs in enumerate(candidates):
         progress(f"  [{i + 1}/{len(candidates)}] {label(knobs)} ...")
@@ -228,7 +253,7 @@ def pareto_study(quick: bool = False, fresh: bool = False, plot: str | None = No
     if plot:
         _plot_front(rows, front, plot, reference)
         lines.append(f"wrote {plot}")
-    lines.append(f"[pareto] end {time.strftime('%H:%M:%S')}, load average {load_average():.2f}")
+    lines.append(stage_line("pareto end"))
     return lines
 
 
@@ -266,6 +291,9 @@ def _plot_front(rows: list[dict], front: set, path: str, reference: dict) -> Non
 
 # ---- what fidelity does to the gaits users pick ---------------------------------------------------
 RANKING_FRICTION = (0.3, 0.6, 1.0)
+# The ranking's reference: the 10 x 8 mesh at the tight solver knobs and the model's penalty (the
+# finest mesh whose 180 grid episodes fit in about an hour per friction coefficient on one core).
+RANKING_REFERENCE = _combination(10, 8, None, 1.0, TIGHT, 1e7)
 GRID_CACHE = REPO_ROOT / "results" / "fidelity" / "grids"
 
 
@@ -286,13 +314,14 @@ def grid_rewards(knobs, mu: float, n_workers: int = 2, progress: bool = True) ->
     return rewards
 
 
-def ranking_study(presets=("fast", "balanced"), reference="accurate", friction=RANKING_FRICTION, n_workers: int = 2, progress=print) -> tuple[list[str], list[dict]]:
+def ranking_study(presets=("fast", "balanced", "accurate"), reference=None, friction=RANKING_FRICTION, n_workers: int = 2, progress=print) -> tuple[list[str], list[dict]]:
     """Spearman rank correlation of the grid's episode rewards of each preset against `reference`
     per mu, and whether the best wave is the same (and what the preset's pick scores on the
     reference). Returns (lines, rows)."""
     from scipy.stats import spearmanr
 
-    lines = [f"[ranking] start {time.strftime('%H:%M:%S')}, load average {load_average():.2f}",
+    reference = RANKING_REFERENCE if reference is None else reference
+    lines = [stage_line("ranking start"),
              f"default grid-search grid (60 waves: A 20-40 deg, lag 30-90 deg, f 0.25/0.5/1 Hz), one 5 s episode per wave, reference: {reference if isinstance(reference, str) else label(reference)}", ""]
     rows = []
     for mu in friction:
@@ -310,5 +339,5 @@ def ranking_study(presets=("fast", "balanced"), reference="accurate", friction=R
     head = ["mu", "preset", "Spearman rho", "preset's best wave", "reference's best", "same", "pick's reward on ref.", "best on ref."]
     lines += table(head, [[f"{r['mu']:g}", r["preset"], f"{r['spearman']:.3f}", r["best"], r["reference_best"], "yes" if r["same_best"] else "no",
                            f"{r['pick_on_reference']:.2f}", f"{r['reference_best_reward']:.2f}"] for r in rows], "llrllrrr")
-    lines.append(f"[ranking] end {time.strftime('%H:%M:%S')}, load average {load_average():.2f}")
+    lines.append(stage_line("ranking end"))
     return lines, rows

@@ -244,7 +244,7 @@ def configure_bench(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
     parser.add_argument("--plot", metavar="FILE", help="also draw a figure as a PNG to FILE (contact: what accuracy costs in time; fidelity --stage reference|pareto)")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON instead of tables (fidelity)")
-    parser.add_argument("--stage", choices=("presets", "reference", "pareto"), help="fidelity only: presets (default), reference (the convergence study, rewrites the stored reference), pareto (error against cost)")
+    parser.add_argument("--stage", choices=("presets", "reference", "pareto", "ranking"), help="fidelity only: presets (default), reference (the convergence study, rewrites the stored reference), pareto (error against cost), ranking (the grid's gaits ranked per preset against a fine mesh; long)")
     parser.add_argument("--fresh", action="store_true", help="fidelity --stage reference|pareto: re-run the cached episodes")
 
 

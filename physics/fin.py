@@ -178,7 +178,7 @@ class Fin:
         # the even radial spacing has none there, the divisions are shared between the chuck
         # and the free part by their widths.
         k = spec.chuck_length / spec.width * spec.n_radial
-        graded = spec.n_radial >= 2 and (abs(k - round(k)) > 1e-9 or spec.chuck_cells is not None)
+        graded = spec.n_radial >= 2 and (abs(k - round(k)) > 1e-9 or spec.chuck_cells is not None or spec.radial_grading != 1.0)
         self.mesh = annular_sector_mesh(
             r_in, r_in + spec.width, self.phi, spec.n_radial, (N - 1) * spec.n_per_bay,
             radial_break=r_in + spec.chuck_length if graded else None, radial_grading=spec.radial_grading,
