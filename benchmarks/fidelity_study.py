@@ -32,6 +32,9 @@ FAMILIES = {
     "tolerance": [dict(MIDDLE, rtol=1e-6), MIDDLE, dict(MIDDLE, rtol=1e-10, atol=1e-12)],
     "penalty": [MIDDLE, dict(MIDDLE, contact_stiffness=3e7)],
 }
+# The ground penalty is part of the calibrated model (the calibration fitted the rubber with 1e7
+# N/m^3): its family shows the sensitivity to the ground's stiffness, it is not refined.
+MODEL_FAMILIES = ("penalty",)
 REFERENCE_KNOBS = FAMILIES["mesh"][-1]
 REFERENCE_FILE_NAME = "benchmarks/reference/fidelity.json"
 CONVERGED = 0.005  # the next refinement moves thrust and work by less than this fraction
@@ -103,6 +106,9 @@ def reference_study(quick: bool = False, fresh: bool = False, plot: str | None =
     rt, rw = richardson(mesh_thrust), richardson(mesh_work)
     estimate = {}
     for fam, v in verdict.items():
+        if fam in MODEL_FAMILIES:
+            lines.append(f"{fam:9s}: a 3x stiffer ground moves thrust/work by up to {100 * v:.2f} % (a model parameter, the calibrated ground's 1e7 N/m^3: not refined)")
+            continue
         lines.append(f"{fam:9s}: last refinement moves thrust/work by up to {100 * v:.2f} % -> {'converged' if v < CONVERGED else 'NOT converged'} (criterion {100 * CONVERGED:g} %)")
         estimate[fam] = v
     for what, r, vals in (("thrust", rt, mesh_thrust), ("work", rw, mesh_work)):
@@ -114,7 +120,7 @@ def reference_study(quick: bool = False, fresh: bool = False, plot: str | None =
             estimate[f"mesh_{what}_extrapolated"] = ext
     ref_run = runs[label(REFERENCE_KNOBS)]
     m = measures(ref_run)
-    est_text = ", ".join(f"last {fam} refinement {100 * v:.2f} %" for fam, v in verdict.items())
+    est_text = ", ".join(f"last {fam} refinement {100 * v:.2f} %" for fam, v in verdict.items() if fam not in MODEL_FAMILIES)
     if rt is not None:
         est_text += f"; mesh extrapolation: thrust {100 * (m['thrust'] - rt[1]) / abs(rt[1]):+.2f} %"
     if rw is not None:
@@ -130,7 +136,8 @@ def reference_study(quick: bool = False, fresh: bool = False, plot: str | None =
         "dof": ref_run["dof"],
         "measures": {"thrust": m["thrust"], "work": m["work"]},
         "estimated_error": est_text,
-        "refinement": {fam: v for fam, v in verdict.items()},
+        "refinement": {fam: v for fam, v in verdict.items() if fam not in MODEL_FAMILIES},
+        "model_sensitivity": {fam: v for fam, v in verdict.items() if fam in MODEL_FAMILIES},
         "extrapolated": {k: v for k, v in estimate.items() if k.endswith("extrapolated")},
         "thrust": ref_run["thrust"],
         "work": ref_run["work"],
@@ -149,27 +156,41 @@ def reference_study(quick: bool = False, fresh: bool = False, plot: str | None =
 
 
 def _plot_convergence(runs: dict, path: str) -> None:
+    """Mesh panel: each mesh's distance to the Richardson-extrapolated value (or to the finest
+    mesh where the sequence has no asymptotic range); step panel: each step's distance to the
+    finest step's run."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-    finest = {fam: runs[label(ks[-1])] for fam, ks in FAMILIES.items()}
-    for ax, fam, xkey, xlabel in ((axes[0], "mesh", "dof", "DOF"), (axes[1], "step", "h", "time step h [ms]")):
-        ks = FAMILIES[fam][:-1]
-        xs = [runs[label(k)]["dof"] if xkey == "dof" else 1e3 * resolve(k)["h_max"] for k in ks]
-        for what, marker in (("thrust_error", "o-"), ("work_error", "s--")):
-            ys = [abs(errors(runs[label(k)], finest[fam])[what]) * 100 for k in ks]
-            ax.loglog(xs, ys, marker, label=what.replace("_error", "") + " vs the finest of the family")
+    ax = axes[0]
+    mesh = [runs[label(k)] for k in FAMILIES["mesh"]]
+    dof = [r["dof"] for r in mesh]
+    for what, marker in (("thrust", "o-"), ("work", "s--")):
+        values = [measures(r)[what] for r in mesh]
+        rich = richardson(values)
+        target, against = (rich[1], f"extrapolated (order {rich[0]:.2f})") if rich else (values[-1], "the finest mesh")
+        ys = [100 * abs(v - target) / abs(target) for v in values]
+        keep = [i for i, y in enumerate(ys) if y > 0]
+        ax.loglog([dof[i] for i in keep], [ys[i] for i in keep], marker, label=f"{what} vs {against}")
+    ax.set_xlabel("DOF")
+    ax.set_title("mesh (5x4, 10x8, 20x16 at 1 ms, rtol 1e-8)", fontsize=9)
+    ax = axes[1]
+    ks = FAMILIES["step"][:-1]
+    finest = runs[label(FAMILIES["step"][-1])]
+    hs = [1e3 * resolve(k)["h_max"] for k in ks]
+    for what, marker in (("thrust_error", "o-"), ("work_error", "s--")):
+        ax.loglog(hs, [100 * abs(errors(runs[label(k)], finest)[what]) for k in ks], marker, label=what.replace("_error", "") + " vs h = 0.5 ms")
+    ax.set_xlabel("time step h [ms]")
+    ax.set_title("step on 10x8 (rtol 1e-8)", fontsize=9)
+    for ax in axes:
         ax.axhline(100 * CONVERGED, color="0.5", lw=0.8, ls=":", label="0.5 %")
-        ax.set_xlabel(xlabel)
         ax.set_ylabel("|difference| [%]")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    axes[0].set_title("mesh (5x4, 10x8 against 20x16)", fontsize=9)
-    axes[1].set_title("step on 10x8 (2, 1 ms against 0.5 ms)", fontsize=9)
-    fig.suptitle("convergence of the benchmark episode (paper-rig, nominal gait, mu 0.6)", fontsize=10)
+    fig.suptitle("convergence of the benchmark episode (paper-rig, nominal gait, mu 0.6, penalty 1e7 N/m^3)", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -188,10 +209,14 @@ def _combination(nr: int, nb: int, chuck: int | None, grading: float, solver: di
     return {"preset": "fast", "n_radial": nr, "n_per_bay": nb, "chuck_cells": chuck, "radial_grading": grading, **solver, "contact_stiffness": penalty, **change}
 
 
+# The fast preset before the paper-rig: 5 x 2 cells, three of five radial cells in the chuck.
+FORMER_FAST = _combination(5, 2, None, 1.0, LOOSE, 3e5)
+
+
 def _candidates() -> list[dict]:
     out: list[dict] = [{"preset": p} for p in ("fast", "balanced", "accurate")]
-    # The former fast preset (5 x 2, three of five radial cells in the chuck, penalty 3e5) and one knob changed.
-    out.append(_combination(5, 2, None, 1.0, LOOSE, 3e5))
+    # The former fast preset and one knob changed.
+    out.append(FORMER_FAST)
     for change in ({"rtol": 1e-4}, {"quadrature": "gauss6"}, {"contact_stiffness": 3e6}, {"contact_stiffness": 1e7}, {"newton": "modified"}, {"h_max": 0.0025}):
         out.append(_combination(5, 2, None, 1.0, LOOSE, 3e5, **change))
     # Meshes at the tight solver knobs and the model's penalty 1e7 N/m^3.
@@ -314,13 +339,19 @@ def grid_rewards(knobs, mu: float, n_workers: int = 2, progress: bool = True) ->
     return rewards
 
 
-def ranking_study(presets=("fast", "balanced", "accurate"), reference=None, friction=RANKING_FRICTION, n_workers: int = 2, progress=print) -> tuple[list[str], list[dict]]:
-    """Spearman rank correlation of the grid's episode rewards of each preset against `reference`
-    per mu, and whether the best wave is the same (and what the preset's pick scores on the
-    reference). Returns (lines, rows)."""
+RANKED = {"fast": "fast", "balanced": "balanced", "former fast": FORMER_FAST}
+
+
+def ranking_study(presets: dict | None = None, reference=None, friction=RANKING_FRICTION, n_workers: int = 2, progress=print) -> tuple[list[str], list[dict]]:
+    """Spearman rank correlation of the grid's episode rewards of each of `presets` ({row name:
+    preset name or knobs}, default RANKED) against `reference` (default RANKING_REFERENCE: the
+    accurate preset's mesh and knobs) per mu, whether the best wave is the same, what the
+    preset's pick scores on the reference and how many of the reference's five best waves are
+    among the preset's five best. Returns (lines, rows)."""
     from scipy.stats import spearmanr
 
     reference = RANKING_REFERENCE if reference is None else reference
+    presets = RANKED if presets is None else presets
     lines = [stage_line("ranking start"),
              f"default grid-search grid (60 waves: A 20-40 deg, lag 30-90 deg, f 0.25/0.5/1 Hz), one 5 s episode per wave, reference: {reference if isinstance(reference, str) else label(reference)}", ""]
     rows = []
@@ -328,16 +359,18 @@ def ranking_study(presets=("fast", "balanced", "accurate"), reference=None, fric
         progress(f"  mu {mu:g}: reference grid ...")
         ref = grid_rewards(reference, mu, n_workers)
         ref_best = max(ref, key=ref.get)
-        for p in presets:
-            progress(f"  mu {mu:g}: {p if isinstance(p, str) else label(p)} grid ...")
+        top_ref = set(sorted(ref, key=ref.get)[-5:])
+        for name, p in presets.items():
+            progress(f"  mu {mu:g}: {name} grid ...")
             got = grid_rewards(p, mu, n_workers)
             waves = sorted(ref)
             rho = float(spearmanr([got[w] for w in waves], [ref[w] for w in waves]).statistic)
             pick = max(got, key=got.get)
-            rows.append({"preset": p if isinstance(p, str) else resolve(p)["name"], "mu": mu, "spearman": rho, "best": pick, "reference_best": ref_best,
-                         "same_best": pick == ref_best, "pick_on_reference": ref[pick], "reference_best_reward": ref[ref_best]})
-    head = ["mu", "preset", "Spearman rho", "preset's best wave", "reference's best", "same", "pick's reward on ref.", "best on ref."]
+            rows.append({"preset": name, "mu": mu, "spearman": rho, "best": pick, "reference_best": ref_best, "same_best": pick == ref_best,
+                         "pick_on_reference": ref[pick], "reference_best_reward": ref[ref_best], "top5_shared": len(top_ref & set(sorted(got, key=got.get)[-5:]))})
+    head = ["mu", "preset", "Spearman rho", "preset's best wave", "reference's best", "same", "pick on ref.", "best on ref.", "top-5 shared"]
     lines += table(head, [[f"{r['mu']:g}", r["preset"], f"{r['spearman']:.3f}", r["best"], r["reference_best"], "yes" if r["same_best"] else "no",
-                           f"{r['pick_on_reference']:.2f}", f"{r['reference_best_reward']:.2f}"] for r in rows], "llrllrrr")
+                           f"{r['pick_on_reference']:.2f}", f"{r['reference_best_reward']:.2f}", r["top5_shared"]] for r in rows], "llrllrrrr")
+    lines.append("pick on ref.: the reference's episode reward of the preset's best wave; top-5 shared: of the reference's five best waves, how many are among the preset's five best.")
     lines.append(stage_line("ranking end"))
     return lines, rows

@@ -280,10 +280,12 @@ def test_the_branch_is_the_lowest_energy_pattern_every_mesh_holds(tmp_path, monk
     def fake_rest_branches(values, mesh, patterns=None, log=None, cache_folder=None, workers=1):
         rows = []
         for signs in patterns or table:
-            held = not (signs == (1, 1, 1, 1) and mesh == (5, 2))
+            held = not (signs == (1, 1, 1, 1) and mesh == coarsest)
             rows.append({"pattern": "".join("+" if b > 0 else "-" for b in signs), "holds": held, "energy_J": table[signs], "offsets_mm": "", "note": ""})
         return sorted(rows, key=lambda r: r["energy_J"])
 
+    fast = calibrate_module._fidelity_presets()[0]
+    coarsest = (fast.n_radial, fast.n_per_bay, fast.chuck_cells)  # a preset's mesh: cells and chuck split
     monkeypatch.setattr(calibrate_module, "rest_branches", fake_rest_branches)
     cal = Calibration(CalibrationSettings(out=tmp_path), log=lambda line: None)
     cal.fit_result = {"rig": cal.settings.start_values()}

@@ -51,7 +51,7 @@ def test_a_failed_run_has_nan_errors_not_numbers():
 
 
 def test_cache_key_ignores_the_name_and_neutral_knobs():
-    f = fidelity_runs.resolve("balanced")
+    f = fidelity_runs.resolve("accurate")  # its mesh has the neutral chuck split (None) and grading 1
     assert fidelity_runs.key_of(f) == fidelity_runs.key_of(dict(f, name="other"))
     assert fidelity_runs.key_of(f) == fidelity_runs.key_of(dict(f, radial_grading=1.0, chuck_cells=None))
     assert fidelity_runs.key_of(f) != fidelity_runs.key_of(dict(f, radial_grading=0.8))

@@ -354,7 +354,8 @@ class Calibration:
         rig = {k: v for k, v in self.fit_result["rig"].items() if k != "friction"}
         rows = rest_branches(rig, s.reference_mesh, log=self.log, cache_folder=self.cache.folder, workers=s.workers)
         _write_rows(s.out / "branches.csv", rows)
-        meshes = list(dict.fromkeys([tuple(s.mesh)] + [(f.n_radial, f.n_per_bay) for f in _fidelity_presets()]))
+        # A preset's mesh is its cells and their split between chuck and free part.
+        meshes = list(dict.fromkeys([tuple(s.mesh)] + [(f.n_radial, f.n_per_bay, f.chuck_cells) for f in _fidelity_presets()]))
         # Mirror-image patterns (x -> L0 - x) have the same energy up to rounding: energies within
         # 1e-6 relative are ties, broken by the pattern's text ('+' before '-'), so the choice
         # cannot depend on the CPU's rounding.
@@ -602,7 +603,7 @@ def _fidelity_presets():
 
 def rest_branch(scene_values: dict, mesh: tuple, signs: tuple) -> dict:
     """One buckle pattern `signs` of the rig's formed fin at rest (scene values over paper-rig) on
-    `mesh`: whether the rig holds it (physics.fin.Fin.form_rest, FormationError otherwise), its
+    `mesh` ((n_radial, n_per_bay) or (n_radial, n_per_bay, chuck_cells)): whether the rig holds it (physics.fin.Fin.form_rest, FormationError otherwise), its
     potential energy (strain + gravity + ground penalty) [J] and the bays' mid-bay offsets [mm]."""
     from fufgym.envs.config import scene_preset
     from fufgym.envs.simulation import build_fin
@@ -611,7 +612,8 @@ def rest_branch(scene_values: dict, mesh: tuple, signs: tuple) -> dict:
     from physics.fin import FinSpec
 
     scene = scene_preset({"preset": "paper-rig", **scene_values})
-    spec = FinSpec(**{**scene.fin_fields(), "rest_buckles": tuple(signs)}, n_radial=int(mesh[0]), n_per_bay=int(mesh[1]), quadrature="gauss6")
+    chuck_cells = mesh[2] if len(mesh) > 2 else None
+    spec = FinSpec(**{**scene.fin_fields(), "rest_buckles": tuple(signs)}, n_radial=int(mesh[0]), n_per_bay=int(mesh[1]), chuck_cells=chuck_cells, quadrature="gauss6")
     fin, contact = build_fin(spec, 1e7, mu_s=scene.friction, damping_time=scene.damping_time)
     label = "".join("+" if b > 0 else "-" for b in signs)
     try:

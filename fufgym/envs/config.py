@@ -70,11 +70,11 @@ class Fidelity:
 
     name: str = Field("fast", description="Preset name; a mapping that changes a knob is named 'custom' unless it sets the name.")
     n_radial: Integer = Field(5, ge=1, description="Plate elements across the fin width (the ray chuck must end on a node line: 2 or more).")
-    n_per_bay: BayDivisions = Field(2, description="Plate elements along the base between two rays.")
+    n_per_bay: BayDivisions = Field(4, description="Plate elements along the base between two rays.")
     radial_grading: Number = Field(1.0, gt=0, description=(
         "Width ratio of successive radial plate cells outside the ray chucks: 1 spaces them evenly, "
         "< 1 refines toward the outer edge, where the fin touches the ground."))
-    chuck_cells: Optional[Integer] = Field(None, ge=1, description=(
+    chuck_cells: Optional[Integer] = Field(2, ge=1, description=(
         "Radial plate cells within the ray chucks (the rest lie outside, where the fin bends and touches the ground); "
         "null: the chuck's share of the width (n_radial x chuck_length / width, rounded)."))
     quadrature: Quadrature = Field("gauss3", description="Force quadrature rule of the plate elements (physics.QUADRATURE_RULES).")
@@ -87,18 +87,25 @@ class Fidelity:
         "factorisations across steps, 'full' factorises every iteration."))
     rho_inf: Number = Field(0.8, ge=0, le=1, description="Spectral radius at infinity of generalised-alpha (numerical damping).")
     max_iterations: Integer = Field(15, ge=1, description="Newton iterations per step attempt.")
-    contact_stiffness: Number = Field(3e5, gt=0, description="Ground penalty per unit area, normal and tangential [N/m^3].")
+    contact_stiffness: Number = Field(3e6, gt=0, description=(
+        "Ground penalty per unit area, normal and tangential [N/m^3]; the rig's ground is 1e7 (the calibration's), a softer "
+        "penalty on a coarse mesh offsets part of the mesh's excess stiffness (docs/accuracy.md)."))
     coupling_interval: Number = Field(0.01, gt=0, description="Interval of the rail env's staggered carriage coupling [s].")
 
     def __post_init__(self) -> None:
         if self.h_min > self.h_max:
             raise FieldError("h_min", self.h_min, f"a finite number > 0 and <= h_max = {self.h_max!r}")
+        if self.chuck_cells is not None and self.chuck_cells > self.n_radial - 1:
+            raise FieldError("chuck_cells", self.chuck_cells, f"null or an integer in [1, n_radial - 1 = {self.n_radial - 1}] (at least one radial cell outside the chuck)")
 
 
 FIDELITY_PRESETS: dict[str, Fidelity] = {
+    # Chosen from the error-against-cost front on the paper-rig (docs/accuracy.md, `fufgym bench
+    # fidelity --stage pareto`): two of the five radial cells in the chuck put three where the
+    # fin bends and touches the ground; the elements along the base set the work and marker M.
     "fast": Fidelity(),
-    "balanced": Fidelity(name="balanced", n_radial=5, n_per_bay=4, quadrature="gauss6", h_max=0.005, rtol=1e-5, newton="modified", contact_stiffness=3e6, coupling_interval=0.005),
-    "accurate": Fidelity(name="accurate", n_radial=5, n_per_bay=6, quadrature="gauss6", h_max=0.0025, rtol=1e-6, newton="modified", contact_stiffness=1e7, coupling_interval=0.0025),
+    "balanced": Fidelity(name="balanced", n_radial=5, n_per_bay=6, chuck_cells=2, coupling_interval=0.005),
+    "accurate": Fidelity(name="accurate", n_radial=10, n_per_bay=8, chuck_cells=None, quadrature="gauss6", h_max=0.005, rtol=1e-5, newton="modified", contact_stiffness=1e7, coupling_interval=0.0025),
 }
 register_presets(Fidelity, FIDELITY_PRESETS, "knobs")
 

@@ -150,7 +150,13 @@ def test_radial_mesh_must_resolve_the_ray_chuck():
     """The chuck (0.06 m of the 0.1 m width) is tied node by node at a node line the mesh puts at
     its end; one radial division has no such line: the env refuses it and names the field."""
     with pytest.raises(ConfigError, match=r"n_radial = 1 .*allowed values: an integer >= 2"):
-        gym.make("fufgym/FinCrawl-v0", fidelity={"n_radial": 1})
+        gym.make("fufgym/FinCrawl-v0", fidelity={"n_radial": 1, "chuck_cells": None})
+
+
+def test_chuck_cells_must_leave_a_cell_outside_the_chuck():
+    # The fast preset puts 2 radial cells in the chuck; 2 radial cells in all leave none outside.
+    with pytest.raises(ConfigError, match=r"chuck_cells.*n_radial - 1 = 1"):
+        gym.make("fufgym/FinCrawl-v0", fidelity={"n_radial": 2})
 
 
 def test_newton_modes_match_the_integrator():
