@@ -89,10 +89,11 @@ def test_the_stored_reference_is_consistent_with_its_own_series():
     assert ref["command"] == "fufgym bench fidelity --stage reference"
     assert len(ref["marker"]) == round(fidelity_runs.SECONDS / fidelity_runs.CONTROL_STEP) + 1
     # Its stored measures are the window measures of its stored series (round-off: 1e-12).
-    m = fidelity_runs.measures(dict(ref, step_cpu=[1.0] * len(ref["thrust"]), error=None))
+    as_run = dict(ref, step_cpu=[1.0] * len(ref["thrust"]), error=None)
+    m = fidelity_runs.measures(as_run)
     assert m["thrust"] == pytest.approx(ref["measures"]["thrust"], rel=1e-12)
     assert m["work"] == pytest.approx(ref["measures"]["work"], rel=1e-12)
-    assert fidelity_runs.errors(dict(ref, error=None), ref)["marker_rms_mm"] == 0.0
+    assert fidelity_runs.errors(as_run, ref)["marker_rms_mm"] == 0.0
 
 
 def test_a_missing_reference_names_the_command_that_makes_it(tmp_path):
