@@ -223,11 +223,10 @@ def _candidates() -> list[dict]:
     meshes = [
         (5, 2, 2, 1.0), (4, 2, 1, 1.0), (5, 4, None, 1.0), (5, 4, 1, 1.0), (5, 4, 2, 1.0), (6, 4, 2, 1.0), (6, 4, 3, 1.0), (8, 4, 4, 1.0),
         (10, 4, None, 1.0), (10, 6, None, 1.0), (10, 8, None, 1.0), (5, 6, 2, 1.0), (5, 8, 2, 1.0),
-        (5, 4, 2, 0.6), (6, 4, 2, 0.6), (6, 4, 3, 0.6), (8, 4, 3, 0.6), (10, 8, None, 0.6), (8, 8, 3, 0.7),
+        (5, 4, 2, 0.6), (6, 4, 2, 0.6), (6, 4, 3, 0.6), (8, 4, 3, 0.6),
     ]
     for nr, nb, chuck, grading in meshes:
         out.append(_combination(nr, nb, chuck, grading, TIGHT, 1e7))
-    out.append(_combination(10, 8, None, 1.0, TIGHT, 1e7, quadrature="gauss3"))
     # The 5 x 4 mesh with two cells in the chuck: solver knobs and penalty.
     for penalty, change in ((3e5, {}), (1e7, {}), (3e6, {}), (1e7, {"quadrature": "gauss6"}), (1e7, {"rtol": 1e-3}), (1e7, {"h_max": 0.01})):
         out.append(_combination(5, 4, 2, 1.0, LOOSE, penalty, **change))
