@@ -232,6 +232,12 @@ def _candidates() -> list[dict]:
         out.append(_combination(5, 4, 2, 1.0, LOOSE, penalty, **change))
     for change in ({"rtol": 1e-3}, {"newton": "per-step"}, {"quadrature": "gauss3"}):
         out.append(_combination(5, 4, 2, 1.0, TIGHT, 1e7, **change))
+    # The fast preset's solver knobs (and the step, Newton mode and tolerance around them).
+    for change in ({"newton": "modified"}, {"h_max": 0.01}, {"h_max": 0.01, "newton": "modified"}, {"rtol": 3e-2}):
+        out.append(_combination(5, 4, 2, 1.0, LOOSE, 3e6, **change))
+    # Finer meshes at the loose solver knobs.
+    for nr, nb, chuck, penalty in ((5, 6, 2, 1e7), (5, 8, 2, 1e7), (5, 8, 2, 3e6), (5, 6, None, 1e7), (6, 6, 3, 1e7), (10, 6, None, 1e7)):
+        out.append(_combination(nr, nb, chuck, 1.0, LOOSE, penalty))
     return out
 
 
@@ -258,8 +264,14 @@ def pareto_study(quick: bool = False, fresh: bool = False, plot: str | None = No
     reference = load_reference()
     candidates = candidates or CANDIDATES
     lines = [stage_line("pareto start"), f"episode: {EPISODE}; reference: {reference['label']}", ""]
-    rows = []
+    from benchmarks.fidelity_runs import key_of
+
+    rows, seen = [], set()
     for i, knobs in enumerate(candidates):
+        key = key_of(resolve(knobs))
+        if key in seen:  # a preset's knobs listed again as a combination
+            continue
+        seen.add(key)
         progress(f"  [{i + 1}/{len(candidates)}] {label(knobs)} ...")
         r = cached_episode(knobs, fresh=fresh)
         m, e = measures(r), errors(r, reference)
@@ -298,11 +310,14 @@ def _plot_front(rows: list[dict], front: set, path: str, reference: dict) -> Non
     for i, r in enumerate(rows):
         if r["name"] in TARGETS:
             ax.scatter([xs[i]], [ys[i]], s=60, marker="*", zorder=3, label=f"preset {r['name']}")
+    floor = 0.2  # [%] the plot's lower edge
     for name, t in TARGETS.items():
-        ax.add_patch(plt.Rectangle((t["rate"], 1e-3), 1e4, 100 * t["error"] - 1e-3, fill=False, ls=":", lw=0.8))
+        ax.add_patch(plt.Rectangle((t["rate"], floor), 1e4, 100 * t["error"] - floor, fill=False, ls=":", lw=0.8))
         ax.annotate(f"{name} target", (t["rate"], 100 * t["error"]), fontsize=7, va="bottom")
     ax.set_xscale("log")
     ax.set_yscale("log")
+    ax.set_xlim(1.0, 300.0)
+    ax.set_ylim(floor, 400.0)
     ax.set_xlabel("env steps per CPU second (steady, one core)")
     ax.set_ylabel("max(|thrust error|, |work error|) [%]")
     ax.set_title(f"error against speed (reference {reference['label'].split(',')[0]})", fontsize=9)

@@ -3,6 +3,7 @@ determinism, physics-error policy. Fast preset, episodes of a few 0.1 s steps.""
 
 from __future__ import annotations
 
+import gc
 import math
 import warnings
 
@@ -44,6 +45,9 @@ def test_checkers_pass(env_id, checker, tmp_path, monkeypatch):
     if checker == "stable-baselines3":
         pytest.importorskip("stable_baselines3", exc_type=ImportError)  # the rl extra
     monkeypatch.chdir(tmp_path)  # the render-mode check records an episode to ./recordings
+    # Collect earlier tests' garbage first: a ResourceWarning of a file another test left open
+    # (e.g. the SB3 logger of a run killed on purpose) would otherwise land in this check.
+    gc.collect()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         (_gymnasium_checker if checker == "gymnasium" else _sb3_checker)(env_id)
