@@ -13,8 +13,8 @@ justifies it), so the presets stage compares against it in minutes instead of re
 
 Speed is the steady rate: env steps in the window per CPU second of those steps (the process's
 CPU time, so waiting for a shared core does not count), the fastest of interleaved rounds (fast,
-balanced, accurate, fast, balanced, accurate, ...), and as a ratio against the fast preset of
-the same round, which carries over between machines better than the absolute rate. The machine,
+balanced, accurate, fast, balanced, accurate, ...), and as a cost ratio against the fast preset
+measured in the same run, which carries over between machines better than the absolute rate. The machine,
 the thread settings and the load average are printed at the start and the end of each stage.
 
 The measuring process runs with one thread (it re-executes itself with the thread variables set).
@@ -81,14 +81,11 @@ def preset_rows(quick: bool, progress=print) -> tuple[list[dict], list[str]]:
     rounds = 2 if quick else 3
     log = [stage_line("presets start")]
     best: dict[str, dict] = {}
-    ratio: dict[str, float] = {}
     for k in range(rounds):
-        rates = {}
         for name in PRESETS:
             progress(f"  round {k + 1}/{rounds}: {name} ...")
             run = run_episode(name)
             m = measures(run)
-            rates[name] = m["env_steps_per_cpu_s"]
             if name not in best:
                 best[name] = dict(run=run, rate=m["env_steps_per_cpu_s"])
             else:
@@ -96,8 +93,6 @@ def preset_rows(quick: bool, progress=print) -> tuple[list[dict], list[str]]:
                 if run["thrust"] != best[name]["run"]["thrust"]:
                     raise RuntimeError(f"{name}: the episode's thrust differs between rounds (the physics should be deterministic)")
                 best[name]["rate"] = max(best[name]["rate"], m["env_steps_per_cpu_s"])
-        for name in PRESETS:
-            ratio[name] = max(ratio.get(name, 0.0), rates[name] / rates["fast"])
     log.append(stage_line("presets end"))
     cpu, load = cpu_model(), round(load_average(), 2)
     rows = []
@@ -115,7 +110,7 @@ def preset_rows(quick: bool, progress=print) -> tuple[list[dict], list[str]]:
             "marker_rms_mm": e["marker_rms_mm"],
             "marker_max_mm": e["marker_max_mm"],
             "env_steps_per_cpu_s": best[name]["rate"],
-            "cost_vs_fast": (1.0 / ratio[name]) if ratio[name] > 0 else math.nan,
+            "cost_vs_fast": best["fast"]["rate"] / best[name]["rate"] if best[name]["rate"] > 0 else math.nan,
             "physics_steps": run["physics_steps"],
             "rejected": run["rejected"],
             "cpu": cpu,
@@ -147,7 +142,7 @@ def presets_lines(rows: list[dict], log: list[str], reference: dict) -> list[str
     lines += log[1:]
     lines.append(
         "targets: fast within 5 % (thrust, work), M rms <= 3 mm, >= 100 env st/CPU s (floor 50); balanced 2 %, 1 mm, >= 30; accurate 0.5 %, 0.3 mm, >= 8. "
-        "env st/CPU s: the window's steps per CPU second, fastest of the rounds; cost x fast: CPU time per step against fast's in the same round (best round)."
+        "env st/CPU s: the window's steps per CPU second, fastest of the interleaved rounds; cost x fast: CPU time per step against fast's, both at their fastest round of this run."
     )
     return lines
 
