@@ -29,5 +29,5 @@ reward:
 
 randomization:
   friction: [0.1, 1.0]         # mu drawn per episode (reset(options={"friction": mu}) fixes it)
-  base_height: null            # null: scene.base_height (0.045 m); or a range [m]
-  shear_modulus: null          # null: scene.shear_modulus (0.5 MPa); or a range [Pa]
+  base_height: null            # null: scene.base_height (paper-rig: 0.032 m); or a range [m]
+  shear_modulus: null          # null: scene.shear_modulus (paper-rig: 1.13747 MPa); or a range [Pa]
