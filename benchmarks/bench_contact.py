@@ -2,8 +2,8 @@
 
 Prints tables (no timed assertions). Run it as
 
-    fufgym bench contact [--quick] [--markdown FILE] [--plot FILE.png]
-    PYTHONPATH=. python benchmarks/bench_contact.py [--quick] [--markdown FILE] [--plot FILE.png]
+    fufgym bench contact [--quick] [--json] [--markdown FILE] [--plot FILE.png]
+    PYTHONPATH=. python benchmarks/bench_contact.py [--quick] [--json] [--markdown FILE] [--plot FILE.png]
 
 The scene is configs/experiments/crawl.yaml at 0.25 Hz (the tethered fin, the paper's wave, ground
 contact with mu = 0.6, Kelvin-Voigt damping) with the mesh overridden:
@@ -25,7 +25,9 @@ contact with mu = 0.6, Kelvin-Voigt damping) with the mesh overridden:
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import json
 import sys
 import time
 from pathlib import Path
@@ -33,7 +35,7 @@ from pathlib import Path
 if __package__ in (None, ""):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from benchmarks._common import interleaved_min, machine_line, reexec_single_core, stage_line, table  # noqa: E402
+from benchmarks._common import interleaved_min, json_rows, machine_line, reexec_single_core, stage_line, table  # noqa: E402
 
 # (label, n_radial, n_per_bay)
 MESHES = (("coarse", 5, 2), ("medium", 5, 4), ("fine", 10, 8))  # n_radial: the 0.06 m chuck ends on a node
@@ -345,7 +347,18 @@ def main(argv=None) -> int:
     parser.add_argument("--quick", action="store_true", help="two meshes, two step sizes, fewer rounds, the solver-settings table on the coarse mesh only")
     parser.add_argument("--markdown", type=Path, help="also write the tables to this file")
     parser.add_argument("--plot", type=Path, help="also draw what accuracy costs in time (PNG) to this file")
+    parser.add_argument("--json", action="store_true", help="print every table's rows as a JSON list on stdout (the tables go to stderr)")
     args = parser.parse_args(argv)
+    if not args.json:
+        return _measure(args)
+    with contextlib.redirect_stdout(sys.stderr):
+        code = _measure(args)
+    print(json.dumps(json_rows("contact"), indent=1, allow_nan=False))
+    return code
+
+
+def _measure(args: argparse.Namespace) -> int:
+    """Run the stages, print each table as it is done; 0."""
     meshes = QUICK_MESHES if args.quick else MESHES
     steps = QUICK_STEPS if args.quick else STEPS
     lines = [machine_line(), ""]
@@ -356,48 +369,52 @@ def main(argv=None) -> int:
         label, n, active, best = overhead(mesh, rounds=2 if args.quick else 3)
         air, far, crawl = best["air"], best["far"], best["crawl"]
         rows.append([label, n, active, f"{1e3 * air[0]:.2f}", f"{1e3 * far[0]:.2f}", f"{far[0] / air[0]:.2f}", f"{1e3 * crawl[0]:.2f}", f"{crawl[0] / air[0]:.2f}", f"{air[1]:.2f}", f"{far[1]:.2f}", f"{crawl[1]:.2f}"])
-    block = [
-        stage_line("contact overhead"),
-        f"Contact overhead (fixed h = 2.5 ms, {OVERHEAD_WINDOW:g} s from the crawl state at t = {OVERHEAD_START:g} s; min of interleaved rounds)",
-        "air: no contact effect; listed: contact effect evaluated, ground 1 m below (never active); crawl: contact active",
-    ] + table(
-        ["mesh", "unknowns", "points in contact", "air ms/step", "listed ms/step", "listed/air", "crawl ms/step", "crawl/air", "air its", "listed its", "crawl its"], rows
-    )
+    block = table(
+        ["mesh", "unknowns", "points in contact", "air ms/step", "listed ms/step", "listed/air", "crawl ms/step", "crawl/air", "air its", "listed its", "crawl its"], rows,
+        title=f"Contact overhead (fixed h = 2.5 ms, {OVERHEAD_WINDOW:g} s from the crawl state at t = {OVERHEAD_START:g} s; min of interleaved rounds)",
+    ) + ["air: no contact effect; listed: contact effect evaluated, ground 1 m below (never active); crawl: contact active", stage_line("contact overhead")]
     print("\n".join(block), flush=True)
     lines += block + [""]
 
-    rows = []
+    rows, base = [], None
     for mesh in meshes:
         label, n, nsteps, rej, sps, rtf, rtf_first, rtf_second = real_time(mesh, rounds=2 if args.quick else 3)
-        rows.append([label, n, nsteps, rej, f"{sps:.0f}", f"{rtf:.2f}", f"{rtf_first:.2f}", f"{rtf_second:.2f}"])
+        base = base if rows else rtf  # the first mesh's real-time factor: the run's baseline
+        rows.append([label, n, nsteps, rej, f"{sps:.0f}", f"{rtf:.2f}", f"{base / rtf:.2f}", f"{rtf_first:.2f}", f"{rtf_second:.2f}"])
     cfg = _config()
     d = cfg.dynamics
     settings = f"the config: {d.newton} Newton, rtol {d.rtol:g}, adaptive steps up to {1e3 * d.step:g} ms"
     mid = 0.5 * (RTF_WINDOW[0] + RTF_WINDOW[1])
-    block = [stage_line("real-time factor"), f"Crawl real-time factor ({settings}; the last gait period {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s and its halves, fastest of {2 if args.quick else 3} runs)"] + table(
-        ["mesh", "unknowns", "steps", "rejected", "steps/s", "real-time factor", f"{RTF_WINDOW[0]:g}..{mid:g} s", f"{mid:g}..{RTF_WINDOW[1]:g} s"], rows
-    )
+    block = table(
+        ["mesh", "unknowns", "steps", "rejected", "steps/s", "real-time factor", f"cost x {meshes[0][0]}", f"{RTF_WINDOW[0]:g}..{mid:g} s", f"{mid:g}..{RTF_WINDOW[1]:g} s"], rows,
+        title=f"Crawl real-time factor ({settings}; the last gait period {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s and its halves, fastest of {2 if args.quick else 3} runs; cost = wall time per simulated second against the first mesh's)",
+    ) + [stage_line("real-time factor")]
     print("\n".join(block), flush=True)
     lines += block + [""]
 
     label, n, best = newton_modes(meshes[0], rounds=1 if args.quick else 2)
-    rows = [[label, n, newton, f"{rtol:.0e}", f"{rtf:.2f}", f"{its:.2f}", f"{facts:.2f}", rej] for (newton, rtol), (_, rtf, its, facts, rej) in best.items()]
-    block = [stage_line("Newton modes"), f"Newton modes on the crawl ({label} mesh, adaptive steps up to {1e3 * d.step:g} ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings})"] + table(
-        ["mesh", "unknowns", "newton", "rtol", "real-time factor", "it/step", "fact/step", "rejected"], rows
-    )
+    base = next(iter(best.values()))[1]  # the first mode's real-time factor: the run's baseline
+    first = "/".join(str(k) for k in next(iter(best)))
+    rows = [[label, n, newton, f"{rtol:.0e}", f"{rtf:.2f}", f"{base / rtf:.2f}", f"{its:.2f}", f"{facts:.2f}", rej] for (newton, rtol), (_, rtf, its, facts, rej) in best.items()]
+    block = table(
+        ["mesh", "unknowns", "newton", "rtol", "real-time factor", f"cost x {first}", "it/step", "fact/step", "rejected"], rows,
+        title=f"Newton modes on the crawl ({label} mesh, adaptive steps up to {1e3 * d.step:g} ms, window {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings})",
+    ) + [stage_line("Newton modes")]
     print("\n".join(block), flush=True)
     lines += block + [""]
 
     label, n, paths, windows = solver_paths(meshes[0], rounds=1 if args.quick else 2)
     total = sum(count for count, _, _ in paths.values())
     rows = [[label, n, method, count, f"{100 * count / total:.0f}", f"{own:.3f}", f"{lu:.3f}", f"{lu / own:.2f}"] for method, (count, own, lu) in sorted(paths.items())]
-    block = [stage_line("solver paths"), f"Linear-solver paths in the crawl ({label} mesh, {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings}): Factorization.of_pattern as the integrator calls it, against banded LU of the same matrices (up to 20 per path, fastest of 3 x 5 calls)"] + table(
-        ["mesh", "unknowns", "path", "factorisations", "share %", "ms each", "banded LU ms", "LU/path"], rows
+    block = table(
+        ["mesh", "unknowns", "path", "factorisations", "share %", "ms each", "banded LU ms", "LU/path"], rows,
+        title=f"Linear-solver paths in the crawl ({label} mesh, {RTF_WINDOW[0]:g}..{RTF_WINDOW[1]:g} s; {settings}): Factorization.of_pattern as the integrator calls it, against banded LU of the same matrices (up to 20 per path, fastest of 3 x 5 calls)",
     )
     rows = [[label, name, f"{rtf:.2f}", f"{fact:.3f}", steps, rej] for name, (_, rtf, fact, steps, rej) in windows.items()]
-    block += ["", f"The same window with and without the skew correction (interleaved, fastest of {1 if args.quick else 2})"] + table(
-        ["mesh", "factorisation", "real-time factor", "factorisation s", "steps", "rejected"], rows
-    )
+    block += [""] + table(
+        ["mesh", "factorisation", "real-time factor", "factorisation s", "steps", "rejected"], rows,
+        title=f"The same window with and without the skew correction (interleaved, fastest of {1 if args.quick else 2})",
+    ) + [stage_line("solver paths")]
     print("\n".join(block), flush=True)
     lines += block + [""]
 
@@ -411,9 +428,10 @@ def main(argv=None) -> int:
             [mesh[0], newton, f"{rtol:.0e}", f"{1e3 * h:g}", f"{T:.5f}", "reference" if (newton, rtol, h) == SOLVER_REFERENCE else f"{percent[(newton, rtol, h)][0]:+.2f}", f"{1e3 * dM:.3f}", steps, rej, f"{wall:.1f}", f"{crawl_seconds / wall:.2f}"]
             for (newton, rtol, h), (T, dM, wall, steps, rej) in errors.items()
         ]
-        block = [stage_line("solver settings"), f"Solver settings against full Newton at rtol 1e-8, h 2.5 ms on the same mesh ({mesh[0]}): last-cycle mean thrust and max marker M distance after the ramp, whole crawl"] + table(
-            ["mesh", "newton", "rtol", "h_max ms", "thrust N", "thrust error %", "M error mm", "steps", "rejected", "wall s", "real-time factor"], rows
-        )
+        block = table(
+            ["mesh", "newton", "rtol", "h_max ms", "thrust N", "thrust error %", "M error mm", "steps", "rejected", "wall s", "real-time factor"], rows,
+            title=f"Solver settings against full Newton at rtol 1e-8, h 2.5 ms on the same mesh ({mesh[0]}): last-cycle mean thrust and max marker M distance after the ramp, whole crawl",
+        ) + [stage_line("solver settings")]
         print("\n".join(block), flush=True)
         lines += block + [""]
 
@@ -430,9 +448,10 @@ def main(argv=None) -> int:
         err = abs(thrust - ref) / abs(ref) if (label, h) != ref_key else 0.0
         thrust_rows[(label, h)] = (err, wall)
         rows.append([label, f"{1e3 * h:g}", f"{thrust:.5f}", f"{100 * err:.1f}" if (label, h) != ref_key else "reference", nsteps, f"{wall:.1f}", f"{(THRUST_WINDOW[1]) / wall:.2f}"])
-    block = [stage_line("thrust vs mesh and step"), f"Mean thrust over {THRUST_WINDOW[0]:g}..{THRUST_WINDOW[1]:g} s (second gait period) vs the finest run ({ref_key[0]}, h = {1e3 * ref_key[1]:g} ms)"] + table(
-        ["mesh", "h_max ms", "mean thrust N", "error %", "steps", "wall s (0..8 s)", "real-time factor"], rows
-    )
+    block = table(
+        ["mesh", "h_max ms", "mean thrust N", "error %", "steps", "wall s (0..8 s)", "real-time factor"], rows,
+        title=f"Mean thrust over {THRUST_WINDOW[0]:g}..{THRUST_WINDOW[1]:g} s (second gait period) vs the finest run ({ref_key[0]}, h = {1e3 * ref_key[1]:g} ms)",
+    ) + [stage_line("thrust vs mesh and step")]
     print("\n".join(block), flush=True)
     lines += block
     if args.markdown:
@@ -442,9 +461,9 @@ def main(argv=None) -> int:
     return 0
 
 
-def run(quick: bool = False, markdown=None, plot=None) -> int:
+def run(quick: bool = False, markdown=None, plot=None, json_out: bool = False) -> int:
     """Entry point of `fufgym bench contact`."""
-    argv = (["--quick"] if quick else []) + (["--markdown", str(markdown)] if markdown else []) + (["--plot", str(plot)] if plot else [])
+    argv = (["--quick"] if quick else []) + (["--markdown", str(markdown)] if markdown else []) + (["--plot", str(plot)] if plot else []) + (["--json"] if json_out else [])
     return main(argv)
 
 

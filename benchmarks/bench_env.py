@@ -1,13 +1,14 @@
 """Env benchmark: speed of the fin envs per fidelity preset, the Newton modes and linear-solver
 paths behind it, and the rail's carriage coupling.
 
-    fufgym bench env [--quick] [--markdown FILE]
-    PYTHONPATH=. python benchmarks/bench_env.py [--quick] [--speed-only | --rail-only] [--markdown FILE]
+    fufgym bench env [--quick] [--json] [--markdown FILE]
+    PYTHONPATH=. python benchmarks/bench_env.py [--quick] [--speed-only | --rail-only] [--json] [--markdown FILE]
 
 Speed: env steps per second at 10 Hz control (one env step = 0.1 s simulated) of
 FinCrawl-v0 for each preset, (a) a single env in this process, (b) 2 SubprocVecEnv workers.
 Rates are given per wall second and per CPU second of the processes that ran the physics
-("per core": the machine is shared, so wall time includes waiting for a core). The actions
+("per core": the machine is shared, so wall time includes waiting for a core), and as the CPU
+cost per env step against the fast preset's in the same run. The actions
 are the nominal travelling wave (what a trained gait looks like) over an episode that starts
 with the ramp; rejected = physics steps the adaptive stepper cut.
 
@@ -102,34 +103,32 @@ def run_nominal(fidelity, seconds: float, env_id: str = "fufgym/FinCrawl-v0", **
 
 
 def speed_table(quick: bool) -> list[str]:
-    import numpy as np
-
-    from fufgym.envs.config import FIDELITY_PRESETS
+    """Each preset's single-env speed from reset, with its CPU cost per env step against fast's in
+    the same run, then the two-worker vector env."""
+    from benchmarks._common import table
+    from fufgym.envs.config import load_config
+    from fufgym.envs.simulation import FinModel
 
     n = QUICK_SPEED_STEPS if quick else SPEED_STEPS
-    lines = [f"single env, nominal gait, {n} env steps of 0.1 s from reset (ramp included), mu = {MU}", ""]
-    head = f"{'preset':9s} {'DOF':>5s} {'env st/s wall':>13s} {'env st/s CPU':>12s} {'RTF(CPU)':>8s} {'phys st/env st':>14s} {'rejected':>8s}  target (per CPU s: fast >= 100, floor 50; balanced >= 30; accurate >= 8)"
-    lines += [head, "-" * len(head)]
+    rows, cost = [], {}
     for name in PRESETS:
-        from fufgym.envs.simulation import FinModel
-        from fufgym.envs.config import load_config
-
         cfg = load_config(fidelity=name)
         dof = FinModel(cfg, cfg.scene.base_height, cfg.scene.shear_modulus).fin.scene.n_unknowns
         r = run_nominal(name, n / 10.0)
         if r["error"]:
-            lines.append(f"{name:9s} {dof:5d} physics error after {r['env_steps']} steps: {r['error'][:80]}")
+            rows.append([name, dof, f"physics error after {r['env_steps']} steps: {r['error'][:80]}"] + [""] * 7)
             continue
         rate_w, rate_c = r["env_steps"] / r["wall"], r["env_steps"] / r["cpu"]
+        cost[name] = r["cpu"] / r["env_steps"]
         goal = {"fast": 100.0, "balanced": 30.0, "accurate": 8.0}[name]
-        target = f"{'met' if rate_c >= goal else 'missed'} (x{rate_c / goal:.2f} of {goal:g})"
-        lines.append(f"{name:9s} {dof:5d} {rate_w:13.2f} {rate_c:12.2f} {rate_c / 10:8.3f} {r['physics_steps'] / r['env_steps']:14.1f} {r['rejected']:8d}  {target}")
-    lines.append("")
-    lines.append("2 SubprocVecEnv workers (one thread each), the same nominal gait, after a warm-up step:")
-    head = f"{'preset':9s} {'env st/s wall (total)':>21s} {'env st/s per worker-CPU s':>26s}"
-    lines += [head, "-" * len(head)]
-    for name in PRESETS if not quick else ("fast",):
-        lines.append(_vec_line(name, n))
+        ratio = f"{cost[name] / cost['fast']:.2f}" if "fast" in cost else ""
+        rows.append([name, dof, f"{rate_w:.2f}", f"{rate_c:.2f}", ratio, f"{rate_c / 10:.3f}", f"{r['physics_steps'] / r['env_steps']:.1f}", r["rejected"],
+                     f"{'met' if rate_c >= goal else 'missed'} (x{rate_c / goal:.2f} of {goal:g})"])
+    lines = table(["preset", "DOF", "env st/s wall", "env st/s CPU", "CPU/step x fast", "RTF(CPU)", "phys st/env st", "rejected", "target (env st/CPU s)"], rows, "lrrrrrrrl",
+                  title=f"single env, nominal gait, {n} env steps of 0.1 s from reset (ramp included), mu = {MU}; targets fast >= 100 (floor 50), balanced >= 30, accurate >= 8")
+    vec_rows = [_vec_row(name, n) for name in (PRESETS if not quick else ("fast",))]
+    lines += [""] + table(["preset", "env st/s wall (total)", "env st/s per worker-CPU s"], vec_rows,
+                          title="2 SubprocVecEnv workers (one thread each), the same nominal gait, after a warm-up step")
     return lines
 
 
@@ -144,10 +143,11 @@ def newton_table(quick: bool) -> list[str]:
     from physics.solvers import factorization
 
     n = QUICK_SPEED_STEPS if quick else SPEED_STEPS
-    lines = [f"Newton modes: the nominal gait, {n} env steps from reset, mu = {MU}, one env; per-step = one factorisation per physics step", ""]
-    head = f"{'preset':9s} {'newton':9s} {'env st/s CPU':>12s} {'it/step':>7s} {'fact/step':>9s} {'rejected':>8s} {'mean thrust N':>13s}"
-    lines += [head, "-" * len(head)]
+    from benchmarks._common import fastest_call, table
+
+    rows = []
     for name in PRESETS if not quick else ("fast",):
+        cpu_per_step = {}
         for newton in ("modified", "per-step"):
             env = gym.make("fufgym/FinCrawl-v0", fidelity={"preset": name, "newton": newton}).unwrapped
             env.reset(seed=0, options={"friction": MU})
@@ -156,23 +156,17 @@ def newton_table(quick: bool) -> list[str]:
             c0 = time.process_time()
             thrust = [env.step(a)[4]["thrust"] for _ in range(n)]
             cpu = time.process_time() - c0
-            lines.append(
-                f"{name:9s} {newton:9s} {n / cpu:12.2f} {stats.iterations / stats.steps:7.2f} {stats.factorizations / stats.steps:9.2f} {stats.rejected:8d} {np.mean(thrust):13.5f}"
-            )
+            cpu_per_step[newton] = cpu / n
+            rows.append([name, newton, f"{n / cpu:.2f}", f"{cpu_per_step[newton] / cpu_per_step['modified']:.2f}", f"{stats.iterations / stats.steps:.2f}",
+                         f"{stats.factorizations / stats.steps:.2f}", stats.rejected, f"{np.mean(thrust):.5f}"])
             env.close()
-    lines += ["", "linear solver paths (physics.solvers.factorization.Factorization) on the iteration matrix after 0.3 s of the nominal gait, fastest of 7 x 10 calls", ""]
-    head = f"{'preset':9s} {'unknowns':>8s} {'half-band':>9s} {'dense ms':>8s} {'chol ms':>7s} {'banded ms':>9s} {'SuperLU ms':>10s} {'solve ms (c/b/S)':>16s}  integrator's path"
-    lines += [head, "-" * len(head)]
+    lines = table(["preset", "newton", "env st/s CPU", "CPU/step x modified", "it/step", "fact/step", "rejected", "mean thrust N"], rows,
+                  title=f"Newton modes: the nominal gait, {n} env steps from reset, mu = {MU}, one env; per-step = one factorisation per physics step")
+    path_rows = []
     limits = (factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY)
 
     def best(f, k=10):
-        out = float("inf")
-        for _ in range(7):
-            t0 = time.perf_counter()
-            for _ in range(k):
-                f()
-            out = min(out, (time.perf_counter() - t0) / k)
-        return out
+        return fastest_call(f, calls=k, rounds=7)
 
     try:
         for name in PRESETS if not quick else ("fast",):
@@ -210,23 +204,27 @@ def newton_table(quick: bool) -> list[str]:
             # The integrator's own call: from the pattern's values (Factorization.of_pattern).
             t_pattern = best(lambda: factorization.Factorization.of_pattern(sc.pattern, data, symmetric_approximation=approx))
             half = factorization._band_plan(A.tocsr()).half_band
-            solve = f"{1e3 * times['banded-cholesky'][1]:.3f}/{1e3 * times['banded'][1]:.3f}/{1e3 * times['sparse'][1]:.3f}"
-            lines.append(
-                f"{name:9s} {A.shape[0]:8d} {half:9d} {1e3 * times['dense'][0]:8.2f} {1e3 * times['banded-cholesky'][0]:7.2f} {1e3 * times['banded'][0]:9.2f} "
-                f"{1e3 * times['sparse'][0]:10.2f} {solve:>16s}  {default} ({1e3 * t_pattern:.2f} ms from the pattern's values)"
-            )
+            path_rows.append([name, A.shape[0], half] + [f"{1e3 * times[m][0]:.2f}" for m in ("dense", "banded-cholesky", "banded", "sparse")]
+                             + [f"{times[m][0] / times['banded-cholesky'][0]:.2f}" for m in ("dense", "banded", "sparse")]
+                             + [f"{1e3 * times[m][1]:.3f}" for m in ("banded-cholesky", "banded", "sparse")] + [default, f"{1e3 * t_pattern:.2f}"])
             env.close()
     finally:
         factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY = limits
+    lines += [""] + table(
+        ["preset", "unknowns", "half-band", "dense ms", "chol ms", "banded ms", "SuperLU ms", "dense x chol", "banded x chol", "SuperLU x chol",
+         "chol solve ms", "banded solve ms", "SuperLU solve ms", "integrator's path", "its call ms"], path_rows,
+        title="linear solver paths (physics.solvers.factorization.Factorization) on the iteration matrix after 0.3 s of the nominal gait, fastest of 7 x 10 calls",
+    )
     lines.append(
         f"DENSE_LIMIT = {limits[0]} unknowns, BANDED_LIMIT = half-bandwidth {limits[1]} (reverse Cuthill-McKee order); chol = banded Cholesky of the "
         "symmetric part (symmetric_approximation, as modified and per-step Newton use it; with the exact skew correction, banded-cholesky+skew, beyond its asymmetry limit); banded = banded LU; SuperLU with MMD_AT_PLUS_A ordering; "
-        "the columns time Factorization(csr matrix), the integrator calls Factorization.of_pattern (last column)"
+        "x chol = factorisation time against banded Cholesky's on the same matrix; the columns time Factorization(csr matrix); the integrator calls Factorization.of_pattern (its call)"
     )
     return lines
 
 
-def _vec_line(name: str, n: int) -> str:
+def _vec_row(name: str, n: int) -> list:
+    """[preset, env steps per wall second (both workers), per worker-CPU second]."""
     import numpy as np
 
     from fufgym.envs.vector import make_vec_env
@@ -247,12 +245,12 @@ def _vec_line(name: str, n: int) -> str:
             _, _, dones, infos = venv.step(a)
             steps += 2
             if any("physics_error" in i for i in infos):
-                return f"{name:9s} physics error in a worker"
+                return [name, "physics error in a worker", ""]
         wall = time.perf_counter() - w0
         cpu = sum(i["cpu_seconds"] for i in venv.env_method("runtime_info")) - cpu0
     finally:
         venv.close()
-    return f"{name:9s} {steps / wall:21.2f} {steps / cpu:26.2f}"
+    return [name, f"{steps / wall:.2f}", f"{steps / cpu:.2f}"]
 
 
 def rail_table(quick: bool) -> list[str]:
@@ -260,23 +258,24 @@ def rail_table(quick: bool) -> list[str]:
     coupling interval (everything else equal): distance after the episode."""
     from fufgym.envs.config import FIDELITY_PRESETS
 
+    from benchmarks._common import table
+
     seconds = RAIL_SECONDS
-    lines = [f"rail (FinCrawlRail-v0, carriage 1 kg, fast preset), nominal gait, mu = {MU}, {seconds:g} s: coupling interval against a 4x smaller one"]
-    head = f"{'coupling[s]':>11s} {'distance[mm]':>12s} {'err[mm]':>8s} {'final v[mm/s]':>13s} {'CPU s/sim s':>11s}"
-    lines += [head, "-" * len(head)]
     dc = FIDELITY_PRESETS["fast"].coupling_interval
     rail = {}
     for c in (dc, dc / 2, dc / 4):
         rail[c] = run_nominal({"preset": "fast", "coupling_interval": c}, seconds, env_id="fufgym/FinCrawlRail-v0")
-    ref_d = rail[dc / 4]["carriage"][-1]
+    ref = rail[dc / 4]
+    rows = []
     for c, r in rail.items():
         if r["error"]:
-            lines.append(f"{c:11.4f} physics error: {r['error'][:80]}")
+            rows.append([f"{c:.4f}", f"physics error: {r['error'][:80]}", "", "", "", ""])
             continue
         d = r["carriage"][-1]
         v = (r["carriage"][-1] - r["carriage"][-2]) / 0.1
-        lines.append(f"{c:11.4f} {1e3 * d:12.2f} {1e3 * (d - ref_d):+8.2f} {1e3 * v:13.2f} {r['cpu'] / seconds:11.2f}")
-    return lines
+        rows.append([f"{c:.4f}", f"{1e3 * d:.2f}", f"{1e3 * (d - ref['carriage'][-1]):+.2f}", f"{1e3 * v:.2f}", f"{r['cpu'] / seconds:.2f}", f"{r['cpu'] / ref['cpu']:.2f}"])
+    return table(["coupling s", "distance mm", "err mm", "final v mm/s", "CPU s/sim s", "CPU x smallest"], rows,
+                 title=f"rail (FinCrawlRail-v0, carriage 1 kg, fast preset), nominal gait, mu = {MU}, {seconds:g} s: coupling interval against a 4x smaller one")
 
 
 def measure(quick: bool, speed: bool = True, rail: bool = True) -> list[str]:
@@ -294,19 +293,18 @@ def measure(quick: bool, speed: bool = True, rail: bool = True) -> list[str]:
     return lines
 
 
-def run(quick: bool = False, markdown: str | None = None, speed: bool = True, rail: bool = True) -> int:
+def run(quick: bool = False, markdown: str | None = None, speed: bool = True, rail: bool = True, json_out: bool = False) -> int:
     if any(os.environ.get(k) != v for k, v in THREAD_VARS.items()):
         env = dict(os.environ, **THREAD_VARS)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
         cmd = [sys.executable, str(Path(__file__).resolve())] + (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else [])
-        cmd += [] if speed else ["--rail-only"]
-        cmd += [] if rail else ["--speed-only"]
+        cmd += ([] if speed else ["--rail-only"]) + ([] if rail else ["--speed-only"]) + (["--json"] if json_out else [])
         return subprocess.run(cmd, env=env, cwd=os.getcwd()).returncode
     if str(REPO_ROOT) not in sys.path:
         sys.path.insert(0, str(REPO_ROOT))
     from benchmarks._common import publish
 
-    return publish(measure(quick, speed, rail), markdown)
+    return publish(measure(quick, speed, rail), markdown, json_out=json_out, benchmark="env")
 
 
 def main(argv=None) -> int:
@@ -315,8 +313,9 @@ def main(argv=None) -> int:
     p.add_argument("--speed-only", action="store_true", help="only the speed tables")
     p.add_argument("--rail-only", action="store_true", help="only the rail coupling table")
     p.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
+    p.add_argument("--json", action="store_true", help="print every table's rows as a JSON list on stdout (the tables go to stderr)")
     a = p.parse_args(argv)
-    return run(quick=a.quick, markdown=a.markdown, speed=not a.rail_only, rail=not a.speed_only)
+    return run(quick=a.quick, markdown=a.markdown, speed=not a.rail_only, rail=not a.speed_only, json_out=a.json)
 
 
 if __name__ == "__main__":

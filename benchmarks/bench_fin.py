@@ -2,15 +2,16 @@
 
 Prints tables (no timed assertions). Run it as
 
-    fufgym bench fin [--quick] [--markdown FILE]
-    PYTHONPATH=. python benchmarks/bench_fin.py [--quick] [--markdown FILE] [--compare REV]
+    fufgym bench fin [--quick] [--json] [--markdown FILE]
+    PYTHONPATH=. python benchmarks/bench_fin.py [--quick] [--json] [--markdown FILE] [--compare REV]
 
 For three meshes (FinSpec(n_radial, n_per_bay), about 100 / 1,000 / 5,000 free DOF) it times
 fin.form(0.0), integrates the driven fin (frequency 1 Hz, amplitude 30 deg, ramp 0.5 periods)
 untimed through the ramp to t = 0.6 s, and from that steady state times a window at a fixed step
 h = 1e-3 s with full and with modified Newton, reporting steps/s, the
 real-time factor, Newton iterations per step and the split of the wall time taken from
-integ.stats. Full and modified Newton run interleaved over a few rounds; each keeps its fastest.
+integ.stats. Full and modified Newton run interleaved over a few rounds; each keeps its fastest,
+and each row's cost per step is also given against full Newton's on the same mesh.
 
 Then the step budget of the coarse mesh: how many force evaluations (with and without tangent),
 factorisations and solves a step makes, what each costs timed alone (fastest of many calls at a
@@ -103,7 +104,7 @@ def _step_table(quick: bool) -> list[str]:
         try:
             q0 = fin.form(0.0)
         except PhysicsError as exc:
-            rows.append([label, dof, f"form failed: {type(exc).__name__}: {str(exc)[:80]}"] + [""] * 13)
+            rows.append([label, dof, f"form failed: {type(exc).__name__}: {str(exc)[:80]}"] + [""] * 14)
             continue
         t_form = time.perf_counter() - t0
         try:
@@ -113,7 +114,7 @@ def _step_table(quick: bool) -> list[str]:
                 fn()  # warm-up
             best = interleaved_min(variants, rounds)
         except PhysicsError as exc:
-            rows.append([label, dof, f"{type(exc).__name__}: {str(exc)[:90]}"] + [""] * 13)
+            rows.append([label, dof, f"{type(exc).__name__}: {str(exc)[:90]}"] + [""] * 14)
             continue
         for newton in ("full", "modified"):
             wall, integ, _ = best[newton]
@@ -124,19 +125,20 @@ def _step_table(quick: bool) -> list[str]:
             if label in TARGETS:
                 goal = TARGETS[label]
                 target = f">= {goal:g}/s: {'met' if rate >= goal else 'missed'} (x{rate / goal:.2f})"
+            cost = (wall / s.steps) / (best["full"][0] / best["full"][1].stats.steps)
             rows.append([
-                label, dof, f"{t_form:.2f}", newton, s.steps, f"{rate:.1f}", f"{1e3 * wall / s.steps:.3f}", f"{window / wall:.3f}",
+                label, dof, f"{t_form:.2f}", newton, s.steps, f"{rate:.1f}", f"{1e3 * wall / s.steps:.3f}", f"{cost:.2f}", f"{window / wall:.3f}",
                 f"{s.iterations / s.steps:.2f}", f"{s.factorizations / s.steps:.2f}", s.rejected,
                 f"{pct[0]:.1f}", f"{pct[1]:.1f}", f"{pct[2]:.1f}", f"{100 - sum(pct):.1f}", target,
             ])
-    head = ["mesh", "DOF", "form[s]", "newton", "steps", "steps/s", "ms/step", "RTF", "it/step", "fact/st", "rej",
+    head = ["mesh", "DOF", "form[s]", "newton", "steps", "steps/s", "ms/step", "x full", "RTF", "it/step", "fact/st", "rej",
             "asm%", "fact%", "solve%", "other%", "target"]
     meshes = QUICK_MESHES if quick else MESHES
-    return table(head, rows, "lrrlrrrrrrrrrrrl") + [
+    return table(head, rows, "lrrlrrrrrrrrrrrrl", title="driven fin (no ground), steady window after the ramp") + [
         "",
         f"h = {H:g} s fixed (h_min = h/64), rho_inf = 0.8; windows from t = {STEADY_START:g} s (after the ramp): " + ", ".join(f"{m[0]} {m[3]:g} s" for m in meshes)
         + "; fastest of " + ", ".join(f"{m[4]}" for m in meshes) + " interleaved rounds (full, modified, full, ...);",
-        "RTF = simulated s / wall s; it/step = Newton iterations (corrections) per step; fact/st = factorisations per step;",
+        "x full = ms/step against full Newton's on the same mesh in the same run; RTF = simulated s / wall s; it/step = Newton iterations (corrections) per step; fact/st = factorisations per step;",
         "asm/fact/solve = shares of the wall time of advance() from integ.stats (asm: Scene.evaluate, mass and constraint terms);",
         "other = prediction, prescribed motion, residual norms, updates, state copies. form = fin.form(0.0) (static, not in the step figures).",
     ]
@@ -214,7 +216,7 @@ def _budget_table(nr: int, nb: int, label: str) -> list[str]:
         rows.append([newton, "step (measured)", "", "", f"{1e6 * step_time:.1f}", "100.0"])
         rows.append([newton, "step, compiled core (measured)", "", "", f"{1e6 * compiled_time:.1f}", f"{100 * compiled_time / step_time:.1f}"])
     head = ["newton", "part", "per step", "us each", "us/step", "% of step"]
-    return [f"step budget, {label} mesh ({nr} x {nb}, {sc.n_unknowns} unknowns), h = {H:g} s, {window:g} s window from t = {STEADY_START:g} s"] + table(head, rows, "llrrrr") + [
+    return table(head, rows, "llrrrr", title=f"step budget, {label} mesh ({nr} x {nb}, {sc.n_unknowns} unknowns), h = {H:g} s, {window:g} s window from t = {STEADY_START:g} s") + [
         "per step: calls per step counted in the run; us each: that call alone at a state of the run (fastest of 7 x 200 calls);",
         "evaluate F / FT = Scene.evaluate without / with tangent (plate kernel + scatter + gravity); residual M qdd + f = (M qdd)[u] + f[u] and its norms, once per iteration;",
         "rest = measured step - sum of the parts: prediction, residual/norm/update arithmetic, EvaluationContext/State objects, stats;",
@@ -280,8 +282,8 @@ def _compare(rev: str) -> list[str]:
             rows.append([label, newton, o["steps"], f"{o['steps'] / o['wall']:.0f}", f"{n['steps'] / n['wall']:.0f}",
                          f"{o['wall'] / n['wall']:.2f}", "yes" if same else "NO"])
     head = ["mesh", "newton", "steps", f"steps/s at {rev}", "steps/s working tree", "speed-up", "final q bitwise equal"]
-    return [f"before/after: physics at {rev} ({old_root}) against the working tree, alternating worker processes,"
-            f" fastest of {COMPARE_ROUNDS} x 3 runs each"] + table(head, rows, "llrrrrl")
+    return table(head, rows, "llrrrrl", title=f"before/after: physics at {rev} ({old_root}) against the working tree, alternating worker processes,"
+                 f" fastest of {COMPARE_ROUNDS} x 3 runs each")
 
 
 def measure(quick: bool, compare: str | None = None) -> list[str]:
@@ -301,12 +303,12 @@ def measure(quick: bool, compare: str | None = None) -> list[str]:
     return lines
 
 
-def run(quick: bool = False, markdown: str | None = None, compare: str | None = None) -> int:
-    argv = (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else []) + (["--compare", compare] if compare else [])
+def run(quick: bool = False, markdown: str | None = None, compare: str | None = None, json_out: bool = False) -> int:
+    argv = (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else []) + (["--compare", compare] if compare else []) + (["--json"] if json_out else [])
     code = reexec_single_core(__file__, argv)
     if code is not None:
         return code
-    return publish(measure(quick, compare), markdown)
+    return publish(measure(quick, compare), markdown, json_out=json_out, benchmark="fin")
 
 
 def main(argv=None) -> int:
@@ -314,12 +316,13 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="two meshes, shorter windows, no step budget")
     p.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
     p.add_argument("--compare", metavar="REV", help="also time the coarse/medium steps of physics/ at git revision REV against the working tree")
+    p.add_argument("--json", action="store_true", help="print every table's rows as a JSON list on stdout (the tables go to stderr)")
     p.add_argument("--worker", help=argparse.SUPPRESS)
     a = p.parse_args(argv)
     if a.worker:
         print(json.dumps(_worker(json.loads(a.worker))))
         return 0
-    return run(quick=a.quick, markdown=a.markdown, compare=a.compare)
+    return run(quick=a.quick, markdown=a.markdown, compare=a.compare, json_out=a.json)
 
 
 if __name__ == "__main__":

@@ -3,15 +3,15 @@
 Prints tables (no timed assertions anywhere); docs/performance.md explains every column and holds
 the figures of a real run. Run it as
 
-    fufgym bench plate [--quick] [--markdown FILE]
-    PYTHONPATH=. python benchmarks/bench_plate.py [--quick] [--markdown FILE]
+    fufgym bench plate [--quick] [--json] [--markdown FILE]
+    PYTHONPATH=. python benchmarks/bench_plate.py [--quick] [--json] [--markdown FILE]
 
 What is measured (median of several repeats of time.perf_counter after a warm-up call):
   - per element [us]: the force kernel alone (kernels.plate_forces), the force-only
     Scene.evaluate(ctx, want_tangent=False) (Plate.elastic_forces + the serial scatter), the
     force+tangent kernel alone (kernels.plate_forces_tangents), Plate.elastic_forces with the
     tangent, and Scene.evaluate(ctx, want_tangent=True);
-  - the factorisation (physics.solvers.factorization.Factorization, dense or SuperLU by DENSE_LIMIT) and
+  - the factorisation (physics.solvers.factorization.Factorization, the path its rule picks) and
     solve of the clamped plate's tangent, and one static Newton iteration: evaluate with tangent +
     factorise + solve;
   - the kernels with NUMBA_NUM_THREADS=1 (the "one core" of the targets) and =2, side by side;
@@ -233,7 +233,7 @@ def _worker_assembly(options: dict) -> dict:
             matrix = scene.pattern.matrix(ev.tangent)
             rhs = ev.residual[scene.unknowns]
             fact = Factorization(matrix)
-            row["dense"] = bool(fact.dense)
+            row["method"] = fact.method
             row["factor"] = median_time(lambda: Factorization(matrix), repeats, min_sample)
             row["solve"] = median_time(lambda: fact.solve(rhs), repeats, min_sample)
 
@@ -294,8 +294,7 @@ def _worker_linear(options: dict) -> dict:
     from physics.solvers import factorization
 
     repeats, min_sample = options["repeats"], options["min_sample"]
-    dense_limit, banded_limit = factorization.DENSE_LIMIT, factorization.BANDED_LIMIT
-    factorization.BANDED_LIMIT = -1  # this table compares dense LU with SuperLU (banded LU: bench_env)
+    saved = (factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY)
     rows = []
     try:
         for target in options["sizes"]:
@@ -304,7 +303,10 @@ def _worker_linear(options: dict) -> dict:
             ev = scene.evaluate(EvaluationContext(scene=scene, q=q), want_tangent=True)
             matrix = scene.pattern.matrix(ev.tangent)
             rhs = ev.residual[scene.unknowns]
-            row = dict(target=target, nx=nx, ny=ny, unknowns=scene.n_unknowns, nnz=int(matrix.nnz))
+            row = dict(target=target, nx=nx, ny=ny, unknowns=scene.n_unknowns, nnz=int(matrix.nnz), default_method=factorization.Factorization(matrix).method)
+            row["default_factor"] = median_time(lambda: factorization.Factorization(matrix), repeats, min_sample)
+            # This table compares dense LU with SuperLU (the banded paths: bench_solvers).
+            factorization.BANDED_LIMIT, factorization.CHOLESKY = -1, False
             solutions = {}
             for path, limit in (("dense", 1 << 62), ("sparse", -1)):
                 factorization.DENSE_LIMIT = limit  # read by Factorization at construction
@@ -313,7 +315,7 @@ def _worker_linear(options: dict) -> dict:
                 row[f"{path}_factor"] = median_time(lambda: factorization.Factorization(matrix), repeats, min_sample)
                 row[f"{path}_solve"] = median_time(lambda: fact.solve(rhs), repeats, min_sample)
                 solutions[path] = fact.solve(rhs)
-            factorization.DENSE_LIMIT = dense_limit
+            factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY = saved
             row["agreement"] = float(np.linalg.norm(solutions["dense"] - solutions["sparse"]) / np.linalg.norm(solutions["dense"]))
             # The library calls alone, on the Jacobi-scaled matrix, to show the wrapper's own cost.
             scale = 1.0 / np.sqrt(np.abs(matrix.diagonal()))
@@ -324,7 +326,7 @@ def _worker_linear(options: dict) -> dict:
             )
             rows.append(row)
     finally:
-        factorization.DENSE_LIMIT, factorization.BANDED_LIMIT = dense_limit, banded_limit
+        factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY = saved
     return dict(rows=rows)
 
 
@@ -555,11 +557,11 @@ def build_tables(machine: dict, settings: Settings, results: dict) -> tuple[str,
         parts = ev + r["factor"] + r["solve"]
         share = "/".join(f"{100 * x / parts:.0f}" for x in (ev, r["factor"], r["solve"]))
         t.rows.append(
-            [_mesh(r), str(r["unknowns"]), str(r["nnz"]), "dense LU" if r["dense"] else "SuperLU", _ms(ev), _ms(r["factor"]),
+            [_mesh(r), str(r["unknowns"]), str(r["nnz"]), r["method"], _ms(ev), _ms(r["factor"]),
              _ms(r["solve"]), _ms(r["newton"]), share]
         )
     t.notes = [
-        "factorise: physics.solvers.factorization.Factorization (Jacobi scaling, checks, LU); path by DENSE_LIMIT; "
+        "factorise: physics.solvers.factorization.Factorization (Jacobi scaling, checks, the path it picks: `fufgym bench solvers`); "
         "Newton iteration = Scene.evaluate(want_tangent=True) + Factorization + solve",
     ]
     for r in one["rows"]:
@@ -616,19 +618,18 @@ def build_tables(machine: dict, settings: Settings, results: dict) -> tuple[str,
     t = Table(
         "Dense LU versus SuperLU on the same clamped-plate tangents, one core",
         ["mesh", "unknowns", "nnz", "dense factor ms", "dense solve ms", "SuperLU factor ms", "SuperLU solve ms",
-         "dense / SuperLU", "faster", "DENSE_LIMIT picks", "lu_factor only ms", "splu only ms"],
+         "dense / SuperLU", "faster", "Factorization picks", "its factor ms", "lu_factor only ms", "splu only ms"],
     )
-    limit = results["dense_limit"]
     for r in lin:
         dense = r["dense_factor"] + r["dense_solve"]
         sparse_ = r["sparse_factor"] + r["sparse_solve"]
         t.rows.append(
             [f"{r['nx']}x{r['ny']}", str(r["unknowns"]), str(r["nnz"]), _ms(r["dense_factor"]), _ms(r["dense_solve"]),
              _ms(r["sparse_factor"]), _ms(r["sparse_solve"]), f"{dense / sparse_:.2f}", "dense" if dense < sparse_ else "SuperLU",
-             "dense" if r["unknowns"] <= limit else "SuperLU", _ms(r["lapack_factor"]), _ms(r["superlu_factor"])]
+             r["default_method"], _ms(r["default_factor"]), _ms(r["lapack_factor"]), _ms(r["superlu_factor"])]
         )
     t.notes = [
-        "dense/SuperLU = (factor + solve) ratio through Factorization (DENSE_LIMIT patched in the worker to force each path); "
+        "dense/SuperLU = (factor + solve) ratio through Factorization (its limits patched in the worker to force each path); "
         "lu_factor/splu only: the bare scipy calls on the already scaled matrix",
         f"largest relative difference of the two solutions: {max(r['agreement'] for r in lin):.1e}",
     ]
@@ -667,30 +668,9 @@ def build_tables(machine: dict, settings: Settings, results: dict) -> tuple[str,
     target_row(f"static Newton iteration, {at} ({newton_row['unknowns']} unknowns)", newton_row["newton"], TARGET_NEWTON_S, "s", "{:.3f}")
     if st["warm"]:
         target_row("fresh process, warm cache: start to first force+tangent", _median([r["ready"] for r in st["warm"]]), TARGET_READY_S, "s")
-    # Dense versus SuperLU around DENSE_LIMIT.
-    below = [r for r in lin if r["unknowns"] <= limit]
-    above = [r for r in lin if r["unknowns"] > limit]
-
-    def dense_wins(r):
-        return r["dense_factor"] + r["dense_solve"] < r["sparse_factor"] + r["sparse_solve"]
-
-    n_below = sum(dense_wins(r) for r in below)
-    n_above = sum(not dense_wins(r) for r in above)
-    t.rows.append([f"dense LU faster than SuperLU at <= DENSE_LIMIT={limit} unknowns", f"{n_below} of {len(below)} sizes", "all", "yes" if n_below == len(below) else "NO", "-"])
-    t.rows.append([f"SuperLU faster than dense LU above DENSE_LIMIT={limit}", f"{n_above} of {len(above)} sizes", "all", "yes" if n_above == len(above) else "NO", "-"])
-    wins = [(r["unknowns"], dense_wins(r)) for r in lin]
-    last_dense = max((n for n, w in wins if w), default=None)
-    first_sparse_after = min((n for n, w in wins if not w and (last_dense is None or n > last_dense)), default=None)
-    if last_dense is None:
-        crossing = f"SuperLU faster from {wins[0][0]} unknowns (the smallest size)"
-        met = "NO"
-    elif first_sparse_after is None:
-        crossing = f"dense faster up to {last_dense} unknowns (the largest size)"
-        met = "NO"
-    else:
-        crossing = f"between {last_dense} and {first_sparse_after} unknowns"
-        met = "yes" if last_dense <= limit < first_sparse_after else "NO"
-    t.rows.append(["measured dense/SuperLU crossover", crossing, f"brackets {limit}", met, "-"])
+    # Where the default path goes against the two compared here (the rule is bench_solvers').
+    beaten = [r["unknowns"] for r in lin if r["default_factor"] > min(r["dense_factor"], r["sparse_factor"])]
+    t.rows.append(["Factorization's own path factorises no slower than the better of dense LU and SuperLU", f"{len(lin) - len(beaten)} of {len(lin)} sizes", "all", "yes" if not beaten else "NO", "-"])
     tables.append(t)
     tables += _accuracy_tables(results["accuracy"])
     return header, tables
@@ -777,7 +757,6 @@ def measure(settings: Settings, progress=None) -> dict:
     rules = [dict(divisions=settings.quadrature_divisions, rule=rule) for rule in COMPARED_RULES]
     results["quadrature"] = stage("quadrature rules", lambda: _spawn("assembly", dict(common, cases=rules), threads=1))
     results["linear"] = stage("dense vs SuperLU", lambda: _spawn("linear", dict(common, sizes=list(settings.linear_sizes)), threads=1))
-    results["dense_limit"] = _read_dense_limit()
     results["startup"] = stage("fresh processes", lambda: _startup(settings))
     results["accuracy"] = stage("accuracy per DOF (Sze cantilever)", lambda: _spawn("accuracy", dict(repeats=1 if settings is QUICK else 2), threads=1))
     return results
@@ -847,16 +826,9 @@ def _worker_accuracy(options: dict) -> dict:
 WORKERS["accuracy"] = _worker_accuracy
 
 
-def _read_dense_limit() -> int:
-    out = subprocess.run(
-        [sys.executable, "-c", "from physics.solvers.factorization import DENSE_LIMIT; print(DENSE_LIMIT)"],
-        env=_worker_env(1), cwd=REPO_ROOT, capture_output=True, text=True, check=True,
-    )
-    return int(out.stdout.strip())
-
-
-def run(quick: bool = False, markdown: str | None = None) -> int:
-    """Measure, print the tables to stdout (progress to stderr), optionally write them as markdown."""
+def run(quick: bool = False, markdown: str | None = None, json_out: bool = False) -> int:
+    """Measure, print the tables to stdout (progress to stderr), optionally write them as markdown;
+    json_out: the tables' rows as a JSON list on stdout instead (the text goes to stderr)."""
     settings = QUICK if quick else FULL
     start = time.perf_counter()
     machine = machine_info()
@@ -864,7 +836,9 @@ def run(quick: bool = False, markdown: str | None = None) -> int:
     header, tables = build_tables(machine, settings, results)
     elapsed = time.perf_counter() - start
     footer = f"benchmark wall time {elapsed:.0f} s"
-    print("\n\n".join([header] + [t.text() for t in tables] + [footer]))
+    print("\n\n".join([header] + [t.text() for t in tables] + [footer]), file=sys.stderr if json_out else sys.stdout)
+    if json_out:
+        print(json.dumps(json_rows(machine, results, tables), indent=1, allow_nan=False))
     if markdown:
         body = ["```text\n" + header + "\n```"] + [t.markdown() for t in tables] + [footer]
         Path(markdown).write_text("\n\n".join(body) + "\n")
@@ -872,9 +846,27 @@ def run(quick: bool = False, markdown: str | None = None) -> int:
     return 0
 
 
+def json_rows(machine: dict, results: dict, tables: list[Table]) -> list[dict]:
+    """One dict per table row: benchmark, table (its title), cpu, load (the 1-minute load average
+    at the end), other_cores (the most cores other processes kept busy in any stage) and one key
+    per column (numbers where the cell is a number)."""
+    from benchmarks._common import cell_value
+
+    load = round(os.getloadavg()[0], 2) if hasattr(os, "getloadavg") else None
+    other = max((cores for _, cores in results.get("foreign", [])), default=None)
+    out = []
+    for t in tables:
+        for row in t.rows:
+            entry = {"benchmark": "plate", "table": t.title, "cpu": machine["cpu"], "load": load, "other_cores": None if other is None else round(other, 3)}
+            entry.update((h, cell_value(c)) for h, c in zip(t.headers, row))
+            out.append(entry)
+    return out
+
+
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer meshes, repeats and fresh processes (about a minute)")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
+    parser.add_argument("--json", action="store_true", help="print every table's rows as a JSON list on stdout (the tables go to stderr)")
 
 
 def main(argv=None) -> int:
@@ -886,7 +878,7 @@ def main(argv=None) -> int:
     if args.worker:
         print(json.dumps(WORKERS[args.worker](json.loads(args.options))))
         return 0
-    return run(quick=args.quick, markdown=args.markdown)
+    return run(quick=args.quick, markdown=args.markdown, json_out=args.json)
 
 
 if __name__ == "__main__":

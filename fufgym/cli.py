@@ -235,21 +235,21 @@ def format_table(rows: list[dict]) -> str:
 # fufgym bench
 # --------------------------------------------------------------------------------------------
 
-BENCHMARKS = ("fidelity", "plate", "fin", "env", "scene", "ties", "accuracy", "contact", "viscous", "reproducibility")
+BENCHMARKS = ("fidelity", "plate", "fin", "env", "solvers", "scene", "ties", "accuracy", "contact", "viscous", "reproducibility")
 
 
 def configure_bench(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (benchmarks/bench_<name>.py: fidelity (each preset's error against the stored reference and its speed; --stage reference|pareto for the studies behind it), plate, fin, env, scene (scene overhead), ties (eliminated vs constraint ties), accuracy (marker error vs step and its cost), contact (crawl: contact overhead, real-time factor, thrust accuracy vs cost), viscous (Kelvin-Voigt kernels against an older copy))")
+    parser.add_argument("benchmark", choices=BENCHMARKS, help="which benchmark to run (benchmarks/bench_<name>.py: fidelity (each preset's error against the stored reference and its speed; --stage reference|pareto for the studies behind it), plate, fin, env, solvers (the fastest factorisation path per matrix and the rule's pick), scene (scene overhead), ties (eliminated vs constraint ties), accuracy (marker error vs step and its cost), contact (crawl: contact overhead, real-time factor, thrust accuracy vs cost), viscous (Kelvin-Voigt kernels against an older copy))")
     parser.add_argument("--quick", action="store_true", help="fewer meshes, repeats and fresh processes (about a minute)")
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
     parser.add_argument("--plot", metavar="FILE", help="also draw a figure as a PNG to FILE (contact: what accuracy costs in time; fidelity --stage reference|pareto)")
-    parser.add_argument("--json", action="store_true", help="print the rows as JSON instead of tables (fidelity)")
+    parser.add_argument("--json", action="store_true", help="print the rows as a JSON list on stdout, the tables on stderr (fidelity, env, contact, fin, plate, solvers)")
     parser.add_argument("--stage", choices=("presets", "reference", "pareto", "ranking"), help="fidelity only: presets (default), reference (the convergence study, rewrites the stored reference), pareto (error against cost), ranking (the grid's gaits ranked per preset against a fine mesh; long)")
     parser.add_argument("--fresh", action="store_true", help="fidelity --stage reference|pareto: re-run the cached episodes")
 
 
 PLOTTING_BENCHMARKS = ("contact", "fidelity")
-JSON_BENCHMARKS = ("fidelity",)
+JSON_BENCHMARKS = ("fidelity", "env", "contact", "fin", "plate", "solvers")
 
 
 def run_bench(args: argparse.Namespace) -> int:
@@ -259,9 +259,12 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.plot and args.benchmark not in PLOTTING_BENCHMARKS:
         print(f"fufgym bench: error: --plot is only for {', '.join(PLOTTING_BENCHMARKS)} (the {args.benchmark} benchmark prints tables only)", file=sys.stderr)
         return EXIT_USAGE
-    for flag, given in (("--json", args.json), ("--stage", args.stage), ("--fresh", args.fresh)):
-        if given and args.benchmark not in JSON_BENCHMARKS:
-            print(f"fufgym bench: error: {flag} is only for {', '.join(JSON_BENCHMARKS)}", file=sys.stderr)
+    if args.json and args.benchmark not in JSON_BENCHMARKS:
+        print(f"fufgym bench: error: --json is only for {', '.join(JSON_BENCHMARKS)}", file=sys.stderr)
+        return EXIT_USAGE
+    for flag, given in (("--stage", args.stage), ("--fresh", args.fresh)):
+        if given and args.benchmark != "fidelity":
+            print(f"fufgym bench: error: {flag} is only for fidelity", file=sys.stderr)
             return EXIT_USAGE
     # The benchmarks live next to the packages in the source tree, not in the installed package.
     repo_root = str(Path(__file__).resolve().parents[1])
@@ -275,7 +278,9 @@ def run_bench(args: argparse.Namespace) -> int:
     try:
         extra = {"plot": args.plot} if args.plot else {}
         if args.benchmark in JSON_BENCHMARKS:
-            extra.update(json_out=args.json, stage=args.stage or "presets", fresh=args.fresh)
+            extra.update(json_out=args.json)
+        if args.benchmark == "fidelity":
+            extra.update(stage=args.stage or "presets", fresh=args.fresh)
         return module.run(quick=args.quick, markdown=args.markdown, **extra)
     except (RuntimeError, FileNotFoundError) as exc:  # a worker process failed (its stderr is in the message), or a stored reference is missing
         print(f"fufgym bench: error: {exc}", file=sys.stderr)

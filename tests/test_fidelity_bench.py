@@ -101,11 +101,16 @@ def test_a_missing_reference_names_the_command_that_makes_it(tmp_path):
         bench_fidelity.load_reference(tmp_path / "none.json")
 
 
-@pytest.mark.parametrize("flag", [["--json"], ["--stage", "pareto"], ["--fresh"]])
+@pytest.mark.parametrize("flag", [["--stage", "pareto"], ["--fresh"]])
 def test_fidelity_flags_are_usage_errors_on_other_benchmarks(capsys, flag):
     code = cli.main(["bench", "plate", *flag])
     assert code == cli.EXIT_USAGE
     assert "only for fidelity" in capsys.readouterr().err
+
+
+def test_json_is_a_usage_error_on_a_benchmark_without_rows(capsys):
+    assert cli.main(["bench", "scene", "--json"]) == cli.EXIT_USAGE
+    assert "--json is only for fidelity, env, contact, fin, plate, solvers" in capsys.readouterr().err
 
 
 def test_fin_with_chuck_cells_and_grading_holds_the_chuck_on_a_node_line():

@@ -1,8 +1,9 @@
 """The linear solver of Newton steps: a factorised, Jacobi-scaled Newton matrix.
 
-Paths (Factorization.method): dense LU up to DENSE_LIMIT unknowns; for narrow bands (reverse
-Cuthill-McKee order) banded Cholesky, banded Cholesky of the symmetric part with an exact low-rank
-correction of the skew part, or banded LU; SuperLU otherwise. A banded factorisation also gives
+Paths (Factorization.method), tried in this order: banded Cholesky (reverse Cuthill-McKee order,
+half-bandwidth up to CHOLESKY_BAND_LIMIT, any size) of a symmetric positive definite matrix, or of
+the symmetric part with an exact low-rank correction of the skew part; for the others dense LU up
+to DENSE_LIMIT unknowns, banded LU up to half-bandwidth BANDED_LIMIT, SuperLU otherwise. A banded factorisation also gives
 its factors (Factorization.band_factor, a BandFactor) to compiled code, which solves with them by
 solve_band: the triangular sweeps written here, in a fixed summation order.
 """
@@ -23,16 +24,30 @@ from numba import njit
 
 from physics.errors import NonFiniteStateError, SingularSystemError
 
-# Systems up to this many unknowns are solved dense: below it LAPACK beats SuperLU's overhead
-# (measured in benchmarks/bench_plate.py, docs/performance.md).
-DENSE_LIMIT = 300
+# Which path factorises a matrix, from crossovers measured on iteration matrices of strips (one
+# and four cells across), square plates and fins, 54 to 14,760 unknowns (`fufgym bench solvers`,
+# docs/performance.md): banded Cholesky was the fastest path on every one of them (5-10x dense LU
+# from 54 unknowns up, 1.3-3x SuperLU up to half-bandwidth 377), so it is tried first at any
+# size; the LU family (a matrix Cholesky does not take: multipliers, not symmetric enough, not
+# positive definite) goes dense up to DENSE_LIMIT unknowns, banded up to BANDED_LIMIT, else to
+# SuperLU.
+#
+# Half-bandwidth (after reverse Cuthill-McKee ordering) up to which banded Cholesky is tried: the
+# widest band measured (377, a 40 x 40 plate, 98 ms against SuperLU's 308 ms); its cost grows as
+# n b^2, SuperLU's more slowly on 2D meshes, so beyond the measured range SuperLU.
+CHOLESKY_BAND_LIMIT = 400
 
-# Larger systems whose half-bandwidth after reverse Cuthill-McKee ordering is at most this are
-# solved by banded LU (LAPACK gbtrf). The fin's iteration matrices are banded (a strip of plate
-# elements): at 306 / 738 / 1,170 unknowns (half-bandwidth 62 / 80 / 98) banded LU took 0.41 /
-# 1.9 / 2.5 ms against SuperLU's 1.1 / 4.2 / 34 ms (MMD ordering), docs/performance.md. The cost
-# grows as n b^2, so wide bands (large 2D meshes) go to SuperLU.
-BANDED_LIMIT = 128
+# LU family: up to this many unknowns dense LU. Banded LU was faster at every size measured, 1.3x
+# at 54-90 unknowns and more above (3 to 54 unknowns on small banded test matrices: 2x, the
+# dense path's conversion and checks dominate there), so dense LU is only taken when asked for.
+DENSE_LIMIT = 0
+
+# LU family: systems whose half-bandwidth is at most this are solved by banded LU (LAPACK gbtrf),
+# the wider ones by SuperLU. Banded LU's cost grows as n b^2 and SuperLU's depends on the mesh:
+# banded LU was faster on every matrix up to half-bandwidth 152 (a 16 x 16 plate: 11.5 against
+# 21.9 ms) and on plates up to 287, but slower on the fins from 170 (the 10 x 8 fin: 13.9 against
+# 12.1 ms; 8 x 6: 14.5 against 6.7 ms), whose SuperLU fill is small.
+BANDED_LIMIT = 160
 
 # Banded matrices that are symmetric to round-off and positive definite (the generalised-alpha
 # iteration matrix of the fin while no contact point slips: mass, damping and stiffness blocks are
@@ -449,12 +464,12 @@ EMPTY_BAND_FACTOR = BandFactor(np.zeros((2, 2), order="F"), _NO_PIVOTS, 1, -1, n
 
 
 class Factorization:
-    """A factorised Newton matrix, Jacobi-scaled: dense LU up to DENSE_LIMIT unknowns; for narrow
-    bands (reverse Cuthill-McKee order) banded Cholesky if symmetric positive definite, banded
-    Cholesky of the symmetric part with an exact low-rank correction if the skew part couples few
-    unknowns and the symmetric part is positive definite (_skew_gain), else banded LU;
-    SuperLU otherwise. `method` names the path: dense, banded-cholesky, banded-cholesky+skew,
-    banded or sparse.
+    """A factorised Newton matrix, Jacobi-scaled. Banded Cholesky first (a narrow enough band,
+    no multipliers): of the matrix if it is symmetric positive definite, or of its symmetric part
+    with an exact low-rank correction if the skew part couples few unknowns and the symmetric part
+    is positive definite (_skew_gain); else dense LU up to DENSE_LIMIT unknowns, banded LU for
+    narrow bands, SuperLU otherwise. `method` names the path: banded-cholesky,
+    banded-cholesky+skew, dense, banded or sparse.
 
     symmetric_approximation: on the banded path, factorise the symmetric part (A + A^T)/2 by
     Cholesky even when A is not symmetric (if it is positive definite and its asymmetry is at most
@@ -494,31 +509,33 @@ class Factorization:
         csr = matrix.tocsr()
         rows = np.repeat(np.arange(n), np.diff(csr.indptr))
         values = csr.data * self.scale[rows] * self.scale[csr.indices]
-        self.method = "dense" if n <= DENSE_LIMIT else "sparse"
-        if self.method == "sparse":
-            plan = _band_plan(csr)
-            if plan.half_band <= BANDED_LIMIT:
-                self.method = "banded"
+        plan = _band_plan(csr)
+        cholesky = None
+        if CHOLESKY and not n_multipliers and plan.half_band <= CHOLESKY_BAND_LIMIT:  # a saddle-point matrix [H C^T; C 0] is never definite
+            tol = APPROXIMATION_ASYMMETRY if symmetric_approximation else SYMMETRY_TOL
+            cholesky = _banded_cholesky(plan, csr.data, tol, what)
+        if cholesky is not None:
+            self.method = "banded-cholesky"
+        elif n <= DENSE_LIMIT:
+            self.method = "dense"
+        else:
+            self.method = "banded" if plan.half_band <= BANDED_LIMIT else "sparse"
         self.dense = self.method == "dense"
         self._skew = None
         if self.dense:
             scaled = sp.csr_matrix((values, csr.indices, csr.indptr), shape=csr.shape)
             self._lu = scipy.linalg.lu_factor(scaled.toarray(), check_finite=False)
             pivots = np.abs(np.diag(self._lu[0]))
-        elif self.method == "banded":
-            # LAPACK band storage with room for the pivoting fill: row kl + ku + i - j holds A[i, j]
-            # (i, j in the reordered numbering).
+        elif self.method.startswith("banded"):
             self._order = plan.order
             self._scale_order = self.scale[plan.order]
             kl = ku = plan.half_band
-            cholesky = None
-            if CHOLESKY and not n_multipliers:  # a saddle-point matrix [H C^T; C 0] is never definite
-                tol = APPROXIMATION_ASYMMETRY if symmetric_approximation else SYMMETRY_TOL
-                cholesky = _banded_cholesky(plan, csr.data, tol, what)
             if cholesky is not None:
                 self._set_cholesky(cholesky)
                 pivots = cholesky[0][kl] ** 2  # A = U^T U: LU's pivots without pivoting are U_ii^2
             else:
+                # LAPACK band storage with room for the pivoting fill: row kl + ku + i - j holds
+                # A[i, j] (i, j in the reordered numbering).
                 ab = np.zeros((2 * kl + ku + 1, n))
                 _band_fill(csr.indptr, csr.indices, values, plan.where, kl + ku, ab)
                 lub, piv, info = scipy.linalg.lapack.dgbtrf(ab, kl, ku, overwrite_ab=True)
@@ -547,9 +564,9 @@ class Factorization:
         ~0.25 ms around an 83 us pbtrf at 306 unknowns in the general constructor, most of it
         scipy.sparse and numpy calls (docs/performance.md).
         """
-        if CHOLESKY and not n_multipliers and pattern.n > DENSE_LIMIT:
+        if CHOLESKY and not n_multipliers:
             plan = pattern_band_plan(pattern)
-            if plan.half_band <= BANDED_LIMIT:
+            if plan.half_band <= CHOLESKY_BAND_LIMIT:
                 tol = APPROXIMATION_ASYMMETRY if symmetric_approximation else SYMMETRY_TOL
                 cholesky = _banded_cholesky(plan, data, tol, what)
                 if cholesky is not None:

@@ -1,7 +1,7 @@
 """Unit tests of the static Newton solver (physics.solvers.static) and its failure modes.
 
-Meshes are kept at <= ~100 unknowns where the dense path suffices; the dense-vs-sparse
-comparison is the one problem above DENSE_LIMIT. References: analytic where stated (uniaxial
+Meshes are kept at <= ~100 unknowns; one problem compares the linear-solver paths (each forced
+by the factorisation module's limits) on the same cantilever. References: analytic where stated (uniaxial
 St. Venant-Kirchhoff strip with nu = 0), otherwise the solver's own convergence tolerance
 (NewtonSettings: |r| <= 1e-9 (|lambda f| + |reactions|) + 1e-12).
 """
@@ -65,12 +65,18 @@ def assert_finite_states(solution):
 # ---------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("nx, ny, expect_dense", [(2, 1, True), (12, 2, False)], ids=["dense", "sparse"])
-def test_unsupported_plate_under_load_is_singular(nx, ny, expect_dense):
+@pytest.mark.parametrize("nx, ny, path", [(2, 1, "dense"), (2, 1, "default"), (12, 2, "sparse"), (12, 2, "default")])
+def test_unsupported_plate_under_load_is_singular(nx, ny, path, monkeypatch):
+    # An unsupported plate's stiffness is singular (rigid modes): every path must raise, none return.
+    if path == "dense":
+        monkeypatch.setattr(factorization_module, "CHOLESKY", False)
+        monkeypatch.setattr(factorization_module, "DENSE_LIMIT", 10**6)
+    elif path == "sparse":
+        monkeypatch.setattr(factorization_module, "CHOLESKY", False)
+        monkeypatch.setattr(factorization_module, "BANDED_LIMIT", -1)
     mesh = rectangle_mesh(1.0, 0.25, nx, ny, pattern="right")
     plate = Plate(mesh, SaintVenantKirchhoff(1.0e6, 0.3), 0.01, 1000.0)
     scene = Scene([plate], [NodalForce(plate, mesh.node_set("right"), (0.0, 0.0, 1.0e-3))])
-    assert (scene.n_unknowns <= factorization_module.DENSE_LIMIT) == expect_dense
     with pytest.raises(SingularSystemError, match="(?i)singular") as info:
         solve_static(scene, load_steps=1)
     assert isinstance(info.value, PhysicsError)
@@ -235,11 +241,10 @@ def test_stretched_strip_reactions_equal_and_opposite_and_analytic():
 
 
 def test_dense_banded_and_sparse_paths_agree(monkeypatch):
-    # 12x2 cantilever: 39 nodes, 324 unknowns > DENSE_LIMIT (300), a narrow band and a symmetric
-    # positive definite tangent: the solver takes banded Cholesky by default; CHOLESKY = False forces
-    # banded LU, BANDED_LIMIT = 0 SuperLU and a large DENSE_LIMIT dense LU on the same problem.
+    # 12x2 cantilever: 39 nodes, 324 unknowns, a narrow band and a symmetric positive definite
+    # tangent: the solver takes banded Cholesky by default; CHOLESKY = False forces banded LU,
+    # BANDED_LIMIT = 0 SuperLU and a large DENSE_LIMIT dense LU on the same problem.
     scene, plate, tip = cantilever(P=0.5 * EI, nx=12, ny=2)
-    assert scene.n_unknowns > factorization_module.DENSE_LIMIT
     used = []
 
     class Recording(factorization_module.Factorization):
