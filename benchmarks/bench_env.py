@@ -163,7 +163,12 @@ def newton_table(quick: bool) -> list[str]:
     lines = table(["preset", "newton", "env st/s CPU", "CPU/step x modified", "it/step", "fact/step", "rejected", "mean thrust N"], rows,
                   title=f"Newton modes: the nominal gait, {n} env steps from reset, mu = {MU}, one env; per-step = one factorisation per physics step")
     path_rows = []
-    limits = (factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY)
+    names = ("DENSE_LIMIT", "BANDED_LIMIT", "CHOLESKY_BAND_LIMIT", "CHOLESKY")
+    limits = tuple(getattr(factorization, k) for k in names)
+
+    def set_limits(values):
+        for k, v in zip(names, values):
+            setattr(factorization, k, v)
 
     def best(f, k=10):
         return fastest_call(f, calls=k, rounds=7)
@@ -185,14 +190,14 @@ def newton_table(quick: bool) -> list[str]:
             approx = integ.settings.newton != "full"  # what the integrator asks for (see GeneralizedAlpha.step)
             default = factorization.Factorization(A, symmetric_approximation=approx).method
             times = {}
-            paths = (
-                ("dense", (1 << 62, limits[1], True)),
-                ("banded-cholesky", (-1, 1 << 62, True)),
-                ("banded", (-1, 1 << 62, False)),
-                ("sparse", (-1, -1, True)),
+            paths = (  # (DENSE_LIMIT, BANDED_LIMIT, CHOLESKY_BAND_LIMIT, CHOLESKY) that force each path
+                ("dense", (1 << 62, -1, -1, False)),
+                ("banded-cholesky", (-1, -1, 1 << 62, True)),
+                ("banded", (-1, 1 << 62, -1, False)),
+                ("sparse", (-1, -1, -1, False)),
             )
-            for method, (dl, bl, ch) in paths:
-                factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY = dl, bl, ch
+            for method, values in paths:
+                set_limits(values)
                 f = factorization.Factorization(A, symmetric_approximation=True)
                 # The Cholesky column takes the symmetric part with its skew correction where the
                 # matrix is too far from symmetric for the approximation.
@@ -200,7 +205,7 @@ def newton_table(quick: bool) -> list[str]:
                     times[method] = (float("nan"), float("nan"))
                     continue
                 times[method] = (best(lambda: factorization.Factorization(A, symmetric_approximation=True)), best(lambda: f.solve(rhs), 100))
-            factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY = limits
+            set_limits(limits)
             # The integrator's own call: from the pattern's values (Factorization.of_pattern).
             t_pattern = best(lambda: factorization.Factorization.of_pattern(sc.pattern, data, symmetric_approximation=approx))
             half = factorization._band_plan(A.tocsr()).half_band
@@ -209,14 +214,14 @@ def newton_table(quick: bool) -> list[str]:
                              + [f"{1e3 * times[m][1]:.3f}" for m in ("banded-cholesky", "banded", "sparse")] + [default, f"{1e3 * t_pattern:.2f}"])
             env.close()
     finally:
-        factorization.DENSE_LIMIT, factorization.BANDED_LIMIT, factorization.CHOLESKY = limits
+        set_limits(limits)
     lines += [""] + table(
         ["preset", "unknowns", "half-band", "dense ms", "chol ms", "banded ms", "SuperLU ms", "dense x chol", "banded x chol", "SuperLU x chol",
          "chol solve ms", "banded solve ms", "SuperLU solve ms", "integrator's path", "its call ms"], path_rows,
         title="linear solver paths (physics.solvers.factorization.Factorization) on the iteration matrix after 0.3 s of the nominal gait, fastest of 7 x 10 calls",
     )
     lines.append(
-        f"DENSE_LIMIT = {limits[0]} unknowns, BANDED_LIMIT = half-bandwidth {limits[1]} (reverse Cuthill-McKee order); chol = banded Cholesky of the "
+        f"CHOLESKY_BAND_LIMIT = half-bandwidth {limits[2]}, LU family DENSE_LIMIT = {limits[0]} unknowns, BANDED_LIMIT = half-bandwidth {limits[1]} (reverse Cuthill-McKee order); chol = banded Cholesky of the "
         "symmetric part (symmetric_approximation, as modified and per-step Newton use it; with the exact skew correction, banded-cholesky+skew, beyond its asymmetry limit); banded = banded LU; SuperLU with MMD_AT_PLUS_A ordering; "
         "x chol = factorisation time against banded Cholesky's on the same matrix; the columns time Factorization(csr matrix); the integrator calls Factorization.of_pattern (its call)"
     )
