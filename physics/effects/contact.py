@@ -30,6 +30,7 @@ from numba import njit
 from physics.effects.base import EvaluationContext
 from physics.effects.friction import FREE, SLIP, point_law, slip_anchor
 from physics.effects.penalty import PenaltyContact, PenaltyFriction, point_measurements
+from physics.effects.terrain import FrictionField
 from physics.elements.ancf_triangle import shape_values
 from physics.force_terms import BlockTangent, scatter_tangent, term_kernel
 
@@ -195,11 +196,12 @@ def slave_point(q, v, dofs, weights, p, x, xd):
 
 
 @njit(cache=True)
-def _ground_kernel(q, v, t, dofs, weights, points, mu_s, mu_k, plane, anchors, prev, want_tangent, f, K, D, states, F_out, x_out):
+def _ground_kernel(q, v, t, dofs, weights, points, friction, plane, anchors, prev, want_tangent, f, K, D, states, F_out, x_out):
     """Forces of every slave point on a plane; adds generalised forces to f (n_global,).
 
     dofs: (P, 3B) global coordinate indices of each point's blocks; weights (P, B).
     points: (5, P) each point's gap offset [m], k_N [N/m], c_N [N s/m], k_T [N/m], c_T [N s/m].
+    friction: (2, P) each point's mu_s and mu_k.
     plane: (3, 3) rows normal, origin [m], belt velocity [m/s].
     K, D: (P, 3B, 3B) outputs of -df/dq, -df/dv (written when want_tangent).
     states (P,), F_out (P, 3), x_out (P, 3): point states, forces and positions (outputs).
@@ -224,7 +226,7 @@ def _ground_kernel(q, v, t, dofs, weights, points, mu_s, mu_k, plane, anchors, p
             rel[c] = x[c] - (anchors[p, c] + belt[c] * t)
             vrel[c] = xd[c] - belt[c]
             x_out[p, c] = x[c]
-        s = point_law(normal, gap, rate, rel, vrel, k_n[p], c_n[p], k_t[p], c_t[p], mu_s, mu_k, prev[p], F, dFx, dFv)
+        s = point_law(normal, gap, rate, rel, vrel, k_n[p], c_n[p], k_t[p], c_t[p], friction[0, p], friction[1, p], prev[p], F, dFx, dFv)
         states[p] = s
         for c in range(3):
             F_out[p, c] = F[c]
@@ -281,8 +283,8 @@ class GroundContactTerm(NamedTuple):
     Attributes:
         dofs, weights, points, plane: _ground_kernel's layout of the set (dofs (P, 3B), weights
             (P, B), points (5, P), plane (3, 3)).
-        friction: (2,) mu_s, mu_k; anchors (P, 3), previous (P,): the last converged history;
-            these three are the state's, copied in by GroundContact.bind_term.
+        friction: (2, P) each point's mu_s, mu_k for the step; anchors (P, 3), previous (P,): the
+            last converged history; these three are the state's, copied in by GroundContact.bind_term.
         states (P,), forces (P, 3), positions (P, 3): the kernel's point outputs.
         blocks: the set's tangent blocks and their pattern positions.
     """
@@ -306,7 +308,7 @@ def ground_contact_term(term, q, v, t, load_factor, velocities, tangent, a, b, r
     """The set's contact forces into applied (and a K + b D into combined), as GroundContact.evaluate."""
     blocks = term.blocks
     _ground_kernel(
-        q, v, t, term.dofs, term.weights, term.points, term.friction[0], term.friction[1], term.plane, term.anchors, term.previous, tangent,
+        q, v, t, term.dofs, term.weights, term.points, term.friction, term.plane, term.anchors, term.previous, tangent,
         applied, blocks.K, blocks.D, term.states, term.forces, term.positions,
     )
     if tangent:
@@ -325,11 +327,19 @@ class GroundContact(PenaltyContact):
             the PenaltyFriction settings (k_T None: k_N; mu_k None: mu_s), kept as `penalty`.
         named_points: {name: (slave set index, point index)} whose contact flags are published.
         name: label; the history lives in extras["contact/<name>"] (a HistoryEffect).
+        friction_field: a FrictionField (physics.effects.terrain): mu per point from its anchor's
+            ground coordinates (x, y), evaluated once per step; its default replaces mu_s, mu_k.
+            None: mu_s, mu_k everywhere.
     """
 
-    def __init__(self, plane: Plane, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground"):
+    def __init__(self, plane: Plane, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground", friction_field: FrictionField | None = None):
         if not isinstance(plane, Plane):
             raise TypeError(f"plane must be a Plane, got {type(plane).__name__}")
+        if friction_field is not None and not isinstance(friction_field, FrictionField):
+            raise TypeError(f"friction_field must be a FrictionField or None, got {type(friction_field).__name__}")
+        self.friction_field = friction_field
+        if friction_field is not None:
+            mu_s, mu_k = friction_field.default
         self.plane = plane
         self.slaves = [slaves] if isinstance(slaves, SlavePoints) else list(slaves)
         if not self.slaves or not all(isinstance(s, SlavePoints) for s in self.slaves):
@@ -385,7 +395,7 @@ class GroundContact(PenaltyContact):
             P, width = dofs.shape
             blocks = BlockTangent(np.ascontiguousarray(positions, dtype=np.int64), np.zeros((P, width, width)), np.zeros((P, width, width)), damped)
             terms.append(GroundContactTerm(
-                np.ascontiguousarray(dofs), np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(points), self._plane, np.zeros(2), np.zeros((P, 3)),
+                np.ascontiguousarray(dofs), np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(points), self._plane, np.zeros((2, P)), np.zeros((P, 3)),
                 np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)), blocks,
             ))
         return terms
@@ -393,13 +403,26 @@ class GroundContact(PenaltyContact):
     def bind_term(self, term, extras):
         """The terms with the friction coefficients and the converged history of the state."""
         history = self._history_in(extras)
-        mu_s, mu_k = self.penalty.mu_s, self.penalty.mu_k
+        friction = self.point_friction(history)
         for set_term, points in zip(term, self._set_points):
-            set_term.friction[0] = mu_s
-            set_term.friction[1] = mu_k
+            np.copyto(set_term.friction, friction[:, points])
             np.copyto(set_term.anchors, history.anchor[points])
             np.copyto(set_term.previous, history.state[points])
         return term
+
+    def with_friction(self, mu_s: float, mu_k: float | None = None) -> None:
+        """Change the friction coefficients in place (per episode): everywhere, or with a friction
+        field its default (the patches and modes stay)."""
+        super().with_friction(mu_s, mu_k)
+        if self.friction_field is not None:
+            self.friction_field = self.friction_field.with_default(self.penalty.mu_s, self.penalty.mu_k)
+
+    def point_friction(self, history) -> np.ndarray:
+        """(2, P) each point's mu_s and mu_k for the step after `history` (a ContactHistory): the
+        friction field at the anchors' ground coordinates, or the constants."""
+        if self.friction_field is None:
+            return np.array([[self.penalty.mu_s], [self.penalty.mu_k]]) * np.ones(self.n_points)
+        return np.array(self.friction_field.coefficients(history.anchor[:, :2]))
 
     # ---- evaluation -----------------------------------------------------------------------
     def _run(self, ctx: EvaluationContext, history, want_tangent: bool, f, scratch: bool = False):
@@ -419,13 +442,14 @@ class GroundContact(PenaltyContact):
         f_target = f if f is not None else np.zeros_like(ctx.q)
         damped = self.penalty.damped
         t = float(ctx.t)
+        friction = self.point_friction(history)
         for k, (dofs, (w, points)) in enumerate(zip(per_dofs, self._per_set)):
             a, b = self._starts[k], self._starts[k + 1]
             m, width = dofs.shape
             K = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             D = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             _ground_kernel(
-                ctx.q, v, t, dofs, w, points, self.penalty.mu_s, self.penalty.mu_k, self._plane, history.anchor[a:b], history.state[a:b], want_tangent,
+                ctx.q, v, t, dofs, w, points, np.ascontiguousarray(friction[:, a:b]), self._plane, history.anchor[a:b], history.state[a:b], want_tangent,
                 f_target, K, D, states[a:b], forces[a:b], positions[a:b],
             )
             blocks.append((K, D if damped else None))

@@ -20,6 +20,7 @@ from physics.effects.base import EvaluationContext
 from physics.effects.contact import GroundContact, Plane, body_points
 from physics.effects.friction import STICK
 from physics.effects.loads import Gravity
+from physics.effects.terrain import FrictionField, FrictionPatch
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 from physics.scene import Scene
 from physics.validation.registry import Metric, register
@@ -146,6 +147,56 @@ def stick_threshold() -> list[Metric]:
     a_ref = G * (math.sin(math.radians(slope)) - MU * math.cos(math.radians(slope)))
     out.append(Metric.relative(f"{slope:.2f} deg: sliding acceleration (down-slope) [m/s^2]", -2.0 * coeffs[0], a_ref, 0.02))
     return out
+
+
+PATCH_MU = (0.2, 0.6)  # before and beyond the patch edge
+PATCH_EDGE = 0.5  # [m] along +X from the start
+PATCH_SPEED = 2.0  # [m/s]
+
+
+def patch_slider_exact(v0: float = PATCH_SPEED, edge: float = PATCH_EDGE, mu=PATCH_MU):
+    """(time at the edge, speed there, stop time, stop distance) of a particle launched at v0 on a
+    flat floor with mu[0] up to x = edge and mu[1] beyond (Coulomb: deceleration mu g)."""
+    a1, a2 = mu[0] * G, mu[1] * G
+    v_edge = math.sqrt(v0 * v0 - 2.0 * a1 * edge)
+    t_edge = (v0 - v_edge) / a1
+    return t_edge, v_edge, t_edge + v_edge / a2, edge + v_edge * v_edge / (2.0 * a2)
+
+
+def run_patch_slider(step: float = STEP):
+    """The particle of patch_slider_exact on a GroundContact with a FrictionField (a strip of
+    mu[1] from x = edge on); returns arrays t, x [m], x_dot [m/s] per step."""
+    penetration = MASS * G / (PENALTY * AREA)
+    body = PointMass(MASS, position=(0.0, 0.0, -penetration), name="slider")
+    c = _critical(MASS, AREA)
+    field = FrictionField(PATCH_MU[0], (FrictionPatch.strip_x(PATCH_EDGE, math.inf, PATCH_MU[1]),))
+    contact = GroundContact(Plane(), body_points(body, None, AREA), PENALTY, normal_damping=c, tangential_damping=c, name="ground", friction_field=field)
+    scene = Scene([body], [Gravity([body], (0.0, 0.0, -G)), contact])
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=step, h_min=step * 1e-4))
+    rows = [(0.0, 0.0, PATCH_SPEED)]
+    ga.advance(ga.initial_state(v=(PATCH_SPEED, 0.0, 0.0), h=step), 0.8, on_step=lambda s: rows.append((s.t, float(s.q[0]), float(s.v[0]))))
+    r = np.array(rows)
+    return r[:, 0], r[:, 1], r[:, 2]
+
+
+@register(
+    "friction-patch-slider",
+    f"particle launched at {PATCH_SPEED:g} m/s on a flat floor whose friction field is mu = {PATCH_MU[0]:g} up to x = {PATCH_EDGE:g} m and {PATCH_MU[1]:g} beyond (a FrictionField strip); penalty {PENALTY:g} N/m^3, h = {STEP:g} s",
+    "piecewise-exact Coulomb sliding: deceleration mu g in each region, the speed at the edge from v^2 = v0^2 - 2 mu g x, stop at 0.5343 s after 0.6731 m; tolerances 1 %",
+)
+def friction_patch_slider() -> list[Metric]:
+    t, x, xd = run_patch_slider()
+    t_edge, _, t_stop_ref, x_stop_ref = patch_slider_exact()
+    t_stop, x_stop = stop_event(t, x, xd)
+    # Decelerations: slopes of x_dot(t) inside each region, clear of the edge and of the stop by 30 ms.
+    before = (t > 0.03) & (t < t_edge - 0.03)
+    beyond = (t > t_edge + 0.03) & (t < t_stop - 0.03)
+    return [
+        Metric.relative(f"deceleration before the edge (mu {PATCH_MU[0]:g}) [m/s^2]", -float(np.polyfit(t[before], xd[before], 1)[0]), PATCH_MU[0] * G, 0.01),
+        Metric.relative(f"deceleration beyond the edge (mu {PATCH_MU[1]:g}) [m/s^2]", -float(np.polyfit(t[beyond], xd[beyond], 1)[0]), PATCH_MU[1] * G, 0.01),
+        Metric.relative("stop time [s]", t_stop, t_stop_ref, 0.01),
+        Metric.relative("distance to the stop [m]", x_stop, x_stop_ref, 0.01),
+    ]
 
 
 BELT_SPEED = 0.5  # [m/s]
