@@ -59,6 +59,7 @@ class FinSpec:
     chuck_cells: int | None = None  # radial cells within the chuck; None: the share of its length (n_radial * chuck_length / width)
     quadrature: str = "gauss6"
     gravity: float = 9.81
+    slope: float = 0.0  # ground slope along X [deg]: > 0 rises toward +X; the rig rides parallel to the ground, gravity tilts
     amplitude: float = 30.0
     frequency: float = 0.25
     phase_lag: float = 90.0
@@ -83,6 +84,8 @@ class FinSpec:
                 raise ValueError(f"{name} must be a finite positive number, got {value!r}")
         if self.n_rays < 2:
             raise ValueError(f"n_rays must be >= 2, got {self.n_rays!r}")
+        if not (np.isfinite(self.slope) and abs(self.slope) < 90.0):
+            raise ValueError(f"slope must be an angle in (-90, 90) degrees, got {self.slope!r}")
         if not 0 < self.chuck_length < self.width:
             raise ValueError(f"chuck_length must lie in (0, width = {self.width}), got {self.chuck_length!r}")
         if self.material not in ("neo-hookean", "mooney-rivlin", "svk"):
@@ -112,6 +115,15 @@ class FinSpec:
         if self.material == "mooney-rivlin":
             return MooneyRivlin(self.mooney_c1, self.mooney_c2)
         return SaintVenantKirchhoff(self.youngs_modulus, self.poisson_ratio)
+
+    @property
+    def gravity_vector(self) -> tuple[float, float, float]:
+        """Gravity in the rig's frame [m/s^2]: g (-sin slope, 0, -cos slope); the ground is z = 0
+        and X runs up a positive slope."""
+        if self.slope == 0.0:
+            return (0.0, 0.0, -self.gravity)
+        a = np.deg2rad(self.slope)
+        return (-self.gravity * float(np.sin(a)), 0.0, -self.gravity * float(np.cos(a)))
 
     def nominal_commands(self) -> RayCommands:
         return RayCommands.traveling_wave(self.n_rays, np.deg2rad(self.amplitude), self.frequency, np.deg2rad(self.phase_lag), np.deg2rad(self.offset))
@@ -226,7 +238,7 @@ class Fin:
             if abs(outer_angle[k] - target) > 1e-9:
                 raise ValueError(f"marker {name!r} at {pos} ray spacings has no outer-edge node (n_per_bay = {spec.n_per_bay})")
             self.markers[name] = int(outer[k])
-        self.gravity = Gravity([self.plate], (0.0, 0.0, -spec.gravity))
+        self.gravity = Gravity([self.plate], spec.gravity_vector)
         effects = ([self.gravity] if spec.gravity > 0 else []) + [e(self) if callable(e) else e for e in extra_effects]
         self.scene = Scene([self.plate] + self.rays, effects, ties=ties)
         self._design_forms: dict[float, np.ndarray] = {}  # formed fin at the design pose, per gait phase

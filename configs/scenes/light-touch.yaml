@@ -18,6 +18,7 @@ scene:
   thickness: 0.002           # [m]
   density: 1200.0            # [kg/m^3]
   gravity: 9.81              # [m/s^2]
+  slope_deg: 0.0             # flat ground (> 0: uphill toward +X)
   damping_time: 0.01         # Kelvin-Voigt retardation time of the rubber [s]
   friction: 0.6              # mu_s of the ground in the experiments (the envs draw mu per episode)
   kinetic_friction_ratio: 1.0

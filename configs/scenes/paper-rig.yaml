@@ -21,6 +21,7 @@ scene:
   thickness: 0.004           # fitted (at the top of its range, 1-4 mm): rubber sheet [m]
   density: 1200.0            # assumed (1000-1300 kg/m^3): rubber compounds [kg/m^3]
   gravity: 9.81              # given: [m/s^2]
+  slope_deg: 0.0             # given: the paper crawls on flat ground (> 0: uphill toward +X)
   damping_time: 0.01         # assumed: Kelvin-Voigt retardation time of the rubber [s] (docs/physics.md)
   friction: 0.6              # assumed (0.5-1.0, dry rubber on a hard floor): mu_s of the ground in the experiments
                              # (the envs draw mu per episode; the paper sweeps it)

@@ -152,7 +152,11 @@ class SceneConfig:
     shear_modulus: Number = Field(1.13747e6, gt=0, description="Shear modulus of the incompressible neo-Hookean rubber [Pa] (randomisable).")
     thickness: Number = Field(0.004, gt=0, description="Rubber thickness [m].")
     density: Number = Field(1200.0, gt=0, description="Rubber density [kg/m^3].")
-    gravity: Number = Field(9.81, ge=0, description="Gravitational acceleration along -Z [m/s^2].")
+    gravity: Number = Field(9.81, ge=0, description="Gravitational acceleration [m/s^2] (along -Z on flat ground).")
+    slope_deg: Number = Field(0.0, ge=-45, le=45, description=(
+        "Slope of the ground along the crawl direction X [deg]: > 0 uphill for a fin crawling toward +X, < 0 downhill. The rig "
+        "stays parallel to the ground (base_height is measured normal to it) and gravity tilts: g (-sin, 0, -cos); on the rail "
+        "the carriage and the fin feel the down-slope weight."))
     damping_time: Number = Field(0.01, ge=0, description="Kelvin-Voigt retardation time of the rubber [s]; 0 means no material damping.")
     friction: Number = Field(0.6, ge=0, description="Friction coefficient mu_s of the ground in the experiments (the envs draw mu per episode from randomization.friction).")
     kinetic_friction_ratio: Number = Field(1.0, ge=0, le=1, description="Ratio mu_k / mu_s of the ground; 1 means one coefficient.")
@@ -175,8 +179,8 @@ class SceneConfig:
 
 # The scene fields that are FinSpec fields (the others describe the ground and the rubber's
 # damping), and those whose FinSpec name differs (FinSpec takes degrees without saying so).
-FIN_NAMES = {"design_amplitude_deg": "design_amplitude"}
-FIN_SCENE_FIELDS = ("n_rays", "base_length", "width", "chuck_length", "design_amplitude_deg", "base_height", "shear_modulus", "thickness", "density", "gravity", "rest_buckles")
+FIN_NAMES = {"design_amplitude_deg": "design_amplitude", "slope_deg": "slope"}
+FIN_SCENE_FIELDS = ("n_rays", "base_length", "width", "chuck_length", "design_amplitude_deg", "base_height", "shear_modulus", "thickness", "density", "gravity", "slope_deg", "rest_buckles")
 
 SCENE_PRESETS: dict[str, SceneConfig] = {
     "paper-rig": SceneConfig(),

@@ -240,6 +240,8 @@ class Simulation:
         if rail is not None:
             extras["carriage"] = (0.0, 0.0, 0.0, 0.0)
             self.total_mass = rail.carriage_mass + model.plate_mass
+            # The carriage and the fin's weight along the slope (the X component of gravity) [m/s^2].
+            self._slope_acceleration = model.fin.spec.gravity_vector[0]
         self.state = self.integ.initial_state(q=model.q0 if q_start is None else q_start, extras=extras, h=cfg.fidelity.h_max)
         self._power = model.ray_power(self.state)
 
@@ -287,7 +289,7 @@ class Simulation:
             for k in range(n):
                 t0 = self.t
                 t1 = t_end if k == n - 1 else t_start + (k + 1) * duration / n
-                a0 = (model.friction_x(self.state) - self.rail.rail_damping * self.carriage_v) / self.total_mass
+                a0 = (model.friction_x(self.state) - self.rail.rail_damping * self.carriage_v) / self.total_mass + self._slope_acceleration
                 carriage = (t0, self.carriage_x, self.carriage_v, a0)
                 self.state = dataclasses.replace(self.state, extras={**self.state.extras, "carriage": carriage})
                 self.state = self.integ.advance(self.state, t1, on_step=on_step)
