@@ -5,3 +5,4 @@ from physics.validation.cases import fin  # noqa: F401
 from physics.validation.cases import dynamics  # noqa: F401
 from physics.validation.cases import contact  # noqa: F401
 from physics.validation.cases import plate_contact  # noqa: F401
+from physics.validation.cases import fluid  # noqa: F401

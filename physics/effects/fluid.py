@@ -1,0 +1,174 @@
+"""Water on a plate: resistive-force hydrodynamics (drag per surface element) and buoyancy.
+
+The resistive model that undulating-fin studies use for the fluid (Sfakiotakis et al., IEEE J.
+Oceanic Eng. 24 (1999) 237, after Taylor's resistive theory): each surface element dA of the
+plate feels a normal and a tangential drag from its velocity relative to the water,
+
+    df = -1/2 rho (C_n |v_n| v_n + C_t |v_t| v_t) dA,   v_rel = v - u,
+    v_n = (v_rel . n) n,   v_t = v_rel - v_n,
+
+n the unit normal of the mid-surface, u the current, dA the current area element |r_x x r_y| dA0.
+With buoyancy the submerged volume's displaced weight acts upward: df = rho g h dA e_z (h the
+plate thickness). Only the part of the plate below the water level is wetted: the force is
+integrated over quadrature points, each counted where it lies below the level (a point on the
+level counts as dry), so a partly submerged element feels the share of its points that are
+wetted. Added mass is not modelled.
+
+The generalised force of the element is Q_e = Int S^T df over the element (S the element's ANCF
+shape functions); its tangent (-dQ/dq, -dQ/dv, per element) is computed by complex-step
+differentiation in the element's 27 coordinates and 27 velocities, exact to round-off (Squire &
+Trapp, SIAM Rev. 40 (1998) 110; |v_n| is written sqrt(v_n . v_n), whose principal branch makes
+the complex step exact at v_n = 0 too).
+
+A scene without this effect computes none of it: the effect is evaluated only where a scene
+lists it (Scene.evaluate's loop; it offers no compiled term).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from physics.effects.base import Effect, EvaluationContext
+from physics.elements.ancf_triangle import quadrature_data
+
+_COMPLEX_STEP = 1e-30  # nothing is subtracted, so any tiny step is exact
+
+
+@dataclass(frozen=True)
+class Water:
+    """The fluid: density [kg/m^3], the free surface z = level [m] (inf: everything submerged),
+    the current (3,) [m/s] and gravity [m/s^2] (for buoyancy, along -Z)."""
+
+    density: float = 1000.0
+    level: float = math.inf
+    current: tuple = (0.0, 0.0, 0.0)
+    gravity: float = 9.81
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.density) and self.density > 0.0):
+            raise ValueError(f"water density must be a finite positive number, got {self.density!r}")
+        if math.isnan(self.level):
+            raise ValueError("the water level must be a number (inf: everything submerged)")
+        current = np.asarray(self.current, dtype=float)
+        if current.shape != (3,) or not np.all(np.isfinite(current)):
+            raise ValueError(f"the current must be a finite 3-vector [m/s], got {self.current!r}")
+        object.__setattr__(self, "current", tuple(float(c) for c in current))
+        if not (math.isfinite(self.gravity) and self.gravity >= 0.0):
+            raise ValueError(f"gravity must be a finite number >= 0, got {self.gravity!r}")
+
+
+def _cross(a, b):
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2], a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
+class ResistiveDrag(Effect):
+    """Resistive-force drag (and optionally buoyancy) of water on a plate (module docstring).
+
+    Args:
+        plate: the Plate.
+        water: the Water.
+        normal_coefficient: C_n [-] > 0, the drag coefficient of motion normal to the surface.
+        tangential_coefficient: C_t [-] >= 0, of motion along it.
+        buoyancy: add the displaced water's weight rho g h dA (upward) of the wetted points.
+        quadrature: the rule integrating the drag over each element (physics.elements.quadrature);
+            gauss6 integrates the drag of a rigid rotation about an edge (degree 3) exactly.
+    """
+
+    name = "resistive-drag"
+
+    def __init__(self, plate, water: Water, normal_coefficient: float = 2.0, tangential_coefficient: float = 0.0, buoyancy: bool = False, quadrature: str = "gauss6"):
+        if not isinstance(water, Water):
+            raise TypeError(f"water must be a Water, got {type(water).__name__}")
+        for label, value, positive in (("normal_coefficient", normal_coefficient, True), ("tangential_coefficient", tangential_coefficient, False)):
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0 or (positive and value == 0.0):
+                raise ValueError(f"{label} must be a finite number {'> 0' if positive else '>= 0'}, got {value!r}")
+        self.plate = plate
+        self.bodies = [plate]
+        self.water = water
+        self.normal_coefficient = float(normal_coefficient)
+        self.tangential_coefficient = float(tangential_coefficient)
+        self.buoyancy = bool(buoyancy)
+        qd = quadrature_data(plate.mesh.nodes[plate.mesh.triangles], quadrature)
+        self._N, self._Nx, self._Ny = qd.shape.N, qd.shape.Nx, qd.shape.Ny  # (E, P, 9)
+        self._NT = np.ascontiguousarray(self._N.transpose(0, 2, 1))  # (E, 9, P)
+        self._weights = qd.weights  # (E, P) reference area per point [m^2]
+        self._current = np.asarray(water.current)
+
+    def _dofs(self, scene) -> np.ndarray:
+        return scene.offset(self.plate) + self.plate.element_coordinates  # (E, 27)
+
+    def coupling(self, scene):
+        return [self._dofs(scene)]
+
+    def _kinematics(self, e, ed):
+        """(r, r_x, r_y, v_rel), each (E, P, 3), at the quadrature points of element coordinates
+        e and velocities ed (E, 9, 3)."""
+        return self._N @ e, self._Nx @ e, self._Ny @ e, self._N @ ed - self._current
+
+    def _point_forces(self, r, rx, ry, v):
+        """(forces (E, P, 3) [N] at the quadrature points, wetted (E, P) bool) from the points'
+        kinematics (_kinematics), real or complex."""
+        c = _cross(rx, ry)
+        area = np.sqrt(np.sum(c * c, axis=-1))  # |r_x x r_y|: current area per reference area
+        n = c / area[..., None]
+        vn = np.sum(v * n, axis=-1)
+        vt = v - vn[..., None] * n
+        speed_t = np.sqrt(np.sum(vt * vt, axis=-1))
+        speed_n = np.sqrt(vn * vn)
+        wet = r[..., 2].real < self.water.level
+        dA = np.where(wet, area * self._weights, 0.0)
+        half_rho = 0.5 * self.water.density
+        force = -half_rho * dA[..., None] * (self.normal_coefficient * (speed_n * vn)[..., None] * n + self.tangential_coefficient * speed_t[..., None] * vt)
+        if self.buoyancy:
+            force = force + np.multiply.outer(self.water.density * self.water.gravity * self.plate.thickness * dA, np.array([0.0, 0.0, 1.0]))
+        return force, wet
+
+    def _project(self, force):
+        """(E, 27) generalised forces sum_p S_p^T f_p of point forces (E, P, 3)."""
+        return (self._NT @ force).reshape(force.shape[0], 27)
+
+    def element_forces(self, e, ed):
+        """(E, 27) generalised forces Q_e = sum_p S_p^T f_p [N, N m] of element coordinates e and
+        velocities ed (E, 9, 3), real or complex."""
+        return self._project(self._point_forces(*self._kinematics(e, ed))[0])
+
+    def _element_state(self, ctx: EvaluationContext):
+        dofs = self._dofs(ctx.scene)
+        E = dofs.shape[0]
+        v = ctx.v if ctx.v is not None else np.zeros_like(ctx.q)
+        return dofs, ctx.q[dofs].reshape(E, 9, 3), v[dofs].reshape(E, 9, 3)
+
+    def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
+        """Add the drag (and buoyancy) to f; with want_tangent return [(K, D)], (E, 27, 27)
+        blocks of -dQ/dq and -dQ/dv (complex steps)."""
+        dofs, e, ed = self._element_state(ctx)
+        np.add.at(f, dofs, self.element_forces(e, ed))
+        if not want_tangent:
+            return None
+        E = dofs.shape[0]
+        K = np.empty((E, 27, 27))
+        D = np.empty((E, 27, 27))
+        # A complex step in coordinate (node slot a, component d) moves only component d of the
+        # points' kinematics, by i h times shape function a: step those instead of recomputing them.
+        r, rx, ry, v = (x.astype(complex) for x in self._kinematics(e, ed))
+        h = 1j * _COMPLEX_STEP
+        for k in range(27):
+            a, d = divmod(k, 3)
+            stepped = [x.copy() for x in (r, rx, ry)]
+            for x, shape in zip(stepped, (self._N, self._Nx, self._Ny)):
+                x[..., d] += h * shape[..., a]
+            K[:, :, k] = -self._project(self._point_forces(*stepped, v)[0]).imag / _COMPLEX_STEP
+            vk = v.copy()
+            vk[..., d] += h * self._N[..., a]
+            D[:, :, k] = -self._project(self._point_forces(r, rx, ry, vk)[0]).imag / _COMPLEX_STEP
+        return [(K, D)]
+
+    def measurements(self, ctx: EvaluationContext) -> dict:
+        """force (3,) [N]: the total fluid force on the plate; wetted_fraction: the share of the
+        plate's reference area whose quadrature points lie below the level."""
+        _, e, ed = self._element_state(ctx)
+        force, wet = self._point_forces(*self._kinematics(e, ed))
+        return {"force": force.sum(axis=(0, 1)), "wetted_fraction": float(self._weights[wet].sum() / self._weights.sum())}
