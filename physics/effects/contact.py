@@ -368,6 +368,7 @@ class GroundContact(PenaltyContact):
             for s in self.slaves
         ]
         self._scratch = None  # evaluate's point outputs (states, forces, positions), never returned
+        self._constant_friction = None  # ((mu_s, mu_k), (2, P) values, per set) without a field
         self._dofs_cache = None
 
     @property
@@ -405,7 +406,7 @@ class GroundContact(PenaltyContact):
         history = self._history_in(extras)
         friction = self.point_friction(history)
         for set_term, points in zip(term, self._set_points):
-            np.copyto(set_term.friction, friction[:, points])
+            set_term.friction[...] = friction[:, points]
             np.copyto(set_term.anchors, history.anchor[points])
             np.copyto(set_term.previous, history.state[points])
         return term
@@ -420,9 +421,14 @@ class GroundContact(PenaltyContact):
     def point_friction(self, history) -> np.ndarray:
         """(2, P) each point's mu_s and mu_k for the step after `history` (a ContactHistory): the
         friction field at the anchors' ground coordinates, or the constants."""
-        if self.friction_field is None:
-            return np.array([[self.penalty.mu_s], [self.penalty.mu_k]]) * np.ones(self.n_points)
-        return np.array(self.friction_field.coefficients(history.anchor[:, :2]))
+        if self.friction_field is not None:
+            return np.array(self.friction_field.coefficients(history.anchor[:, :2]))
+        key = (self.penalty.mu_s, self.penalty.mu_k)
+        if self._constant_friction is None or self._constant_friction[0] != key:  # kept while mu is unchanged
+            values = np.array([[key[0]], [key[1]]]) * np.ones(self.n_points)
+            values.setflags(write=False)
+            self._constant_friction = (key, values, [np.ascontiguousarray(values[:, sl]) for sl in self._set_points])
+        return self._constant_friction[1]
 
     # ---- evaluation -----------------------------------------------------------------------
     def _run(self, ctx: EvaluationContext, history, want_tangent: bool, f, scratch: bool = False):
@@ -443,13 +449,14 @@ class GroundContact(PenaltyContact):
         damped = self.penalty.damped
         t = float(ctx.t)
         friction = self.point_friction(history)
+        per_set = self._constant_friction[2] if self.friction_field is None else [np.ascontiguousarray(friction[:, sl]) for sl in self._set_points]
         for k, (dofs, (w, points)) in enumerate(zip(per_dofs, self._per_set)):
             a, b = self._starts[k], self._starts[k + 1]
             m, width = dofs.shape
             K = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             D = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             _ground_kernel(
-                ctx.q, v, t, dofs, w, points, np.ascontiguousarray(friction[:, a:b]), self._plane, history.anchor[a:b], history.state[a:b], want_tangent,
+                ctx.q, v, t, dofs, w, points, per_set[k], self._plane, history.anchor[a:b], history.state[a:b], want_tangent,
                 f_target, K, D, states[a:b], forces[a:b], positions[a:b],
             )
             blocks.append((K, D if damped else None))
