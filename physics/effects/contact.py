@@ -513,10 +513,13 @@ class GroundContact(PenaltyContact):
     # ---- measurements ---------------------------------------------------------------------
     def measurements(self, ctx: EvaluationContext) -> dict:
         """Per point normal/friction force vectors [N] and state; totals; contact flags of the
-        named points. Read from the converged history stored in the state."""
+        named points; with a friction field each point's mu_s and mu_k for the next step. Read
+        from the converged history stored in the state."""
         h = self._history(ctx)
         forces, counts = point_measurements(h, self._areas)
         out = {**forces, "total_friction": h.friction_force.sum(axis=0), "total_normal": float(h.normal_force.sum(axis=0) @ self._normal), **counts}
+        if self.friction_field is not None:
+            out["mu_s"], out["mu_k"] = self.point_friction(h)
         active = h.state != FREE
         for label, p in self.named_points.items():
             out[f"in_contact/{label}"] = bool(active[p])

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from physics.bodies.reference_node import PointMass
+from physics.effects.base import EvaluationContext
 from physics.effects.contact import GroundContact, Plane, body_points
 from physics.effects.loads import Gravity
 from physics.effects.terrain import FrictionField, FrictionMode, FrictionPatch
@@ -86,6 +87,16 @@ def test_the_field_follows_the_point_and_the_two_paths_agree():
     early, late = (t > 0.01) & (x < 0.09), x > 0.12
     assert -np.polyfit(t[early], v[early], 1)[0] == pytest.approx(0.7 * G, rel=1e-3)  # Coulomb deceleration mu g
     assert -np.polyfit(t[late & (v > 0.05)], v[late & (v > 0.05)], 1)[0] == pytest.approx(0.1 * G, rel=1e-3)
+
+
+def test_the_contact_publishes_the_coefficients_it_will_use():
+    body = PointMass(1.0, position=(0.3, 0.0, -G / (PENALTY * AREA)), name="m")
+    field = FrictionField(0.3, (FrictionPatch.strip_x(0.2, 1.0, 0.9, 0.7),))
+    contact = GroundContact(Plane(), body_points(body, None, AREA), PENALTY, friction_field=field)
+    scene = Scene([body], [Gravity([body], (0.0, 0.0, -G)), contact])
+    state = GeneralizedAlpha(scene, IntegratorSettings(h_max=1e-3)).initial_state(h=1e-3)
+    m = contact.measurements(EvaluationContext(scene, state.q, state.v, state.t, 1.0, state.extras))
+    assert (m["mu_s"].tolist(), m["mu_k"].tolist()) == ([0.9], [0.7])  # the point rests on the strip
 
 
 def test_with_friction_replaces_the_default_and_keeps_the_patches():
