@@ -19,6 +19,7 @@ __version__ = "0.1.0"
 ENV_SPECS = (
     ("fufgym/FinCrawl-v0", "fufgym.envs.fin_crawl:FinCrawlEnv", 50),
     ("fufgym/FinCrawlRail-v0", "fufgym.envs.fin_crawl:FinCrawlRailEnv", 50),
+    ("fufgym/FinTerrain-v0", "fufgym.envs.fin_crawl:FinTerrainEnv", 50),
 )
 
 

@@ -11,7 +11,8 @@ hertz).
       control_frequency, on_physics_error, fidelity (a Fidelity preset name or mapping),
       scene (SceneConfig: the rig), gait (GaitConfig: nominal wave and ramp),
       action (ActionConfig), observation (ObservationConfig), reward (RewardConfig),
-      randomization (RandomizationConfig), rail (RailConfig or None), recording (RecordingConfig)
+      randomization (RandomizationConfig), rail (RailConfig or None), terrain (TerrainConfig or None),
+      recording (RecordingConfig)
 """
 
 from __future__ import annotations
@@ -274,6 +275,21 @@ class RailConfig:
     rail_damping: Number = Field(0.0, ge=0, description="Viscous drag on the carriage [N s/m].")
 
 
+@section("terrain")
+class TerrainConfig:
+    """The course of FinTerrain-v0: strips of ground across the crawl direction X, each with its own
+    friction coefficient, drawn per episode from the env's np_random (the same seed, the same
+    course). Beyond the course the ground has the episode's mu (randomization.friction)."""
+
+    course_start: Number = Field(-0.1, description="X where the course's first strip begins [m] (the fin's base runs from 0 to scene.base_length at reset).")
+    course_length: Number = Field(1.5, gt=0, description="Length of the course along X [m].")
+    section_length: PositiveRange = Field((0.05, 0.2), description="Range of each strip's length along X [m].")
+    friction: NonNegativeRange = Field((0.2, 1.0), description="Range of each strip's friction coefficient mu_s (mu_k = scene.kinetic_friction_ratio mu_s).")
+    observe_ground: bool = Field(True, description=(
+        "Add ground_friction to the observation: the mean mu_s of the ground under the fin's contact points. False makes the "
+        "task partially observed: the policy must infer the ground from its own motion."))
+
+
 @section("recording")
 class RecordingConfig:
     """Where render_mode="rerun" writes: one .rrd per episode in `folder`, or a stream."""
@@ -302,6 +318,7 @@ class EnvConfig:
     reward: RewardConfig = Field(default_factory=RewardConfig, description="The reward's weights.")
     randomization: RandomizationConfig = Field(default_factory=RandomizationConfig, description="Per-episode domain randomisation.")
     rail: Optional[RailConfig] = Field(None, description="The carriage of the rail env (FinCrawlRail-v0); null for the tethered fin.")
+    terrain: Optional[TerrainConfig] = Field(None, description="The course of friction strips of FinTerrain-v0; null for uniform ground.")
     recording: RecordingConfig = Field(default_factory=RecordingConfig, description="Where rerun recordings go.")
 
     def __post_init__(self) -> None:

@@ -4,6 +4,8 @@ FinCrawlEnv (fufgym/FinCrawl-v0): the tethered fin of the paper's rig, its base 
 height above the ground; reward from the thrust the ground's friction gives it.
 FinCrawlRailEnv (fufgym/FinCrawlRail-v0): the same fin on a carriage sliding freely along X;
 reward from forward speed.
+FinTerrainEnv (fufgym/FinTerrain-v0): the rail over a course of friction strips drawn per
+episode; optionally the ground under the fin is observed.
 
 One env step is one control interval (1 / control_frequency, default 0.1 s): the action becomes
 ray commands (fufgym.envs.task.ActionMapping), the kinematics' rate limiter moves the rays
@@ -53,6 +55,7 @@ class FinCrawlEnv(gym.Env):
 
     metadata = {"render_modes": ["rerun", "rgb_array"], "render_fps": 10}
     rail = False
+    terrain = False
 
     def __init__(self, render_mode: str | None = None, config=None, **overrides):
         limit_physics_threads()
@@ -61,6 +64,10 @@ class FinCrawlEnv(gym.Env):
             cfg = load_config(cfg, rail={})
         if not self.rail and cfg.rail is not None:
             raise ValueError("the tethered FinCrawl env takes no rail config (rail: null); use fufgym/FinCrawlRail-v0")
+        if self.terrain and cfg.terrain is None:
+            cfg = load_config(cfg, terrain={})
+        if not self.terrain and cfg.terrain is not None:
+            raise ValueError("only fufgym/FinTerrain-v0 takes a terrain config (terrain: null for uniform ground)")
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         check_chuck_resolved(fin_spec(cfg, cfg.scene.base_height, cfg.scene.shear_modulus))
@@ -69,7 +76,7 @@ class FinCrawlEnv(gym.Env):
         self.metadata = dict(self.metadata, render_fps=cfg.control_frequency)
         n = cfg.scene.n_rays
         self.action_mapping = ActionMapping(n, cfg.action, cfg.gait)
-        self.observation_layout = ObservationLayout(n, cfg.observation.edge_heights, rail=self.rail)
+        self.observation_layout = ObservationLayout(n, cfg.observation.edge_heights, rail=self.rail, ground=self.terrain and cfg.terrain.observe_ground)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.action_mapping.dim,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.observation_layout.size,), dtype=np.float32)
         self._models: dict = {}
@@ -125,6 +132,7 @@ class FinCrawlEnv(gym.Env):
         # depend on whether the start is perturbed.
         q_start = model.perturbed_start(self.np_random, self.config.randomization.start_perturbation)
         self.sim = Simulation(model, params["friction"], rail=self.config.rail if self.rail else None, q_start=q_start)
+        self._prepare_ground(self.sim, params)
         self.episode_parameters = params
         self._failed = False
         self._step_index = 0
@@ -224,6 +232,11 @@ class FinCrawlEnv(gym.Env):
             self._recorder = RerunRecorder(self.config.recording, announce=True)
         return self._recorder
 
+    def _prepare_ground(self, sim: Simulation, params: dict) -> None:
+        """Set the episode's ground on sim's contact before the first measurement (uniform ground:
+        the episode's mu, which Simulation has set; FinTerrainEnv draws its course here)."""
+        sim.model.contact.friction_field = None
+
     def _observation(self, meas: dict) -> np.ndarray:
         sim = self.sim
         theta, dtheta, psi, cmd = sim.gait()
@@ -241,6 +254,8 @@ class FinCrawlEnv(gym.Env):
             values["edge_height"] = sim.model.edge_heights(sim.state)
         if self.rail:
             values["carriage_velocity"] = sim.carriage_v
+        if "ground_friction" in self.observation_layout:
+            values["ground_friction"] = float(np.mean(meas["ground/mu_s"]))
         return self.observation_layout.pack(values)
 
     def _base_info(self, meas: dict) -> dict:
@@ -276,3 +291,45 @@ class FinCrawlRailEnv(FinCrawlEnv):
     it crawls; reward from its forward speed. The observation adds carriage_velocity."""
 
     rail = True
+
+
+class FinTerrainEnv(FinCrawlRailEnv):
+    """The fin on the rail over a course of friction strips (config.terrain): strips across X of
+    random lengths and friction coefficients, drawn per episode from np_random, so a gait that
+    suits one strip meets another as the fin crawls on. With terrain.observe_ground the
+    observation adds ground_friction (the mean mu_s under the fin's contact points); without it
+    the ground is hidden. info["ground_friction"] holds it either way, and info["course"] (at
+    reset) the strips as (x_start, x_end, mu_s) [m, m, -]."""
+
+    terrain = True
+
+    def course(self, friction: float) -> list[tuple[float, float, float]]:
+        """The strips (x_start, x_end, mu_s) of a course drawn from np_random; `friction` (the
+        episode's mu) holds beyond the course."""
+        t = self.config.terrain
+        strips, x, end = [], float(t.course_start), float(t.course_start + t.course_length)
+        (l_lo, l_hi), (m_lo, m_hi) = t.section_length, t.friction
+        while x < end:
+            length = float(self.np_random.uniform(l_lo, l_hi)) if l_lo < l_hi else float(l_lo)
+            mu = float(self.np_random.uniform(m_lo, m_hi)) if m_lo < m_hi else float(m_lo)
+            strips.append((x, min(x + length, end), mu))
+            x += length
+        return strips
+
+    def _prepare_ground(self, sim: Simulation, params: dict) -> None:
+        from physics.effects.terrain import FrictionField, FrictionPatch
+
+        ratio = self.config.scene.kinetic_friction_ratio
+        self._course = self.course(params["friction"])
+        patches = tuple(FrictionPatch.strip_x(x0, x1, mu, ratio * mu) for x0, x1, mu in self._course)
+        sim.model.contact.friction_field = FrictionField((sim.friction, ratio * sim.friction), patches)
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        obs, info = super().reset(seed=seed, options=options)
+        info["course"] = list(self._course)
+        return obs, info
+
+    def _base_info(self, meas: dict) -> dict:
+        info = super()._base_info(meas)
+        info["ground_friction"] = float(np.mean(meas["ground/mu_s"]))
+        return info

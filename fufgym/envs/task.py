@@ -129,11 +129,12 @@ class ObservationLayout:
     amplitude_command (N) rad, phase_command (N) rad in [-pi, pi), frequency_command (1) Hz (the
     current, rate-limited commands), contact_fraction (1) - (share of contact points touching),
     thrust (1) N (mean X friction force over the last control step; 0 after reset), then
-    optionally edge_height (2N - 1) m (outer edge at every ray and mid-bay) and, in the rail env,
-    carriage_velocity (1) m/s.
+    optionally edge_height (2N - 1) m (outer edge at every ray and mid-bay), in the rail envs
+    carriage_velocity (1) m/s and, in the terrain env with terrain.observe_ground,
+    ground_friction (1) - (mean mu_s under the fin's contact points).
     """
 
-    def __init__(self, n_rays: int, edge_heights: bool = False, rail: bool = False):
+    def __init__(self, n_rays: int, edge_heights: bool = False, rail: bool = False, ground: bool = False):
         n = int(n_rays)
         spec = [
             ("ray_angle", n, "rad", "ray angles theta_i"),
@@ -149,6 +150,8 @@ class ObservationLayout:
             spec.append(("edge_height", 2 * n - 1, "m", "outer-edge heights at every ray and mid-bay"))
         if rail:
             spec.append(("carriage_velocity", 1, "m/s", "carriage velocity along X"))
+        if ground:
+            spec.append(("ground_friction", 1, "-", "mean mu_s of the ground under the fin's contact points"))
         entries, start = [], 0
         for name, size, units, desc in spec:
             entries.append(ObservationEntry(name, slice(start, start + size), units, desc))

@@ -21,8 +21,8 @@ FUFGYM_IDS = sorted(k for k in gym.registry if k.startswith("fufgym/"))
 EXPECTED_WARNINGS = ("observation space minimum value is -infinity", "observation space maximum value is infinity")
 
 
-def test_registry_holds_both_envs():
-    assert FUFGYM_IDS == ["fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0"]
+def test_registry_holds_the_three_envs():
+    assert FUFGYM_IDS == ["fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0"]
 
 
 def _gymnasium_checker(env_id):
