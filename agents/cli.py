@@ -205,7 +205,9 @@ def run_train(args: argparse.Namespace) -> int:
 def _env_source_options(parser: argparse.ArgumentParser, without: str = "") -> None:
     parser.add_argument("--config", metavar="FILE", help=f"{without}take the env (env_id, env_config, env, max_episode_steps) from this agent config YAML")
     parser.add_argument("--env-config", metavar="FILE", help=f"{without}env config YAML (configs/env/*.yaml)")
-    parser.add_argument("--env-id", choices=("fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0"), help=f"{without}the env (default fufgym/FinCrawl-v0)")
+    from agents.config import ENV_IDS
+
+    parser.add_argument("--env-id", choices=ENV_IDS, help=f"{without}the env (default fufgym/FinCrawl-v0)")
     parser.add_argument("--max-episode-steps", type=int, metavar="N", help="episode length in control steps (default: the run's or config's, else the registered 50)")
 
 
@@ -226,7 +228,9 @@ def _env_from_args(args: argparse.Namespace, env_over: dict):
     else:
         env_id = args.env_id or "fufgym/FinCrawl-v0"
         base = load_config(args.env_config)
-        if env_id.endswith("Rail-v0") and base.rail is None:
+        from agents.config import RAIL_ENV_IDS
+
+        if env_id in RAIL_ENV_IDS and base.rail is None:
             base = load_config(base, rail={})
         env_config = load_config(base, **env_over)
         max_steps = None

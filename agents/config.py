@@ -54,7 +54,8 @@ class AgentConfigError(ConfigError):
 
 
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU", "gelu": "GELU", "silu": "SiLU"}
-ENV_IDS = ("fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0")
+ENV_IDS = ("fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0")
+RAIL_ENV_IDS = ("fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0")  # the fin on the carriage: speed, not thrust
 
 
 # ---- schedules ----------------------------------------------------------------------------------
@@ -233,7 +234,7 @@ def _folder_name(name: str) -> str:
 class AgentConfig:
     """One training run."""
 
-    env_id: Literal[ENV_IDS] = Field("fufgym/FinCrawl-v0", description="The env: 'fufgym/FinCrawl-v0' rewards thrust, 'fufgym/FinCrawlRail-v0' speed.")
+    env_id: Literal[ENV_IDS] = Field("fufgym/FinCrawl-v0", description="The env: 'fufgym/FinCrawl-v0' rewards thrust, 'fufgym/FinCrawlRail-v0' and 'fufgym/FinTerrain-v0' (a course of friction strips) speed.")
     env_config: Annotated[Optional[str], RelativeToFile()] = Field(None, description=(
         "YAML file of env overrides (configs/env/*.yaml); null means the env's defaults. A relative path in a config "
         "file is relative to that file's folder, on the command line to the working directory."))

@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from agents.baselines import BASELINES, AgentPolicy, OptimizedGait, RandomPolicy, TravelingWave, Wave, grid_waves, nominal_wave
-from agents.config import DEFAULT_FRICTION, GRIDS, Grid
+from agents.config import DEFAULT_FRICTION, GRIDS, RAIL_ENV_IDS, Grid
 
 
 def default_grid() -> Grid:
@@ -209,7 +209,7 @@ def evaluate(
     if not (isinstance(n_workers, int) and not isinstance(n_workers, bool) and n_workers >= 1):
         raise ValueError(f"n_workers must be an integer >= 1, got {n_workers!r}")
     env_config = load_config(env_config)
-    rail = env_id.endswith("Rail-v0")
+    rail = env_id in RAIL_ENV_IDS
     friction = [float(m) for m in friction]
     grid = grid or default_grid()
     if "grid-search" in policies:

@@ -44,7 +44,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from agents.config import AgentConfig, AgentConfigError, load_agent_config
+from agents.config import RAIL_ENV_IDS, AgentConfig, AgentConfigError, load_agent_config
 
 RUN_MARKER = "config.yaml"
 CHECKPOINT_RE = re.compile(r"^ppo_(\d+)_steps\.zip$")
@@ -271,7 +271,7 @@ def _callbacks(config: AgentConfig, run_dir: Path, eval_env, clock: dict, start_
 
     from agents.episodes import mean_metrics
 
-    rail = config.env_id.endswith("Rail-v0")
+    rail = config.env_id in RAIL_ENV_IDS
 
     class Training(BaseCallback):
         """Rollout curve, held-out evaluations with the best model, checkpoints, progress bar."""
