@@ -22,7 +22,7 @@ def test_unknown_experiment_is_a_usage_error(capsys):
 
 
 # Experiments whose quick run takes 5 s or more on a loaded 2-core machine: outside the fast subset.
-SLOW_EXPERIMENTS = {"crawl", "friction-sweep", "static-deformation"}
+SLOW_EXPERIMENTS = {"crawl", "friction-sweep", "static-deformation", "two-plate-friction", "plate-pendulum"}
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_EXPERIMENTS else n for n in sorted(EXPERIMENTS)])

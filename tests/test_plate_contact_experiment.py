@@ -4,8 +4,10 @@
 """
 
 import numpy as np
+import pytest
 
 
+@pytest.mark.slow
 def test_experiment_writes_histories_and_figure(tmp_path):
     """`fufgym experiment two-plate-friction`: CSV with time, F, displacement, velocity and
     acceleration (and the reference), and the PNG; the CSV's acceleration column is the case's."""

@@ -76,6 +76,7 @@ def test_wrapper_records_rail_env(tmp_path):
     assert len(times["/plots/speed"]) == 1 and len(times["/world/fin"]) == 2
 
 
+@pytest.mark.slow
 def test_recording_is_free_when_off():
     """Without render_mode the env never imports rerun."""
     code = (

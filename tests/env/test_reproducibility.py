@@ -37,6 +37,7 @@ def reference(model):
     return _episode_thrust(model, model.q0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_round_off_perturbed_formation_gives_the_same_branch_and_episode(model, reference, seed):
     fin = model.fin

@@ -24,6 +24,7 @@ def test_sb3_subproc_vec_env_one_thread_per_worker():
         venv.close()
 
 
+@pytest.mark.slow
 def test_gymnasium_async_vector_env():
     venv = make_vec_env("fufgym/FinCrawlRail-v0", n_envs=2, kind="async", warm=False)
     try:

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 REPO = Path(__file__).resolve().parents[2]
 
 WITHOUT_RL = r"""
@@ -38,6 +40,7 @@ print("rl modules loaded:", sorted({m.split(".")[0] for m in sys.modules} & {"to
 """
 
 
+@pytest.mark.slow
 def test_envs_and_commands_run_without_torch_and_stable_baselines3(tmp_path):
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.run([sys.executable, "-c", WITHOUT_RL], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=900)

@@ -70,6 +70,7 @@ def test_buoyancy_of_a_submerged_plate_at_rest_is_the_displaced_weight():
     np.testing.assert_allclose(force, [0.0, 0.0, 1000.0 * 9.81 * H * L * B], rtol=1e-12, atol=1e-15)
 
 
+@pytest.mark.slow
 def test_a_plate_sinks_flat_at_its_terminal_speed():
     # Falling flat (a rigid translation), the plate settles where 1/2 rho C_n v^2 A = m g - buoyancy:
     # v = sqrt(2 (rho_p - rho_w) g h / (rho_w C_n)) = 0.0626 m/s. Tolerance 0.5 % (the integrator's

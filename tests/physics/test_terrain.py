@@ -73,11 +73,12 @@ def _slider(field=None, mu=0.4, compiled=True):
     return np.array(rows)
 
 
-@pytest.mark.parametrize("compiled", [True, False], ids=["compiled core", "Python loop"])
+@pytest.mark.parametrize("compiled", [pytest.param(True, id="compiled core"), pytest.param(False, id="Python loop", marks=pytest.mark.slow)])
 def test_a_uniform_field_is_bitwise_the_constant_coefficient(compiled):
     np.testing.assert_array_equal(_slider(FrictionField.uniform(0.4), compiled=compiled), _slider(None, mu=0.4, compiled=compiled))
 
 
+@pytest.mark.slow
 def test_the_field_follows_the_point_and_the_two_paths_agree():
     # A slippery strip from x = 0.1 m: the slider slows at 0.7 g, then at 0.1 g beyond the edge.
     field = FrictionField(0.7, (FrictionPatch.strip_x(0.1, math.inf, 0.1),))
