@@ -246,3 +246,67 @@ def treadmill_carry() -> list[Metric]:
         Metric.at_least("fraction of steps with every corner sticking (0.3-0.6 s)", float(np.mean(stick[late])), 1.0),
         Metric.bound("box height change while carried: max |z - z0| [m]", float(np.max(np.abs(r[late, 4] - block.position[2]))), 1e-4),
     ]
+
+
+SOIL = dict(modulus=2.0e6, exponent=1.5, unloading_stiffness=4.0e6, damping=6.0e3)  # about critical for the plate on the loaded soil  # k [Pa/m^1.5], n, k_u [Pa/m], c_s [Pa s/m]
+SOIL_LOAD = 800.0  # [Pa] surface load on top of the plate's weight
+SOIL_SIDE = 0.1  # [m] square plate
+
+
+def run_soil_plate(step: float = 5e-3):
+    """A stiff square plate (0.1 m, 5 mm, 7800 kg/m^3, SVK 1 GPa) laid on soft soil, loaded by
+    SOIL_LOAD over 0.2 s, held to 0.6 s, unloaded over 0.2 s, held to 1.2 s. Returns (t (S,),
+    mean sinkage (S,) [m], the mean deepest sinkage in the final state's history [m], the plate's
+    weight per area [Pa], the soil)."""
+    from physics.bodies.plate import Plate
+    from physics.effects.contact import plate_nodes
+    from physics.effects.loads import SurfaceLoad
+    from physics.effects.soil import BekkerSoil, SoftGroundContact
+    from physics.materials import SaintVenantKirchhoff
+    from physics.mesh import rectangle_mesh
+
+    thickness, density = 0.005, 7800.0
+    plate = Plate(rectangle_mesh(SOIL_SIDE, SOIL_SIDE, 2, 2, "crossed"), SaintVenantKirchhoff(1e9, 0.3), thickness, density, "gauss6")
+    soil = BekkerSoil(**SOIL)
+    ground = SoftGroundContact(plate_nodes(plate), soil)
+
+    def load_factor(t):
+        return min(t / 0.2, 1.0) if t < 0.6 else max(1.0 - (t - 0.6) / 0.2, 0.0)
+
+    scene = Scene([plate], [Gravity([plate], (0.0, 0.0, -G)), SurfaceLoad(plate, (0.0, 0.0, -SOIL_LOAD), time_function=load_factor), ground])
+    q0 = np.zeros((plate.mesh.n_nodes, 9))
+    q0[:, 0:2] = plate.mesh.nodes
+    q0[:, 2] = 0.5 * thickness  # the lower face on the surface, the soil untouched
+    q0[:, 3] = q0[:, 7] = 1.0
+    # Newton to 1e-6 of the forces: the stiff plate's elastic forces have a round-off floor near
+    # 1e-8 N that the default 1e-8 relative tolerance would chase (the sinkage needs 1 %).
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=step, h_min=step * 1e-4, rtol=1e-6, atol=1e-8))
+    rows = []
+
+    def record(s):
+        m = ground.measurements(EvaluationContext(scene, s.q, s.v, s.t, 1.0, s.extras))
+        rows.append((s.t, float(np.mean(m["sinkage"]))))
+
+    final = ga.advance(ga.initial_state(q=q0.ravel(), h=step), 1.2, on_step=record)
+    r = np.array(rows)
+    deepest = float(np.mean(final.extras[ground.history_key].max_sinkage))
+    return r[:, 0], r[:, 1], deepest, density * thickness * G, soil
+
+
+@register(
+    "soft-soil-sinkage",
+    f"a stiff 0.1 m square plate on Bekker soil (k {SOIL['modulus']:g} Pa/m^1.5, n {SOIL['exponent']:g}, unloading k_u {SOIL['unloading_stiffness']:g} Pa/m), loaded by {SOIL_LOAD:g} Pa over its weight, then unloaded",
+    "the pressure-sinkage law: loaded, p = k z^n gives z = (p / k)^(1/n) = 7.045 mm; unloaded to its weight, the elastic branch k z_max^n - k_u (z_max - z) = p_w gives the sinkage it keeps, 6.845 mm; tolerance 1 %",
+)
+def soft_soil_sinkage() -> list[Metric]:
+    t, z, deepest, weight, soil = run_soil_plate()
+    loaded = (soil_pressure := weight + SOIL_LOAD)
+    z_loaded = (loaded / soil.modulus) ** (1.0 / soil.exponent)
+    z_kept = z_loaded - (loaded - weight) / soil.unloading_stiffness
+    at_load = (t > 0.5) & (t <= 0.6)
+    after = t > 1.1
+    return [
+        Metric.relative(f"sinkage under {soil_pressure:.0f} Pa (mean over 0.5-0.6 s) [m]", float(np.mean(z[at_load])), z_loaded, 0.01),
+        Metric.relative("sinkage kept after unloading to the weight (mean over 1.1-1.2 s) [m]", float(np.mean(z[after])), z_kept, 0.01),
+        Metric.relative("deepest sinkage kept in the soil's history at the end [m]", deepest, z_loaded, 0.01),
+    ]
