@@ -195,6 +195,20 @@ def slave_point(q, v, dofs, weights, p, x, xd):
             xd[c] += w * v[dofs[p, 3 * j + c]]
 
 
+@njit(inline="always", cache=True)
+def point_blocks(weights, p, dF_dx, dF_dv, K, D):
+    """Point p's tangent blocks K[p], D[p] (3B, 3B) = -w_i w_j dF/dx, -w_i w_j dF/dx_dot (the
+    point's force Jacobians (3, 3) spread over its B blocks of weights (P, B))."""
+    B = weights.shape[1]
+    for i in range(B):
+        for j in range(B):
+            ww = weights[p, i] * weights[p, j]
+            for a in range(3):
+                for b in range(3):
+                    K[p, 3 * i + a, 3 * j + b] = -ww * dF_dx[a, b]
+                    D[p, 3 * i + a, 3 * j + b] = -ww * dF_dv[a, b]
+
+
 @njit(cache=True)
 def _ground_kernel(q, v, t, dofs, weights, points, friction, plane, anchors, prev, want_tangent, f, K, D, states, F_out, x_out):
     """Forces of every slave point on a plane; adds generalised forces to f (n_global,).
@@ -242,13 +256,7 @@ def _ground_kernel(q, v, t, dofs, weights, points, friction, plane, anchors, pre
             for c in range(3):
                 f[dofs[p, 3 * j + c]] += w * F[c]
         if want_tangent:
-            for i in range(B):
-                for j in range(B):
-                    ww = weights[p, i] * weights[p, j]
-                    for a in range(3):
-                        for b in range(3):
-                            K[p, 3 * i + a, 3 * j + b] = -ww * dFx[a, b]
-                            D[p, 3 * i + a, 3 * j + b] = -ww * dFv[a, b]
+            point_blocks(weights, p, dFx, dFv, K, D)
 
 
 @njit(cache=True)

@@ -9,7 +9,7 @@ from physics.validation import case_names, run_case
 
 
 # Cases that take 5 s or more on a loaded 2-core machine: outside the fast subset (-m "not slow").
-SLOW_CASES = {"fin-formation", "energy-balance", "free-rigid-body", "swimming-sanity", "oscillator-order", "incline-slider", "stick-threshold", "plate-pendulum"}
+SLOW_CASES = {"fin-formation", "energy-balance", "free-rigid-body", "swimming-sanity", "oscillator-order", "incline-slider", "stick-threshold", "plate-pendulum", "heightfield-rest"}
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW_CASES else n for n in case_names()])

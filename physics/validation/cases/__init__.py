@@ -6,3 +6,4 @@ from physics.validation.cases import dynamics  # noqa: F401
 from physics.validation.cases import contact  # noqa: F401
 from physics.validation.cases import plate_contact  # noqa: F401
 from physics.validation.cases import fluid  # noqa: F401
+from physics.validation.cases import terrain  # noqa: F401

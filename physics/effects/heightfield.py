@@ -1,0 +1,398 @@
+"""Rough ground: frictional contact with a smooth height field z = h(x, y).
+
+The master surface is the graph of
+
+    h(x, y) = base + sum_k a_k cos(kx_k x + ky_k y + phase_k)
+                   + sum_j H_j / 2 (1 + tanh((x - x_j) / w_j)),
+
+a sum of cosine modes (bumps, ridges, a corrugation) and smooth steps across X (a kerb of height
+H_j at x_j whose flank is about 2 w_j wide). Every term is smooth, so the surface has a normal and
+curvatures everywhere and the contact tangent is continuous.
+
+Each slave point x is projected onto the surface along its normal: the closest point c = c(s),
+s = (s1, s2) the ground coordinates with c(s) = (s1, s2, h(s)), solves the stationarity conditions
+
+    F_a(s) = (c(s) - x) . c_a(s) = 0,   c_1 = (1, 0, h_x),  c_2 = (0, 1, h_y),
+
+by Newton's method from s = (x1, x2), with the Hessian H_ab = c_a . c_b + (c - x) . c_ab =
+delta_ab + h_a h_b + (c_z - x_z) h_ab. The normal is n = (-h_x, -h_y, 1) / sqrt(1 + h_x^2 + h_y^2)
+at c, the gap g = (x - c) . n - offset, and the gap rate n . x_dot (the ground is fixed). The point
+law (physics.effects.friction.point_law: penalty normal force, return-mapped Coulomb friction
+with stick anchors) then acts with this n.
+
+Consistent tangent. At the closest point dg/dx = n^T (the envelope theorem: x - c is along n), and
+the normal turns with the point: dn/dx = (dn/ds)(ds/dx), ds/dx = H^-1 C^T (C = [c_1 c_2], 3 x 2),
+dn/ds_a = (I - n n^T) dm/ds_a / |m| for m = (-h_x, -h_y, 1). point_law returns the Jacobians for a
+fixed n; the kernel adds the terms of the turning normal, with N = dn/dx, w = k_T (x - a) + c_T
+x_dot and e = -c_N N^T x_dot (the gap rate's change):
+    normal part:  f_N N + n e^T
+    stick:        (n . w) N + n (N^T w)^T                      (t = -(I - n n^T) w)
+    slip:         mu_k t^ e^T + mu_k f_N / |t| (I - t^ t^^T) [(n . w) N + n (N^T w)^T]
+and checks them against finite differences (validation case heightfield-tangent).
+
+Points whose height above the surface exceeds (offset + CONTACT_MARGIN) sqrt(1 + G^2), G the
+largest slope the field can have, cannot touch (the surface lies below the cone of slope G under
+them) and are not projected. A projection that does not converge (a point deep below a sharply
+curved surface) raises a ConvergenceError naming the point.
+
+The effect is a GroundContact (history, friction coefficients and fields, measurements) whose
+master is the height field; it offers no compiled term, so scenes call its `evaluate`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from physics.effects.base import EvaluationContext
+from physics.effects.contact import _NO_BLOCKS, ContactHistory, GroundContact, Plane, point_blocks, slave_point
+from physics.effects.friction import FREE, SLIP, STICK, point_law
+from physics.errors import ConvergenceError
+
+CONTACT_MARGIN = 1e-3  # [m] points this far beyond touching (plus the slope allowance) are not projected
+_PROJECTION_ITERATIONS = 30
+_PROJECTION_TOLERANCE = 1e-13  # [m] on the Newton update of the closest point's ground coordinates
+
+
+@dataclass(frozen=True)
+class HeightMode:
+    """One cosine mode a cos(2 pi (x / wavelength_x + y / wavelength_y) + phase) of a height
+    field: amplitude a [m], wavelengths [m] (inf: constant along that axis), phase [rad]."""
+
+    amplitude: float
+    wavelength_x: float = math.inf
+    wavelength_y: float = math.inf
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        for name in ("amplitude", "phase"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"height mode {name} must be finite, got {getattr(self, name)!r}")
+        for name in ("wavelength_x", "wavelength_y"):
+            value = getattr(self, name)
+            if math.isnan(value) or value == 0.0:
+                raise ValueError(f"height mode {name} must be a non-zero length [m] (inf: constant along that axis), got {value!r}")
+
+
+@dataclass(frozen=True)
+class HeightStep:
+    """A smooth step across X: height / 2 (1 + tanh((x - position) / width)) [m]; height may be
+    negative (a drop), width > 0 [m] sets the flank (its steepest slope is height / (2 width))."""
+
+    height: float
+    position: float = 0.0
+    width: float = 0.005
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.height) and math.isfinite(self.position)):
+            raise ValueError(f"height step height and position must be finite, got {self.height!r}, {self.position!r}")
+        if not (math.isfinite(self.width) and self.width > 0.0):
+            raise ValueError(f"height step width must be a finite length > 0 [m], got {self.width!r}")
+
+
+@dataclass(frozen=True)
+class HeightField:
+    """The ground z = h(x, y) = base + modes + steps (module docstring) [m]."""
+
+    base: float = 0.0
+    modes: tuple = ()
+    steps: tuple = ()
+
+    def __post_init__(self) -> None:
+        if not math.isfinite(self.base):
+            raise ValueError(f"height field base must be finite, got {self.base!r}")
+        object.__setattr__(self, "modes", tuple(self.modes))
+        object.__setattr__(self, "steps", tuple(self.steps))
+        if not all(isinstance(m, HeightMode) for m in self.modes):
+            raise TypeError("height field modes must be HeightMode instances")
+        if not all(isinstance(s, HeightStep) for s in self.steps):
+            raise TypeError("height field steps must be HeightStep instances")
+
+    def mode_array(self) -> np.ndarray:
+        """(M, 4) rows amplitude [m], kx, ky [rad/m], phase [rad] (the kernel's layout)."""
+        rows = [(m.amplitude, 2 * np.pi / m.wavelength_x, 2 * np.pi / m.wavelength_y, m.phase) for m in self.modes]
+        return np.array(rows, dtype=float).reshape(-1, 4)
+
+    def step_array(self) -> np.ndarray:
+        """(S, 3) rows height [m], position [m], width [m] (the kernel's layout)."""
+        return np.array([(s.height, s.position, s.width) for s in self.steps], dtype=float).reshape(-1, 3)
+
+    @property
+    def max_slope(self) -> float:
+        """An upper bound G of |grad h| over the ground [-]."""
+        return float(sum(abs(m.amplitude) * math.hypot(2 * np.pi / m.wavelength_x, 2 * np.pi / m.wavelength_y) for m in self.modes)
+                     + sum(abs(s.height) / (2.0 * s.width) for s in self.steps))
+
+    def height(self, x, y) -> np.ndarray:
+        """h at ground coordinates x, y (arrays of one shape) [m]."""
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        out = np.empty(x.shape)
+        for i, (xi, yi) in enumerate(zip(x.ravel(), y.ravel())):
+            out.flat[i] = _surface(xi, yi, self.base, self.mode_array(), self.step_array())[0]
+        return out
+
+
+# ---- the surface and the projection -------------------------------------------------------------
+@njit(cache=True)
+def _surface(x, y, base, modes, steps):
+    """(h, h_x, h_y, h_xx, h_xy, h_yy) of the field at (x, y) [m, -, -, 1/m, 1/m, 1/m]."""
+    h, hx, hy, hxx, hxy, hyy = base, 0.0, 0.0, 0.0, 0.0, 0.0
+    for k in range(modes.shape[0]):
+        a, kx, ky, phase = modes[k, 0], modes[k, 1], modes[k, 2], modes[k, 3]
+        arg = kx * x + ky * y + phase
+        c, s = np.cos(arg), np.sin(arg)
+        h += a * c
+        hx -= a * kx * s
+        hy -= a * ky * s
+        hxx -= a * kx * kx * c
+        hxy -= a * kx * ky * c
+        hyy -= a * ky * ky * c
+    for j in range(steps.shape[0]):
+        height, x0, w = steps[j, 0], steps[j, 1], steps[j, 2]
+        th = np.tanh((x - x0) / w)
+        sech2 = 1.0 - th * th
+        h += 0.5 * height * (1.0 + th)
+        hx += 0.5 * height * sech2 / w
+        hxx -= height * th * sech2 / (w * w)
+    return h, hx, hy, hxx, hxy, hyy
+
+
+@njit(cache=True)
+def _project(x, base, modes, steps, c, n, N):
+    """Closest point c (3,) of the field to x (3,), the unit normal n (3,) there and N = dn/dx
+    (3, 3), all written in place; returns the number of Newton iterations, or -1 if the projection
+    did not converge."""
+    s1, s2 = x[0], x[1]
+    converged = -1
+    for it in range(_PROJECTION_ITERATIONS):
+        h, hx, hy, hxx, hxy, hyy = _surface(s1, s2, base, modes, steps)
+        rz = h - x[2]
+        g1 = (s1 - x[0]) + rz * hx
+        g2 = (s2 - x[1]) + rz * hy
+        a11 = 1.0 + hx * hx + rz * hxx
+        a12 = hx * hy + rz * hxy
+        a22 = 1.0 + hy * hy + rz * hyy
+        det = a11 * a22 - a12 * a12
+        if not det > 0.0:  # not a minimum of the distance: the projection is not defined here
+            return -1
+        d1 = -(a22 * g1 - a12 * g2) / det
+        d2 = -(a11 * g2 - a12 * g1) / det
+        s1 += d1
+        s2 += d2
+        if abs(d1) + abs(d2) <= _PROJECTION_TOLERANCE * (1.0 + abs(s1) + abs(s2)):
+            converged = it + 1
+            break
+    if converged < 0:
+        return -1
+    h, hx, hy, hxx, hxy, hyy = _surface(s1, s2, base, modes, steps)
+    c[0], c[1], c[2] = s1, s2, h
+    rz = h - x[2]
+    norm = np.sqrt(1.0 + hx * hx + hy * hy)
+    n[0], n[1], n[2] = -hx / norm, -hy / norm, 1.0 / norm
+    # ds/dx = H^-1 C^T, C = [(1, 0, hx), (0, 1, hy)] as columns.
+    a11 = 1.0 + hx * hx + rz * hxx
+    a12 = hx * hy + rz * hxy
+    a22 = 1.0 + hy * hy + rz * hyy
+    det = a11 * a22 - a12 * a12
+    i11, i12, i22 = a22 / det, -a12 / det, a11 / det
+    ds = np.empty((2, 3))
+    for col in range(3):
+        ct1 = 1.0 if col == 0 else (hx if col == 2 else 0.0)
+        ct2 = 1.0 if col == 1 else (hy if col == 2 else 0.0)
+        ds[0, col] = i11 * ct1 + i12 * ct2
+        ds[1, col] = i12 * ct1 + i22 * ct2
+    # dn/ds_a = (I - n n^T) dm/ds_a / |m|, m = (-hx, -hy, 1): dm/ds_1 = (-hxx, -hxy, 0), dm/ds_2 = (-hxy, -hyy, 0).
+    dn = np.empty((3, 2))
+    for a in range(2):
+        m0 = -hxx if a == 0 else -hxy
+        m1 = -hxy if a == 0 else -hyy
+        nm = n[0] * m0 + n[1] * m1
+        dn[0, a] = (m0 - n[0] * nm) / norm
+        dn[1, a] = (m1 - n[1] * nm) / norm
+        dn[2, a] = (0.0 - n[2] * nm) / norm
+    for i in range(3):
+        for j in range(3):
+            N[i, j] = dn[i, 0] * ds[0, j] + dn[i, 1] * ds[1, j]
+    return converged
+
+
+# ---- the kernel -----------------------------------------------------------------------------------
+@njit(cache=True)
+def _heightfield_kernel(q, v, dofs, weights, points, friction, base, modes, steps, skip_height, anchors, prev, want_tangent, f, K, D, states, F_out, x_out, n_out, gap_out):
+    """Forces of every slave point on the height field; adds generalised forces to f (n_global,).
+
+    dofs (P, 3B), weights (P, B), points (5, P), friction (2, P): as the plane's kernel
+    (physics.effects.contact._ground_kernel). base [m], modes (M, 4), steps (S, 3): the field.
+    skip_height: a point higher than offset + skip_height above h(x, y) is not projected [m].
+    K, D: (P, 3B, 3B) outputs of -df/dq, -df/dv (written when want_tangent).
+    states (P,), F_out (P, 3), x_out (P, 3), n_out (P, 3), gap_out (P,): per point state, force,
+    position, normal at its closest point and gap [m] (outputs; n (0, 0, 0) and gap +inf where not
+    projected). Returns -1, or the index of a point whose projection did not converge.
+    """
+    P, B = weights.shape
+    offsets, k_n, c_n, k_t, c_t = points[0], points[1], points[2], points[3], points[4]
+    x = np.zeros(3)
+    xd = np.zeros(3)
+    rel = np.zeros(3)
+    c = np.zeros(3)
+    n = np.zeros(3)
+    N = np.zeros((3, 3))
+    F = np.zeros(3)
+    dFx = np.zeros((3, 3))
+    dFv = np.zeros((3, 3))
+    w = np.zeros(3)
+    Ntw = np.zeros(3)
+    e = np.zeros(3)
+    for p in range(P):
+        slave_point(q, v, dofs, weights, p, x, xd)
+        for i in range(3):
+            x_out[p, i] = x[i]
+            n_out[p, i] = 0.0
+        gap_out[p] = np.inf
+        states[p] = FREE
+        for i in range(3):
+            F_out[p, i] = 0.0
+        if want_tangent:
+            for a in range(3 * B):
+                for b in range(3 * B):
+                    K[p, a, b] = 0.0
+                    D[p, a, b] = 0.0
+        if x[2] - _surface(x[0], x[1], base, modes, steps)[0] > offsets[p] + skip_height:
+            continue
+        if _project(x, base, modes, steps, c, n, N) < 0:
+            return p
+        gap = -offsets[p]
+        rate = 0.0
+        for i in range(3):
+            gap += n[i] * (x[i] - c[i])
+            rate += n[i] * xd[i]
+            rel[i] = x[i] - anchors[p, i]
+            n_out[p, i] = n[i]
+        gap_out[p] = gap
+        s = point_law(n, gap, rate, rel, xd, k_n[p], c_n[p], k_t[p], c_t[p], friction[0, p], friction[1, p], prev[p], F, dFx, dFv)
+        states[p] = s
+        if s == FREE:
+            continue
+        for i in range(3):
+            F_out[p, i] = F[i]
+        for j in range(B):
+            wj = weights[p, j]
+            for i in range(3):
+                f[dofs[p, 3 * j + i]] += wj * F[i]
+        if not want_tangent:
+            continue
+        # The turning normal's terms (module docstring), added to point_law's fixed-normal Jacobian.
+        f_n = 0.0
+        for i in range(3):
+            f_n += F[i] * n[i]
+            w[i] = k_t[p] * rel[i] + c_t[p] * xd[i]
+        nw = n[0] * w[0] + n[1] * w[1] + n[2] * w[2]
+        for j in range(3):
+            Ntw[j] = N[0, j] * w[0] + N[1, j] * w[1] + N[2, j] * w[2]
+            e[j] = -c_n[p] * (N[0, j] * xd[0] + N[1, j] * xd[1] + N[2, j] * xd[2])
+        for i in range(3):
+            for j in range(3):
+                dFx[i, j] += f_n * N[i, j] + n[i] * e[j]
+        if s == STICK:
+            for i in range(3):
+                for j in range(3):
+                    dFx[i, j] += nw * N[i, j] + n[i] * Ntw[j]
+        else:
+            ft = np.empty(3)
+            for i in range(3):
+                ft[i] = F[i] - f_n * n[i]
+            t_norm = 0.0
+            trial = np.empty(3)
+            for i in range(3):
+                trial[i] = -(w[i] - n[i] * nw)
+                t_norm += trial[i] * trial[i]
+            t_norm = np.sqrt(t_norm)
+            mu_k = friction[1, p]
+            for i in range(3):
+                that_i = trial[i] / t_norm
+                for j in range(3):
+                    turn = nw * N[i, j] + n[i] * Ntw[j]
+                    proj_turn = turn
+                    for m in range(3):
+                        proj_turn -= that_i * (trial[m] / t_norm) * (nw * N[m, j] + n[m] * Ntw[j])
+                    dFx[i, j] += mu_k * that_i * e[j] + mu_k * f_n / t_norm * proj_turn
+        point_blocks(weights, p, dFx, dFv, K, D)
+    return -1
+
+
+# ---- the effect -----------------------------------------------------------------------------------
+class HeightFieldContact(GroundContact):
+    """Penalty contact with Coulomb stick-slip friction between a HeightField and slave point
+    sets (physics.effects.contact.SlavePoints); arguments after `field` as GroundContact's.
+    The history (anchors in world coordinates, states, forces) lives in extras["contact/<name>"];
+    the measurements add each point's normal at its closest point."""
+
+    def __init__(self, field: HeightField, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground", friction_field=None):
+        if not isinstance(field, HeightField):
+            raise TypeError(f"field must be a HeightField, got {type(field).__name__}")
+        super().__init__(Plane((0.0, 0.0, field.base)), slaves, normal_stiffness, tangential_stiffness, mu_s, mu_k, normal_damping, tangential_damping, named_points, name, friction_field)
+        self.field = field
+        self._modes = np.ascontiguousarray(field.mode_array())
+        self._steps = np.ascontiguousarray(field.step_array())
+        self._skip_height = (float(np.max(np.concatenate([s.offsets for s in self.slaves]))) + CONTACT_MARGIN) * (math.sqrt(1.0 + field.max_slope**2) - 1.0) + CONTACT_MARGIN
+        self._normals = None  # the last _run's per point normals (P, 3) and gaps (P,)
+
+    def compiled_term(self, scene):
+        """None: scenes evaluate the height field through `evaluate`."""
+        return None
+
+    def _run(self, ctx: EvaluationContext, history, want_tangent: bool, f, scratch: bool = False):
+        """As GroundContact._run, on the height field; also keeps the points' normals and gaps."""
+        v = ctx.v if ctx.v is not None else np.zeros_like(ctx.q)
+        P = self.n_points
+        states, forces, positions = np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3))
+        normals, gaps = np.zeros((P, 3)), np.zeros(P)
+        f_target = f if f is not None else np.zeros_like(ctx.q)
+        friction = self.point_friction(history)
+        blocks = []
+        for k, (dofs, (w, points)) in enumerate(zip(self._dofs(ctx.scene), self._per_set)):
+            a, b = self._starts[k], self._starts[k + 1]
+            m, width = dofs.shape
+            K = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
+            D = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
+            failed = _heightfield_kernel(
+                ctx.q, v, dofs, w, points, np.ascontiguousarray(friction[:, a:b]), self.field.base, self._modes, self._steps, self._skip_height,
+                history.anchor[a:b], history.state[a:b], want_tangent, f_target, K, D, states[a:b], forces[a:b], positions[a:b], normals[a:b], gaps[a:b],
+            )
+            if failed >= 0:
+                raise ConvergenceError(f"the closest-point projection of contact point {a + failed} at {np.round(positions[a + failed], 6).tolist()} m onto the height field did not converge (a point deep below a sharply curved part of the ground)", time=float(ctx.t))
+            blocks.append((K, D if self.penalty.damped else None))
+        self._normals = (normals, gaps)
+        return states, forces, positions, blocks
+
+    def _converged(self, ctx, history) -> ContactHistory:
+        states, forces, positions, _ = self._run(ctx, history, False, None)
+        normals, _ = self._normals
+        normal = np.einsum("pc,pc->p", forces, normals)[:, None] * normals
+        friction = forces - normal
+        anchor = np.where((states == FREE)[:, None], positions, history.anchor)
+        slip = states == SLIP
+        anchor[slip] = positions[slip] + friction[slip] / self._kt_areas[slip, None]  # as physics.effects.friction.slip_anchor
+        return ContactHistory(anchor, states, normal, friction, float(ctx.t))
+
+    def potential_energy(self, ctx: EvaluationContext) -> float:
+        """Elastic energy of the penalty springs [J] (as GroundContact's, with each point's gap
+        along its own normal)."""
+        states, forces, _, _ = self._run(ctx, self._history(ctx), False, None)
+        normals, gaps = self._normals
+        kn = np.concatenate([points[1] for _, points in self._per_set])
+        pen = np.where((states != FREE) & (gaps < 0.0), -gaps, 0.0)
+        ft = forces - np.einsum("pc,pc->p", forces, normals)[:, None] * normals
+        return float(0.5 * np.sum(kn * pen**2) + 0.5 * np.sum(np.einsum("pc,pc->p", ft, ft) / self._kt_areas))
+
+    def measurements(self, ctx: EvaluationContext) -> dict:
+        """GroundContact's measurements; total_normal is the sum of the normal forces' magnitudes
+        [N] (each along its own normal) and total_force the resultant of all contact forces (3,) [N]."""
+        out = super().measurements(ctx)
+        h = self._history(ctx)
+        out["total_normal"] = float(np.linalg.norm(h.normal_force, axis=1).sum())
+        out["total_force"] = h.normal_force.sum(axis=0) + h.friction_force.sum(axis=0)
+        return out
