@@ -1,7 +1,11 @@
-"""Soft soil (physics.effects.soil): the pressure-sinkage law, the tangent, the history. The
-loaded and unloaded plate is the validation case soft-soil-sinkage."""
+"""Soft soil (physics.effects.soil): the pressure-sinkage law, Coulomb friction on it (a stiff
+block pushed and sliding, against the Coulomb law), the tangents against central finite
+differences, the history and snapshots. The loaded and unloaded plate is the validation case
+soft-soil-sinkage."""
 
 from __future__ import annotations
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -9,8 +13,11 @@ import pytest
 from physics.bodies.plate import Plate
 from physics.effects.base import EvaluationContext
 from physics.effects.contact import plate_nodes
+from physics.effects.friction import FREE, SLIP, STICK
+from physics.effects.loads import Gravity, SurfaceLoad
 from physics.effects.soil import BekkerSoil, SoftGroundContact
-from physics.materials import NeoHookean
+from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+from physics.materials import NeoHookean, SaintVenantKirchhoff
 from physics.mesh import rectangle_mesh
 from physics.scene import Scene
 
@@ -36,9 +43,11 @@ def test_the_law_loads_along_k_z_n_and_unloads_along_k_u():
     assert SOIL.rut_depth(0.004) == pytest.approx(0.004 - k * 0.004**n / ku, rel=1e-12)
 
 
-def _pressed():
+def _pressed(**friction):
+    """A plate pressed 0.5-6 mm into SOIL with random velocities; friction: SoftGroundContact's
+    friction arguments. Returns (scene, ground, q, v, extras)."""
     plate = Plate(rectangle_mesh(0.1, 0.1, 2, 2, "crossed"), NeoHookean(5e5), 0.004, 1200.0)
-    ground = SoftGroundContact(plate_nodes(plate), SOIL)
+    ground = SoftGroundContact(plate_nodes(plate), SOIL, **friction)
     scene = Scene([plate], [ground])
     rng = np.random.default_rng(2)
     q = np.zeros((plate.mesh.n_nodes, 9))
@@ -50,12 +59,13 @@ def _pressed():
     # Deepest sinkages: some points loading (history shallower), some unloading (deeper).
     extras = scene.with_history(EvaluationContext(scene, q))
     h = extras[ground.history_key]
-    extras[ground.history_key] = type(h)(h.max_sinkage * np.where(np.arange(h.max_sinkage.size) % 2 == 0, 0.5, 1.02))
+    extras[ground.history_key] = replace(h, max_sinkage=h.max_sinkage * np.where(np.arange(h.max_sinkage.size) % 2 == 0, 0.5, 1.02))
     return scene, ground, q, v, extras
 
 
-def test_the_tangent_matches_finite_differences():
-    scene, ground, q, v, extras = _pressed()
+def _tangent_errors(scene, ground, q, v, extras):
+    """The largest differences between the blocks of -df/dq, -df/dv and central differences of
+    the force (steps 1e-8 m, 1e-8 m/s), each relative to the largest entry of its block."""
     f = np.zeros(scene.n_coordinates)
     [(K, D)] = ground.evaluate(EvaluationContext(scene, q, v, 0.0, 1.0, extras), f, True)
     dofs = ground.coupling(scene)[0]
@@ -65,6 +75,7 @@ def test_the_tangent_matches_finite_differences():
         ground.evaluate(EvaluationContext(scene, qq, vv, 0.0, 1.0, extras), out, False)
         return out
 
+    errors = []
     for block, vary_q in ((K, True), (D, False)):
         worst = 0.0
         for p in range(dofs.shape[0]):
@@ -77,8 +88,38 @@ def test_the_tangent_matches_finite_differences():
                 fm = force(minus, v) if vary_q else force(q, minus)
                 fd = -(fp - fm)[dofs[p]] / (2 * h)
                 worst = max(worst, float(np.abs(fd - block[p, :, j]).max()))
-        # Tolerance 1e-6 of the largest entry (central differences on a piecewise-smooth law, no point at a kink).
-        assert worst <= 1e-6 * np.abs(block).max()
+        errors.append(worst / np.abs(block).max())
+    return errors
+
+
+def test_the_tangent_matches_finite_differences():
+    """Without friction. Tolerance 1e-6 of the largest entry (central differences on a
+    piecewise-smooth law, no point at a kink)."""
+    assert max(_tangent_errors(*_pressed())) <= 1e-6
+
+
+FRICTION = dict(mu_s=0.8, mu_k=0.5, tangential_damping=100.0)  # k_T: the default, SOIL's k_u = 4e6 N/m^3
+
+
+@pytest.mark.parametrize("regime", ["stick", "slip"])
+def test_the_friction_tangent_matches_finite_differences(regime):
+    """With friction: anchors 0.1 um from the points stick (trial forces at most 8 % of mu_s f_N,
+    measured), 1 cm away slip (at least 35 times mu_s f_N); in slip half the points slipped in the
+    last step (mu_k threshold) and the friction force follows the sinkage and its rate. Tolerance
+    1e-6 of the largest entry, as without friction (the law is smooth away from the stick/slip
+    boundary and the kinks of the normal law, which no point is near)."""
+    scene, ground, q, v, extras = _pressed(**FRICTION)
+    h = extras[ground.history_key]
+    rng = np.random.default_rng(7)
+    shift = (1e-7 if regime == "stick" else 1e-2) * rng.standard_normal(h.anchor.shape)
+    previous = np.where(np.arange(h.state.size) % 2 == 0, SLIP, STICK) if regime == "slip" else np.full_like(h.state, STICK)
+    extras[ground.history_key] = replace(h, anchor=h.anchor + shift, state=previous)
+    ctx = EvaluationContext(scene, q, v, 0.0, 1.0, extras)
+    states = ground.commit(ctx)[ground.history_key].state
+    loaded = states != FREE
+    assert loaded.sum() >= 8 and np.all(states[loaded] == (STICK if regime == "stick" else SLIP)), states
+    errors = _tangent_errors(scene, ground, q, v, extras)
+    assert max(errors) <= 1e-6, errors
 
 
 def test_commit_keeps_the_deepest_sinkage():
@@ -88,3 +129,158 @@ def test_commit_keeps_the_deepest_sinkage():
     after = ground.commit(EvaluationContext(scene, q, v, 0.0, 1.0, extras))[ground.history_key].max_sinkage
     np.testing.assert_array_equal(after, np.maximum(before, z))
     assert np.any(after > before) and np.any(after == before)  # the loading points deepened, the others kept theirs
+
+
+# ---- a stiff block pushed on the soil: the Coulomb law --------------------------------------
+G = 9.81
+BLOCK_SOIL = BekkerSoil(modulus=2e6, exponent=1.5, unloading_stiffness=4e6, damping=6e3)  # the validation case's soil
+BLOCK_MU_S, BLOCK_MU_K = 0.5, 0.4
+BLOCK_THICKNESS, BLOCK_DENSITY, BLOCK_SIDE = 0.005, 7800.0, 0.1  # a 0.1 m steel plate, 5 mm: 383 Pa
+SETTLE = 0.1  # [s] at rest on the soil before the push or the launch
+STEP = 2e-3  # [s]; the stick spring's period on this block, 2 pi sqrt(rho h / k_T) = 20 ms, takes 10
+
+
+def _block(push_ratio=0.0, ramp=0.1):
+    """The block on BLOCK_SOIL (default k_T = k_u) under gravity, pushed along +X by push_ratio
+    mu_s W, ramped in over `ramp` [s] from SETTLE on. Returns (scene, ground, integrator, q0)."""
+    plate = Plate(rectangle_mesh(BLOCK_SIDE, BLOCK_SIDE, 2, 2, "crossed"), SaintVenantKirchhoff(1e9, 0.3), BLOCK_THICKNESS, BLOCK_DENSITY, "gauss6")
+    ground = SoftGroundContact(plate_nodes(plate), BLOCK_SOIL, mu_s=BLOCK_MU_S, mu_k=BLOCK_MU_K)
+    weight = BLOCK_DENSITY * BLOCK_THICKNESS * G  # per area [Pa]
+    push = SurfaceLoad(plate, (push_ratio * BLOCK_MU_S * weight, 0.0, 0.0), time_function=lambda t: min(max((t - SETTLE) / ramp, 0.0), 1.0))
+    scene = Scene([plate], [Gravity([plate], (0.0, 0.0, -G)), push, ground])
+    q0 = np.zeros((plate.mesh.n_nodes, 9))
+    q0[:, 0:2] = plate.mesh.nodes
+    q0[:, 2] = 0.5 * BLOCK_THICKNESS - (weight / BLOCK_SOIL.modulus) ** (1.0 / BLOCK_SOIL.exponent)  # at the sinkage that carries it
+    q0[:, 3] = q0[:, 7] = 1.0
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=STEP, h_min=STEP * 1e-4, rtol=1e-6, atol=1e-8))
+    return scene, ground, ga, q0.ravel()
+
+
+def _run(ga, ground, state, t_end):
+    """Advance to t_end; returns (final state, rows (S, 5): t, mean x [m], mean x_dot [m/s], number
+    of sticking and of slipping points)."""
+    rows = []
+
+    def record(s):
+        states = s.extras[ground.history_key].state
+        rows.append((s.t, s.q[0::9].mean(), s.v[0::9].mean(), np.sum(states == STICK), np.sum(states == SLIP)))
+
+    return ga.advance(state, t_end, on_step=record), np.array(rows)
+
+
+def _settled(ga, q0):
+    return ga.advance(ga.initial_state(q=q0, h=STEP), SETTLE)
+
+
+def test_a_block_pushed_below_mu_s_w_sticks():
+    """Pushed by 0.95 mu_s W (above mu_k W: only static friction holds it), ramped over 0.1 s and
+    held 0.2 s: every point sticks throughout and the block only stretches the stick springs.
+    Reference: Coulomb, with the springs' static displacement F / (k_T A); the mean displacement
+    over the hold within 5 % of it (the undamped stick spring rings about it), the largest below
+    twice it (sliding at (0.95 mu_s - mu_k) g would cover 15 mm in the hold)."""
+    scene, ground, ga, q0 = _block(push_ratio=0.95)
+    settled = _settled(ga, q0)
+    _, r = _run(ga, ground, settled, SETTLE + 0.3)
+    n_points = ground.slaves.n_points
+    assert np.all(r[:, 3] == n_points), r[:, 3]
+    stretch = 0.95 * BLOCK_MU_S * BLOCK_DENSITY * BLOCK_THICKNESS * G / ground.tangential_stiffness
+    moved = r[:, 1] - settled.q[0::9].mean()
+    hold = r[:, 0] > SETTLE + 0.1
+    assert np.mean(moved[hold]) == pytest.approx(stretch, rel=0.05)
+    assert np.max(np.abs(moved)) < 2 * stretch
+
+
+def test_a_block_pushed_above_mu_s_w_slides_at_f_over_m_minus_g_mu_k():
+    """Pushed by 1.05 mu_s W: it breaks free near where the ramp passes mu_s W (SETTLE + 0.1 s /
+    1.05) and slides with a = F / m - g mu_k (Coulomb; the friction is mu_k times the soil's force).
+    Tolerances: the acceleration, fitted over the full push, 0.1 %; the break-free time within two
+    steps; the total friction mu_k W within 0.1 %."""
+    scene, ground, ga, q0 = _block(push_ratio=1.05)
+    final, r = _run(ga, ground, _settled(ga, q0), SETTLE + 0.3)
+    n_points = ground.slaves.n_points
+    first_slip = r[np.flatnonzero(r[:, 4] > 0)[0], 0]
+    assert first_slip == pytest.approx(SETTLE + 0.1 / 1.05, abs=2 * STEP)
+    full = r[:, 0] > SETTLE + 0.12
+    assert np.all(r[full, 4] == n_points)
+    accel = np.polyfit(r[full, 0], r[full, 2], 1)[0]
+    assert accel == pytest.approx((1.05 * BLOCK_MU_S - BLOCK_MU_K) * G, rel=1e-3)
+    m = ground.measurements(EvaluationContext(scene, final.q, final.v, final.t, 1.0, final.extras))
+    weight = BLOCK_DENSITY * BLOCK_THICKNESS * G * BLOCK_SIDE**2
+    assert m["total_friction"][0] == pytest.approx(-BLOCK_MU_K * weight, rel=1e-3)
+    assert m["n_slip"] == n_points
+
+
+def test_a_sliding_block_decelerates_at_g_mu_k_and_stops():
+    """Launched at 0.5 m/s after settling: slides with deceleration g mu_k, stops after
+    v0 / (g mu_k) = 0.127 s, then sticks (Coulomb). Tolerances: the deceleration, fitted over the
+    slide 10 ms clear of its ends, 0.1 %; the distance from 10 ms on (clear of the launch, where
+    the unstretched stick springs start the step without friction) v^2 / (2 g mu_k) within 0.5 %
+    (the springs' slip stretch mu_k W / (k_T A) = 38 um is 0.14 % of it). After the stop every
+    point sticks and the block only rings on the stick springs: released from that stretch s they
+    ring at up to omega s = g mu_k sqrt(rho h / k_T) = 12 mm/s, plus at most the g mu_k STEP = 8 mm/s
+    the last sliding step leaves."""
+    scene, ground, ga, q0 = _block()
+    settled = _settled(ga, q0)
+    v0 = 0.5
+    launched = ga.initial_state(q=settled.q, v=np.tile([v0, 0, 0, 0, 0, 0, 0, 0, 0], ground.slaves.n_points), t=settled.t, extras=settled.extras, h=STEP)
+    _, r = _run(ga, ground, launched, SETTLE + 0.25)
+    decel, stop = BLOCK_MU_K * G, v0 / (BLOCK_MU_K * G)
+    t = r[:, 0] - SETTLE
+    sliding = (t > 0.01) & (t < stop - 0.01)
+    assert np.all(r[sliding, 4] == ground.slaves.n_points)
+    assert -np.polyfit(t[sliding], r[sliding, 2], 1)[0] == pytest.approx(decel, rel=1e-3)
+    start = np.flatnonzero(t > 0.01)[0]
+    assert r[-1, 1] - r[start, 1] == pytest.approx(r[start, 2] ** 2 / (2 * decel), rel=5e-3)
+    rest = t > stop + 0.01
+    assert np.all(r[rest, 3] == ground.slaves.n_points)
+    ringing = decel * np.sqrt(BLOCK_DENSITY * BLOCK_THICKNESS / ground.tangential_stiffness) + decel * STEP
+    assert np.max(np.abs(r[rest, 2])) < ringing
+
+
+def test_a_snapshot_restores_the_soil_history_exactly():
+    """Two runs from a snapshot of the sliding block are bitwise identical and leave the snapshot's
+    history as it was; a run from the same state with a fresh history (anchors at the points,
+    sticking) differs: the history carries the stick-slip state."""
+    scene, ground, ga, q0 = _block()
+    start = ga.initial_state(q=q0, v=np.tile([0.3, 0, 0, 0, 0, 0, 0, 0, 0], ground.slaves.n_points), h=STEP)
+    snap = ga.advance(start, 0.03)
+    kept = snap.extras[ground.history_key]
+    saved = {name: np.copy(getattr(kept, name)) for name in ("max_sinkage", "anchor", "state", "normal_force", "friction_force")}
+    assert np.all(kept.state == SLIP)
+    a = ga.advance(snap, 0.06)
+    b = ga.advance(snap, 0.06)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.v, b.v)
+    ha, hb = a.extras[ground.history_key], b.extras[ground.history_key]
+    for name in saved:
+        assert np.array_equal(getattr(ha, name), getattr(hb, name)), name
+        assert np.array_equal(getattr(kept, name), saved[name]), name
+    fresh = {**snap.extras, **ground.initial_history(EvaluationContext(scene, snap.q, snap.v, snap.t, 1.0, snap.extras))}
+    c = ga.advance(replace(snap, extras=fresh), 0.06)
+    assert not np.array_equal(a.q, c.q)
+
+
+def test_friction_changes_per_episode_and_mu_zero_adds_no_horizontal_force():
+    """with_friction replaces mu in place (validated like the rigid ground's); at mu 0 the soil
+    adds no horizontal force and no horizontal tangent entries (exactly 0)."""
+    scene, ground, q, v, extras = _pressed(**FRICTION)
+    ground.with_friction(0.3)
+    assert (ground.mu_s, ground.mu_k) == (0.3, 0.3)
+    with pytest.raises(ValueError, match="mu_k"):
+        ground.with_friction(0.3, 0.4)
+    rng = np.random.default_rng(5)
+    h = extras[ground.history_key]
+    extras[ground.history_key] = replace(h, anchor=h.anchor + 1e-3 * rng.standard_normal(h.anchor.shape))
+    ctx = EvaluationContext(scene, q, v, 0.0, 1.0, extras)
+    for mu, horizontal in ((0.3, True), (0.0, False)):
+        ground.with_friction(mu)
+        f = np.zeros(scene.n_coordinates)
+        [(K, D)] = ground.evaluate(ctx, f, True)
+        assert np.any(f[0::9] != 0.0) == horizontal and np.any(f[1::9] != 0.0) == horizontal
+        assert np.any(K[:, 0:2, :] != 0.0) == horizontal and np.any(D[:, 0:2, :] != 0.0) == horizontal
+
+
+@pytest.mark.parametrize("kw, message", [({"mu_s": -0.1}, "mu_s"), ({"mu_s": 0.5, "mu_k": 0.6}, "mu_k"), ({"mu_s": 0.5, "tangential_stiffness": 0.0}, "tangential_stiffness"), ({"tangential_damping": float("inf")}, "tangential_damping")])
+def test_bad_friction_raises(kw, message):
+    plate = Plate(rectangle_mesh(0.1, 0.1, 1, 1, "crossed"), NeoHookean(5e5), 0.004, 1200.0)
+    with pytest.raises(ValueError, match=message):
+        SoftGroundContact(plate_nodes(plate), SOIL, **kw)
