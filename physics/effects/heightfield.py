@@ -32,8 +32,12 @@ and checks them against finite differences (validation case heightfield-tangent)
 
 Points whose height above the surface exceeds (offset + CONTACT_MARGIN) sqrt(1 + G^2), G the
 largest slope the field can have, cannot touch (the surface lies below the cone of slope G under
-them) and are not projected. A projection that does not converge (a point deep below a sharply
-curved surface) raises a ConvergenceError naming the point.
+them) and are not projected.
+
+The projection is damped Newton (Levenberg-Marquardt) from the point's own (x, y). One that does
+not converge, ends on a saddle of the distance (a point straight under a crest curved more
+sharply than its depth) or on a stationary point on the wrong side of the surface (above the
+graph while the normal distance says below, or the reverse) raises a ConvergenceError naming the point.
 
 The effect is a GroundContact (history, friction coefficients and fields, measurements) whose
 master is the height field; it offers no compiled term, so scenes call its `evaluate`.
@@ -53,7 +57,7 @@ from physics.effects.friction import FREE, SLIP, STICK, point_law
 from physics.errors import ConvergenceError
 
 CONTACT_MARGIN = 1e-3  # [m] points this far beyond touching (plus the slope allowance) are not projected
-_PROJECTION_ITERATIONS = 30
+_PROJECTION_ITERATIONS = 100
 _PROJECTION_TOLERANCE = 1e-13  # [m] on the Newton update of the closest point's ground coordinates
 
 
@@ -161,11 +165,25 @@ def _surface(x, y, base, modes, steps):
 
 
 @njit(cache=True)
+def _distance2(s1, s2, x, base, modes, steps):
+    """|c(s) - x|^2 [m^2]."""
+    h = _surface(s1, s2, base, modes, steps)[0]
+    return (s1 - x[0]) ** 2 + (s2 - x[1]) ** 2 + (h - x[2]) ** 2
+
+
+@njit(cache=True)
 def _project(x, base, modes, steps, c, n, N):
     """Closest point c (3,) of the field to x (3,), the unit normal n (3,) there and N = dn/dx
     (3, 3), all written in place; returns the number of Newton iterations, or -1 if the projection
-    did not converge."""
+    did not converge.
+
+    Newton's method on the squared distance, damped in the Levenberg-Marquardt manner where the
+    Hessian is not positive definite or a full step would not decrease the distance (near a
+    sharp step's corners the undamped iteration can leave the basin); undamped, and so quadratic,
+    near the solution."""
     s1, s2 = x[0], x[1]
+    phi = _distance2(s1, s2, x, base, modes, steps)
+    damping = 0.0
     converged = -1
     for it in range(_PROJECTION_ITERATIONS):
         h, hx, hy, hxx, hxy, hyy = _surface(s1, s2, base, modes, steps)
@@ -175,11 +193,25 @@ def _project(x, base, modes, steps, c, n, N):
         a11 = 1.0 + hx * hx + rz * hxx
         a12 = hx * hy + rz * hxy
         a22 = 1.0 + hy * hy + rz * hyy
-        det = a11 * a22 - a12 * a12
-        if not det > 0.0:  # not a minimum of the distance: the projection is not defined here
+        scale = 1.0 + abs(a11) + abs(a22)
+        accepted = False
+        d1, d2 = 0.0, 0.0
+        while damping <= 1e12 * scale:
+            b11, b22 = a11 + damping, a22 + damping
+            det = b11 * b22 - a12 * a12
+            if b11 > 0.0 and det > 0.0:
+                d1 = -(b22 * g1 - a12 * g2) / det
+                d2 = -(b11 * g2 - a12 * g1) / det
+                trial = _distance2(s1 + d1, s2 + d2, x, base, modes, steps)
+                # Accept any step that does not increase the distance (beyond round-off of phi).
+                if trial <= phi * (1.0 + 1e-12) + 1e-300:
+                    accepted = True
+                    phi = trial
+                    break
+            damping = max(10.0 * damping, 1e-6 * scale)
+        if not accepted:
             return -1
-        d1 = -(a22 * g1 - a12 * g2) / det
-        d2 = -(a11 * g2 - a12 * g1) / det
+        damping = 0.1 * damping if damping > 1e-9 * scale else 0.0
         s1 += d1
         s2 += d2
         if abs(d1) + abs(d2) <= _PROJECTION_TOLERANCE * (1.0 + abs(s1) + abs(s2)):
@@ -197,6 +229,8 @@ def _project(x, base, modes, steps, c, n, N):
     a12 = hx * hy + rz * hxy
     a22 = 1.0 + hy * hy + rz * hyy
     det = a11 * a22 - a12 * a12
+    if not (a11 > 0.0 and det > 0.0):  # a saddle or maximum of the distance (under a crest): no closest point
+        return -1
     i11, i12, i22 = a22 / det, -a12 / det, a11 / det
     ds = np.empty((2, 3))
     for col in range(3):
@@ -264,10 +298,13 @@ def _heightfield_kernel(q, v, dofs, weights, points, friction, base, modes, step
             continue
         if _project(x, base, modes, steps, c, n, N) < 0:
             return p
-        gap = -offsets[p]
+        distance = n[0] * (x[0] - c[0]) + n[1] * (x[1] - c[1]) + n[2] * (x[2] - c[2])
+        above = x[2] - _surface(x[0], x[1], base, modes, steps)[0]
+        if (above > 0.0) != (distance > 0.0) and abs(distance) > 1e-12:
+            return p  # a stationary point on the wrong side: not the closest point of the surface
+        gap = distance - offsets[p]
         rate = 0.0
         for i in range(3):
-            gap += n[i] * (x[i] - c[i])
             rate += n[i] * xd[i]
             rel[i] = x[i] - anchors[p, i]
             n_out[p, i] = n[i]
@@ -363,7 +400,7 @@ class HeightFieldContact(GroundContact):
                 history.anchor[a:b], history.state[a:b], want_tangent, f_target, K, D, states[a:b], forces[a:b], positions[a:b], normals[a:b], gaps[a:b],
             )
             if failed >= 0:
-                raise ConvergenceError(f"the closest-point projection of contact point {a + failed} at {np.round(positions[a + failed], 6).tolist()} m onto the height field did not converge (a point deep below a sharply curved part of the ground)", time=float(ctx.t))
+                raise ConvergenceError(f"the closest-point projection of contact point {a + failed} at {np.round(positions[a + failed], 6).tolist()} m onto the height field did not converge or found a point on the wrong side of the ground (a point deep below a sharply curved part of it)", time=float(ctx.t))
             blocks.append((K, D if self.penalty.damped else None))
         self._normals = (normals, gaps)
         return states, forces, positions, blocks
