@@ -15,9 +15,9 @@ from physics.errors import ConvergenceError
 from physics.fin import Fin, FinSpec
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 
-# The paper-rig's fin (configs/scenes/paper-rig.yaml) on the coarse 2-per-bay, 5-radial mesh.
 pytestmark = pytest.mark.slow  # seconds each on a loaded 2-core machine: not in the fast subset
 
+# The paper-rig's fin (configs/scenes/paper-rig.yaml) on the coarse 2-per-bay, 5-radial mesh.
 RIG = dict(width=0.12, base_height=0.032, shear_modulus=1137470.0, thickness=0.004, rest_buckles=(1, -1, 1, -1), n_per_bay=2, n_radial=5)
 
 
