@@ -54,8 +54,9 @@ class AgentConfigError(ConfigError):
 
 
 ACTIVATIONS = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU", "gelu": "GELU", "silu": "SiLU"}
-ENV_IDS = ("fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0")
-RAIL_ENV_IDS = ("fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0")  # the fin on the carriage: speed, not thrust
+ENV_IDS = ("fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0", "fufgym/FinSwim-v0", "fufgym/FinAmphibious-v0")
+# The fin on the carriage: speed, not thrust (FinSwim-v0 unless its config sets swim.tethered).
+RAIL_ENV_IDS = ("fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0", "fufgym/FinSwim-v0", "fufgym/FinAmphibious-v0")
 
 
 # ---- schedules ----------------------------------------------------------------------------------
@@ -234,7 +235,7 @@ def _folder_name(name: str) -> str:
 class AgentConfig:
     """One training run."""
 
-    env_id: Literal[ENV_IDS] = Field("fufgym/FinCrawl-v0", description="The env: 'fufgym/FinCrawl-v0' rewards thrust, 'fufgym/FinCrawlRail-v0' and 'fufgym/FinTerrain-v0' (a course of friction strips) speed.")
+    env_id: Literal[ENV_IDS] = Field("fufgym/FinCrawl-v0", description="The env: 'fufgym/FinCrawl-v0' rewards thrust, 'fufgym/FinCrawlRail-v0', 'fufgym/FinTerrain-v0' (a course of friction strips), 'fufgym/FinSwim-v0' (in water) and 'fufgym/FinAmphibious-v0' (from water up a beach) speed.")
     env_config: Annotated[Optional[str], RelativeToFile()] = Field(None, description=(
         "YAML file of env overrides (configs/env/*.yaml); null means the env's defaults. A relative path in a config "
         "file is relative to that file's folder, on the command line to the working directory."))

@@ -20,6 +20,8 @@ ENV_SPECS = (
     ("fufgym/FinCrawl-v0", "fufgym.envs.fin_crawl:FinCrawlEnv", 50),
     ("fufgym/FinCrawlRail-v0", "fufgym.envs.fin_crawl:FinCrawlRailEnv", 50),
     ("fufgym/FinTerrain-v0", "fufgym.envs.fin_crawl:FinTerrainEnv", 50),
+    ("fufgym/FinSwim-v0", "fufgym.envs.fin_swim:FinSwimEnv", 50),
+    ("fufgym/FinAmphibious-v0", "fufgym.envs.fin_swim:FinAmphibiousEnv", 50),
 )
 
 

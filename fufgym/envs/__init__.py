@@ -2,12 +2,16 @@
 
     fufgym/FinCrawl-v0       FinCrawlEnv: tethered fin, reward from thrust
     fufgym/FinCrawlRail-v0   FinCrawlRailEnv: fin on a free carriage, reward from forward speed
+    fufgym/FinTerrain-v0     FinTerrainEnv: the rail over a course of friction strips
+    fufgym/FinSwim-v0        FinSwimEnv: the fin in deep water on the carriage (or tethered)
+    fufgym/FinAmphibious-v0  FinAmphibiousEnv: from water up a beach onto land
 
 Configs: fufgym.envs.config (EnvConfig, load_config, FIDELITY_PRESETS); the task pieces:
 fufgym.envs.task; vector envs with one thread per worker: fufgym.envs.vector.
 """
 
 from fufgym.envs.config import FIDELITY_PRESETS, ConfigError, EnvConfig, Fidelity, load_config
-from fufgym.envs.fin_crawl import FinCrawlEnv, FinCrawlRailEnv
+from fufgym.envs.fin_crawl import FinCrawlEnv, FinCrawlRailEnv, FinTerrainEnv
+from fufgym.envs.fin_swim import FinAmphibiousEnv, FinSwimEnv
 
-__all__ = ["FIDELITY_PRESETS", "ConfigError", "EnvConfig", "Fidelity", "FinCrawlEnv", "FinCrawlRailEnv", "load_config"]
+__all__ = ["FIDELITY_PRESETS", "ConfigError", "EnvConfig", "Fidelity", "FinAmphibiousEnv", "FinCrawlEnv", "FinCrawlRailEnv", "FinSwimEnv", "FinTerrainEnv", "load_config"]

@@ -12,6 +12,7 @@ hertz).
       scene (SceneConfig: the rig), gait (GaitConfig: nominal wave and ramp),
       action (ActionConfig), observation (ObservationConfig), reward (RewardConfig),
       randomization (RandomizationConfig), rail (RailConfig or None), terrain (TerrainConfig or None),
+      water (WaterConfig or None), swim (SwimConfig or None), amphibious (AmphibiousConfig or None),
       recording (RecordingConfig)
 """
 
@@ -247,8 +248,8 @@ class RewardConfig:
     """reward = thrust_weight * thrust (tethered) or speed_weight * speed (rail)
                - energy_weight * positive actuator work - smoothness_weight * mean squared action change."""
 
-    thrust_weight: Number = Field(1.0, ge=0, description="Weight of the mean X friction force over the step [1/N].")
-    speed_weight: Number = Field(1.0, ge=0, description="Weight of the mean carriage speed over the step on the rail [s/m].")
+    thrust_weight: Number = Field(1.0, ge=0, description="Weight of the mean forward force on the tethered fin over the step (ground friction along X; in water the water's force along swim.direction_x too) [1/N].")
+    speed_weight: Number = Field(1.0, ge=0, description="Weight of the mean forward carriage speed over the step on the rail [s/m].")
     energy_weight: Number = Field(1.0, ge=0, description="Weight of the positive actuator work in the step [1/J].")
     smoothness_weight: Number = Field(0.0, ge=0, description="Weight of the mean squared action change.")
 
@@ -290,6 +291,49 @@ class TerrainConfig:
         "task partially observed: the policy must infer the ground from its own motion."))
 
 
+Vector3 = Annotated[tuple[Number, Number, Number], Allowed("a list of 3 finite numbers [x, y, z]")]
+
+
+@section("water")
+class WaterConfig:
+    """The water of FinSwim-v0 and FinAmphibious-v0 (physics.effects.fluid.ResistiveDrag): resistive
+    drag per surface element, df = -1/2 rho (C_n |v_n| v_n + C_t |v_t| v_t) dA with v the velocity
+    relative to the current, and buoyancy of the wetted part. Added mass is not modelled."""
+
+    density: Number = Field(1000.0, gt=0, description="Density rho of the water [kg/m^3].")
+    level: Optional[Number] = Field(None, description=(
+        "Height of the free surface above the ground plane's origin, measured along the world's up [m]: a point is wetted "
+        "where up . x < level. null: deep water, the fin always submerged (FinSwim-v0). FinAmphibious-v0 places the "
+        "surface by amphibious.shoreline_x and takes null here."))
+    normal_coefficient: Number = Field(2.0, gt=0, description="Drag coefficient C_n of motion normal to the fin's surface [-] (a flat plate broadside: about 2).")
+    tangential_coefficient: Number = Field(0.05, ge=0, description="Drag coefficient C_t of motion along the fin's surface [-] (skin friction).")
+    current: Vector3 = Field((0.0, 0.0, 0.0), description="Velocity of the water in the rig's frame [m/s].")
+    buoyancy: bool = Field(True, description="Add the buoyancy of the wetted part of the fin (the displaced water's weight, along the world's up).")
+
+
+@section("swim")
+class SwimConfig:
+    """The task of FinSwim-v0: the fin in deep water, on the rail carriage or tethered."""
+
+    tethered: bool = Field(False, description=(
+        "Hold the base fixed (no carriage): the reward counts the thrust of the water along direction_x (reward.thrust_weight) "
+        "instead of the carriage's speed (reward.speed_weight)."))
+    direction_x: Sign = Field(-1, description=(
+        "The swimming direction along X the reward counts (+1 or -1): the nominal wave travels toward +X and the water's "
+        "thrust points against the travel, so -1 rewards the nominal wave."))
+
+
+@section("amphibious")
+class AmphibiousConfig:
+    """The beach of FinAmphibious-v0: the ground rises toward +X at scene.slope_deg > 0 and the
+    horizontal free surface meets it at the shoreline, so the fin starts in the water and
+    crawls out up the slope."""
+
+    shoreline_x: Number = Field(0.6, gt=0, description=(
+        "X of the shoreline on the ground plane [m] (the fin's base runs from 0 to scene.base_length at reset): the free "
+        "surface lies shoreline_x sin(slope) above the ground's origin, along the world's up."))
+
+
 @section("recording")
 class RecordingConfig:
     """Where render_mode="rerun" writes: one .rrd per episode in `folder`, or a stream."""
@@ -319,6 +363,9 @@ class EnvConfig:
     randomization: RandomizationConfig = Field(default_factory=RandomizationConfig, description="Per-episode domain randomisation.")
     rail: Optional[RailConfig] = Field(None, description="The carriage of the rail env (FinCrawlRail-v0); null for the tethered fin.")
     terrain: Optional[TerrainConfig] = Field(None, description="The course of friction strips of FinTerrain-v0; null for uniform ground.")
+    water: Optional[WaterConfig] = Field(None, description="The water of FinSwim-v0 and FinAmphibious-v0; null for the dry envs.")
+    swim: Optional[SwimConfig] = Field(None, description="The task of FinSwim-v0 (rail or tethered); null elsewhere.")
+    amphibious: Optional[AmphibiousConfig] = Field(None, description="The beach of FinAmphibious-v0; null elsewhere.")
     recording: RecordingConfig = Field(default_factory=RecordingConfig, description="Where rerun recordings go.")
 
     def __post_init__(self) -> None:

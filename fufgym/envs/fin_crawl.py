@@ -22,8 +22,11 @@ import math
 import gymnasium as gym
 import numpy as np
 
+from pathlib import Path
+
 from physics.errors import PhysicsError
 
+from fufgym.configuration import merge, read_config
 from fufgym.envs.config import EnvConfig, load_config
 from fufgym.envs.simulation import FinModel, Simulation, check_chuck_resolved, fin_spec
 from fufgym.envs.task import ActionMapping, ObservationLayout, is_real_number, reward_terms, total_reward
@@ -49,25 +52,24 @@ class FinCrawlEnv(gym.Env):
         observation_layout: ObservationLayout (name -> slice, units).
         action_mapping: ActionMapping (action -> ray commands).
 
-    reset(options=...) accepts "friction" (mu_s), "base_height" [m], "shear_modulus" [Pa] to fix
-    that parameter for the episode instead of drawing it.
+    reset(options=...) accepts "friction" (mu_s; envs with ground only), "base_height" [m],
+    "shear_modulus" [Pa] to fix that parameter for the episode instead of drawing it.
     """
 
     metadata = {"render_modes": ["rerun", "rgb_array"], "render_fps": 10}
     rail = False
     terrain = False
+    ground = True  # the scene has the ground plane's contact (the swim env has none)
+    water = False  # the scene has water (config.water)
+    # The config sections of the water envs, which the dry envs refuse; a water env lists its own.
+    wet_sections: tuple[str, ...] = ()
+    # Config values an env puts beneath a config given as None, a mapping or a YAML path (an
+    # EnvConfig instance is taken as it is).
+    env_defaults: dict = {}
 
     def __init__(self, render_mode: str | None = None, config=None, **overrides):
         limit_physics_threads()
-        cfg = load_config(config, **overrides)
-        if self.rail and cfg.rail is None:
-            cfg = load_config(cfg, rail={})
-        if not self.rail and cfg.rail is not None:
-            raise ValueError("the tethered FinCrawl env takes no rail config (rail: null); use fufgym/FinCrawlRail-v0")
-        if self.terrain and cfg.terrain is None:
-            cfg = load_config(cfg, terrain={})
-        if not self.terrain and cfg.terrain is not None:
-            raise ValueError("only fufgym/FinTerrain-v0 takes a terrain config (terrain: null for uniform ground)")
+        cfg = self._settle_config(self._load_config(config, overrides))
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
         check_chuck_resolved(fin_spec(cfg, cfg.scene.base_height, cfg.scene.shear_modulus))
@@ -76,7 +78,7 @@ class FinCrawlEnv(gym.Env):
         self.metadata = dict(self.metadata, render_fps=cfg.control_frequency)
         n = cfg.scene.n_rays
         self.action_mapping = ActionMapping(n, cfg.action, cfg.gait)
-        self.observation_layout = ObservationLayout(n, cfg.observation.edge_heights, rail=self.rail, ground=self.terrain and cfg.terrain.observe_ground)
+        self.observation_layout = ObservationLayout(n, cfg.observation.edge_heights, rail=self.rail, ground=self.terrain and cfg.terrain.observe_ground, contact=self.ground, water=self.water)
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.action_mapping.dim,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.observation_layout.size,), dtype=np.float32)
         self._models: dict = {}
@@ -91,11 +93,36 @@ class FinCrawlEnv(gym.Env):
         self._renderer = None
         self.last_measurements: dict = {}
 
+    # ---- configuration ----------------------------------------------------------------------
+    def _load_config(self, config, overrides: dict) -> EnvConfig:
+        """The EnvConfig of `config` and the keyword overrides, over env_defaults."""
+        if not self.env_defaults or isinstance(config, EnvConfig):
+            return load_config(config, **overrides)
+        data = read_config(EnvConfig, config) if isinstance(config, (str, Path)) else dict(config or {})
+        return load_config(merge(self.env_defaults, data), **overrides)
+
+    def _settle_config(self, cfg: EnvConfig) -> EnvConfig:
+        """cfg with this env's sections filled in (defaults where null); ValueError for a section
+        this env does not take."""
+        if self.rail and cfg.rail is None:
+            cfg = load_config(cfg, rail={})
+        if not self.rail and cfg.rail is not None:
+            raise ValueError("the tethered FinCrawl env takes no rail config (rail: null); use fufgym/FinCrawlRail-v0")
+        if self.terrain and cfg.terrain is None:
+            cfg = load_config(cfg, terrain={})
+        if not self.terrain and cfg.terrain is not None:
+            raise ValueError("only fufgym/FinTerrain-v0 takes a terrain config (terrain: null for uniform ground)")
+        for name, env_id in (("water", "fufgym/FinSwim-v0 and fufgym/FinAmphibious-v0"), ("swim", "fufgym/FinSwim-v0"), ("amphibious", "fufgym/FinAmphibious-v0")):
+            if getattr(cfg, name) is not None and name not in self.wet_sections:
+                raise ValueError(f"only {env_id} take{'s' if ' and ' not in env_id else ''} a {name} config; this env takes {name}: null")
+        return cfg
+
     # ---- episode parameters -----------------------------------------------------------------
     def _draw(self, options: dict) -> dict:
-        """friction, base_height, shear_modulus of the episode: options first, else drawn in
-        that order from np_random over the configured ranges (a fixed range draws nothing)."""
-        allowed = ("friction", "base_height", "shear_modulus")
+        """friction (with ground only), base_height, shear_modulus of the episode: options first,
+        else drawn in that order from np_random over the configured ranges (a fixed range draws
+        nothing)."""
+        allowed = ("friction", "base_height", "shear_modulus") if self.ground else ("base_height", "shear_modulus")
         unknown = [k for k in options if k not in allowed]
         if unknown:
             raise ValueError(f"unknown reset option {unknown[0]!r}; allowed options: {', '.join(allowed)}")
@@ -131,7 +158,7 @@ class FinCrawlEnv(gym.Env):
         # Drawn after the episode parameters, so a seed's mu, base height and modulus do not
         # depend on whether the start is perturbed.
         q_start = model.perturbed_start(self.np_random, self.config.randomization.start_perturbation)
-        self.sim = Simulation(model, params["friction"], rail=self.config.rail if self.rail else None, q_start=q_start)
+        self.sim = Simulation(model, params.get("friction"), rail=self.config.rail if self.rail else None, q_start=q_start)
         self._prepare_ground(self.sim, params)
         self.episode_parameters = params
         self._failed = False
@@ -171,17 +198,18 @@ class FinCrawlEnv(gym.Env):
         self._step_index += 1
         change = float(np.mean((a - self._prev_action) ** 2))
         self._prev_action = a
-        speed = summary.distance / summary.duration if self.rail else None
-        terms = reward_terms(cfg, thrust=summary.thrust, speed=speed, positive_work=summary.positive_work, action_change_sq=change)
+        thrust, distance = self._forward(summary.thrust), self._forward(summary.distance)
+        speed = distance / summary.duration if self.rail else None
+        terms = reward_terms(cfg, thrust=thrust, speed=speed, positive_work=summary.positive_work, action_change_sq=change)
         reward = total_reward(terms)
-        self._last_thrust = summary.thrust
+        self._last_thrust = thrust
         self.last_measurements = meas
         obs = self._observation(meas)
         self._last_obs = obs
         info = self._base_info(meas)
         info.update(
             reward_terms=terms,
-            thrust=summary.thrust,
+            thrust=thrust,
             positive_work=summary.positive_work,
             mean_positive_power=summary.positive_work / summary.duration,
             physics_steps=summary.physics_steps,
@@ -189,7 +217,7 @@ class FinCrawlEnv(gym.Env):
             action=a.copy(),
         )
         if self.rail:
-            info.update(speed=speed, distance=summary.distance)
+            info.update(speed=speed, distance=distance)
         if self.render_mode == "rerun":
             self._recording().log_step(self, meas, info, reward)
         return obs.copy(), reward, False, False, info
@@ -232,10 +260,16 @@ class FinCrawlEnv(gym.Env):
             self._recorder = RerunRecorder(self.config.recording, announce=True)
         return self._recorder
 
+    def _forward(self, x_value: float) -> float:
+        """An X quantity (force, displacement) along the task's forward direction: +X here (the
+        crawl direction); the swim env counts its swimming direction."""
+        return x_value
+
     def _prepare_ground(self, sim: Simulation, params: dict) -> None:
         """Set the episode's ground on sim's contact before the first measurement (uniform ground:
         the episode's mu, which Simulation has set; FinTerrainEnv draws its course here)."""
-        sim.model.contact.friction_field = None
+        if sim.model.contact is not None:
+            sim.model.contact.friction_field = None
 
     def _observation(self, meas: dict) -> np.ndarray:
         sim = self.sim
@@ -247,9 +281,12 @@ class FinCrawlEnv(gym.Env):
             "amplitude_command": cmd.amplitude,
             "phase_command": np.mod(cmd.phase + np.pi, 2 * np.pi) - np.pi,
             "frequency_command": cmd.frequency,
-            "contact_fraction": meas["ground/contact_fraction"],
             "thrust": self._last_thrust,
         }
+        if self.ground:
+            values["contact_fraction"] = meas["ground/contact_fraction"]
+        if self.water:
+            values["wetted_fraction"] = meas["water/wetted_fraction"]
         if "edge_height" in self.observation_layout:
             values["edge_height"] = sim.model.edge_heights(sim.state)
         if self.rail:
@@ -260,27 +297,28 @@ class FinCrawlEnv(gym.Env):
 
     def _base_info(self, meas: dict) -> dict:
         sim = self.sim
-        info = {
-            "time": sim.t,
-            "friction": sim.friction,
-            "base_height": self.episode_parameters["base_height"],
-            "shear_modulus": self.episode_parameters["shear_modulus"],
-            "contact_fraction": float(meas["ground/contact_fraction"]),
-            "n_contact": int(meas["ground/n_contact"]),
-            "contact_area": float(meas["ground/contact_area"]),
-            "normal_force": float(meas["ground/total_normal"]),
-            "friction_force": np.asarray(meas["ground/total_friction"], float).copy(),
-            "marker_M": np.asarray(meas["marker/M"], float).copy(),
-            "marker_M_in_contact": bool(meas["ground/in_contact/M"]),
-            "fidelity": self.config.fidelity.name,
-        }
-        if self.rail:
-            info.update(carriage_position=sim.carriage_x, carriage_velocity=sim.carriage_v)
+        info = self._failure_info()
+        info["marker_M"] = np.asarray(meas["marker/M"], float).copy()
+        if self.ground:
+            info.update(
+                contact_fraction=float(meas["ground/contact_fraction"]),
+                n_contact=int(meas["ground/n_contact"]),
+                contact_area=float(meas["ground/contact_area"]),
+                normal_force=float(meas["ground/total_normal"]),
+                friction_force=np.asarray(meas["ground/total_friction"], float).copy(),
+                marker_M_in_contact=bool(meas["ground/in_contact/M"]),
+            )
+        if self.water:
+            info.update(water_force=np.asarray(meas["water/force"], float).copy(), wetted_fraction=float(meas["water/wetted_fraction"]))
         return info
 
     def _failure_info(self) -> dict:
+        """The info that needs no measurement: time, the episode's parameters, the carriage."""
         sim = self.sim
-        info = {"time": sim.t, "friction": sim.friction, "base_height": self.episode_parameters["base_height"], "shear_modulus": self.episode_parameters["shear_modulus"], "fidelity": self.config.fidelity.name}
+        info = {"time": sim.t}
+        if self.ground:
+            info["friction"] = sim.friction
+        info.update(base_height=self.episode_parameters["base_height"], shear_modulus=self.episode_parameters["shear_modulus"], fidelity=self.config.fidelity.name)
         if self.rail:
             info.update(carriage_position=sim.carriage_x, carriage_velocity=sim.carriage_v)
         return info

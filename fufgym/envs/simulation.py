@@ -1,22 +1,23 @@
 """Config -> scene, and one episode's simulation (the physics side of the env).
 
 `FinModel` is the fin of one set of physical parameters and fidelity: the Fin scene with ground
-contact and material damping, and its formed shape (flat rays; the gait's amplitude ramp starts
-from it). `Simulation` integrates one episode on a FinModel: it applies ray commands through
+contact (except in the swim env, which has no ground: its scene computes no contact), water
+(config.water: resistive drag and buoyancy, physics.effects.fluid) and material damping, and its
+formed shape (flat rays; the gait's amplitude ramp starts from it). `Simulation` integrates one episode on a FinModel: it applies ray commands through
 the rate-limited kinematics, advances one control interval, and accumulates what the task needs
 over that interval from per-step data that costs little (the contact history the integrator
 already stores, and the ray torques):
 
-- thrust: the time mean of the X friction force on the fin (trapezoid rule over the physics
-  steps) [N];
+- thrust: the time mean of the X force of the surroundings on the fin, ground friction plus
+  water (trapezoid rule over the physics steps) [N];
 - positive work: Int sum_i max(tau_i theta_i', 0) dt of the ray actuators (trapezoid rule over
   the physics steps; the torque comes from the forces of each step's converged Newton iterate:
   fin.ray_reactions with the integrator's last_residual) [J].
 
 The rail carriage (FinCrawlRail-v0) is coupled explicitly (staggered): each control interval is
 split into coupling intervals of fidelity.coupling_interval; over one, the carriage moves with the
-constant acceleration a = (F_x - c v) / (m_carriage + m_fin), F_x the X friction force at the
-interval's start, c the rail damping; the fin's ray poses follow that motion
+constant acceleration a = (F_x - c v) / (m_carriage + m_fin), F_x the X force of the ground and
+the water on the fin at the interval's start, c the rail damping; the fin's ray poses follow that motion
 (extras["carriage"], physics.fin.carriage_motion). Treating the fin as moving rigidly with the
 carriage neglects the fin's own X momentum changes relative to the carriage; the explicit
 coupling error is first order in the interval (docs/accuracy.md measures it).
@@ -25,11 +26,14 @@ coupling error is first order in the interval (docs/accuracy.md measures it).
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from physics.effects.base import EvaluationContext
 from physics.effects.contact import GroundContact, Plane, plate_nodes
+from physics.effects.fluid import ResistiveDrag, Water
 from physics.effects.material_damping import KelvinVoigtDamping
 from physics.fin import Fin, FinSpec, carriage_motion
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
@@ -39,6 +43,7 @@ from fufgym.envs.config import UNUSED_LAW_CONSTANTS, ConfigError, EnvConfig, Fid
 
 CONTACT_NAME = "ground"
 HISTORY_KEY = f"contact/{CONTACT_NAME}"
+WATER_NAME = "water"
 
 # Formed shapes are static solves (0.1-1 s); they depend only on the spec, shared per process.
 _FORM_CACHE: dict = {}
@@ -98,12 +103,14 @@ def integrator_settings(fidelity: Fidelity) -> IntegratorSettings:
     )
 
 
-def build_fin(spec: FinSpec, normal_stiffness: float, tangential_stiffness: float | None = None, mu_s: float = 0.6, mu_k: float | None = None, damping_time: float = 0.0, normal_damping: float = 0.0, tangential_damping: float = 0.0):
+def build_fin(spec: FinSpec, normal_stiffness: float, tangential_stiffness: float | None = None, mu_s: float = 0.6, mu_k: float | None = None, damping_time: float = 0.0, normal_damping: float = 0.0, tangential_damping: float = 0.0, *, ground: bool = True, extra_effects=()):
     """(fin, ground contact) of the rig: the Fin of `spec` on the ground plane z = 0, every plate
     node a slave on the plate's face (marker points named), with Kelvin-Voigt material damping of
     retardation time damping_time [s] (none at 0). Penalties per unit area [N/m^3] (tangential
-    default: the normal one), damping per unit area [N s/m^3]."""
-    made = {}
+    default: the normal one), damping per unit area [N s/m^3]. ground=False leaves the contact out
+    (contact None: the scene computes none); extra_effects (effects or callables fin -> Effect,
+    as physics.fin.Fin takes them) follow the damping."""
+    made = {"contact": None}
 
     def contact(fin):
         made["contact"] = GroundContact(
@@ -113,23 +120,59 @@ def build_fin(spec: FinSpec, normal_stiffness: float, tangential_stiffness: floa
         )
         return made["contact"]
 
-    effects = [contact]
+    effects = [contact] if ground else []
     if damping_time > 0:
         effects.append(lambda fin: KelvinVoigtDamping(fin.plate, damping_time))
-    fin = Fin(spec, extra_effects=effects)
+    fin = Fin(spec, extra_effects=effects + list(extra_effects))
     return fin, made["contact"]
+
+
+def water_surface(config: EnvConfig) -> tuple[float, tuple[float, float, float]]:
+    """(level [m], up (3,)) of the free surface of config.water in the rig's frame: up is the
+    world's up, (sin slope, 0, cos slope) (the rig frame tilts with the ground, gravity along
+    -up: physics.fin.FinSpec.gravity_vector); level is up . x on the surface. On the beach
+    (config.amphibious) the surface meets the ground z = 0 at x = shoreline_x; otherwise
+    water.level, deep water (inf) when it is null."""
+    slope = math.radians(config.scene.slope_deg)
+    up = (0.0, 0.0, 1.0) if slope == 0.0 else (math.sin(slope), 0.0, math.cos(slope))
+    if config.amphibious is not None:
+        return config.amphibious.shoreline_x * math.sin(slope), up
+    level = config.water.level
+    return (math.inf if level is None else float(level)), up
+
+
+def water_of(config: EnvConfig, spec: FinSpec) -> Water:
+    """The physics Water of config.water in the rig's frame (water_surface)."""
+    level, up = water_surface(config)
+    return Water(density=config.water.density, level=level, current=tuple(config.water.current), gravity=spec.gravity, up=up)
 
 
 class FinModel:
     """The fin scene of one spec: Fin with GroundContact (all plate nodes on the face, marker M
-    named) and Kelvin-Voigt damping, rate limits from the action config, and the formed q0."""
+    named; none when config.swim is set: the swim env's fin has no ground), ResistiveDrag named
+    "water" when config.water is set, and Kelvin-Voigt damping, rate limits from the action
+    config, and the formed q0. contact and water are None where the scene has no such effect."""
 
     def __init__(self, config: EnvConfig, base_height: float, shear_modulus: float):
         self.config = config
         self.spec = spec = fin_spec(config, base_height, shear_modulus)
         fid, scene = config.fidelity, config.scene
         check_chuck_resolved(spec)
-        self.fin, self.contact = build_fin(spec, fid.contact_stiffness, mu_s=scene.friction, mu_k=scene.friction * scene.kinetic_friction_ratio, damping_time=scene.damping_time)
+        self.water: ResistiveDrag | None = None
+        wet = []
+        if config.water is not None:
+            w = config.water
+
+            def water(fin):
+                # The plate's own force rule (fidelity.quadrature) integrates the drag too.
+                self.water = ResistiveDrag(fin.plate, water_of(config, spec), w.normal_coefficient, w.tangential_coefficient, buoyancy=w.buoyancy, quadrature=spec.quadrature, name=WATER_NAME)
+                return self.water
+
+            wet.append(water)
+        self.fin, self.contact = build_fin(
+            spec, fid.contact_stiffness, mu_s=scene.friction, mu_k=scene.friction * scene.kinetic_friction_ratio, damping_time=scene.damping_time,
+            ground=config.swim is None, extra_effects=wet,
+        )
         fin = self.fin
         a = config.action
         fin.kinematics = RayKinematics(
@@ -144,7 +187,7 @@ class FinModel:
         )
         # The rest formation does not depend on the nominal gait (its rays rest at the offset):
         # waves that differ only in amplitude, lag or frequency share it.
-        key = (dataclasses.replace(spec, amplitude=0.0, frequency=1.0, phase_lag=0.0, ramp_periods=0.0), fid.contact_stiffness, scene.damping_time)
+        key = (dataclasses.replace(spec, amplitude=0.0, frequency=1.0, phase_lag=0.0, ramp_periods=0.0), fid.contact_stiffness if self.contact else None, scene.damping_time, config.water)
         if key not in _FORM_CACHE:
             if len(_FORM_CACHE) >= _FORM_CACHE_SIZE:
                 _FORM_CACHE.pop(next(iter(_FORM_CACHE)))
@@ -181,6 +224,19 @@ class FinModel:
         """X component of the total friction force on the fin at a converged state [N]."""
         return float(state.extras[HISTORY_KEY].friction_force[:, 0].sum())
 
+    def water_force(self, state) -> np.ndarray:
+        """(3,) total force of the water on the fin at a state [N] (drag and buoyancy)."""
+        ctx = EvaluationContext(self.fin.scene, state.q, state.v, state.t, 1.0, state.extras)
+        return self.water.measurements(ctx)["force"]
+
+    def x_force(self, state) -> float:
+        """X component of the surroundings' force on the fin at a converged state [N]: the
+        ground's friction (if the scene has ground) plus the water's force (if it has water)."""
+        fx = self.friction_x(state) if self.contact is not None else 0.0
+        if self.water is not None:
+            fx += float(self.water_force(state)[0])
+        return fx
+
     def ray_power(self, state, forces=None) -> np.ndarray:
         """(N,) actuator power tau_i theta_i' of each ray [W] (one force evaluation unless `forces`,
         the scene's force residual at the state, is given: see Fin.ray_reactions)."""
@@ -204,7 +260,7 @@ class IntervalSummary:
     """What one control interval produced.
 
     Attributes:
-        duration [s]; thrust: time mean of the X friction force [N]; positive_work [J];
+        duration [s]; thrust: time mean of the X force of the ground and the water [N]; positive_work [J];
         distance: carriage displacement [m] (0 tethered); physics_steps, rejected_steps: counts.
     """
 
@@ -220,17 +276,21 @@ class Simulation:
     """One episode on a FinModel.
 
     Args:
-        model: FinModel; friction: mu_s of the episode (mu_k = ratio mu_s); rail: carriage mass
+        model: FinModel; friction: mu_s of the episode (mu_k = ratio mu_s), None for a model
+            without ground; rail: carriage mass
             and damping (RailConfig) or None for the tethered fin; q_start: (n_global,) start
             coordinates (default: the formed fin, model.q0; see FinModel.perturbed_start).
     """
 
-    def __init__(self, model: FinModel, friction: float, rail=None, q_start: np.ndarray | None = None):
+    def __init__(self, model: FinModel, friction: float | None, rail=None, q_start: np.ndarray | None = None):
         self.model = model
         cfg = model.config
         fin = model.fin
-        model.contact.with_friction(float(friction), float(friction) * cfg.scene.kinetic_friction_ratio)
-        self.friction = float(friction)
+        if (model.contact is None) != (friction is None):
+            raise ValueError(f"friction must be None exactly when the model has no ground contact; got {friction!r} with {'no ' if model.contact is None else ''}ground")
+        if model.contact is not None:
+            model.contact.with_friction(float(friction), float(friction) * cfg.scene.kinetic_friction_ratio)
+        self.friction = None if friction is None else float(friction)
         self.fidelity = cfg.fidelity
         self.integ = GeneralizedAlpha(fin.scene, integrator_settings(cfg.fidelity))
         self.rail = rail
@@ -269,11 +329,11 @@ class Simulation:
         model = self.model
         t_start = self.t
         duration = t_end - t_start
-        acc = {"fx": 0.0, "work": 0.0, "t": t_start, "fx_prev": model.friction_x(self.state), "p_prev": self._power, "steps": 0}
+        acc = {"fx": 0.0, "work": 0.0, "t": t_start, "fx_prev": model.x_force(self.state), "p_prev": self._power, "steps": 0}
 
         def on_step(state):
             dt = state.t - acc["t"]
-            fx = model.friction_x(state)
+            fx = model.x_force(state)
             p = model.ray_power(state, self.integ.last_residual)  # the step's own converged forces
             acc["fx"] += 0.5 * dt * (fx + acc["fx_prev"])
             acc["work"] += 0.5 * dt * float(np.sum(np.maximum(p, 0.0) + np.maximum(acc["p_prev"], 0.0)))
@@ -289,7 +349,7 @@ class Simulation:
             for k in range(n):
                 t0 = self.t
                 t1 = t_end if k == n - 1 else t_start + (k + 1) * duration / n
-                a0 = (model.friction_x(self.state) - self.rail.rail_damping * self.carriage_v) / self.total_mass + self._slope_acceleration
+                a0 = (model.x_force(self.state) - self.rail.rail_damping * self.carriage_v) / self.total_mass + self._slope_acceleration
                 carriage = (t0, self.carriage_x, self.carriage_v, a0)
                 self.state = dataclasses.replace(self.state, extras={**self.state.extras, "carriage": carriage})
                 self.state = self.integ.advance(self.state, t1, on_step=on_step)

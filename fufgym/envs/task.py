@@ -127,14 +127,16 @@ class ObservationLayout:
 
     Entries (N rays): ray_angle (N) rad, ray_rate (N) rad/s, gait_phase (2) [sin psi, cos psi],
     amplitude_command (N) rad, phase_command (N) rad in [-pi, pi), frequency_command (1) Hz (the
-    current, rate-limited commands), contact_fraction (1) - (share of contact points touching),
-    thrust (1) N (mean X friction force over the last control step; 0 after reset), then
-    optionally edge_height (2N - 1) m (outer edge at every ray and mid-bay), in the rail envs
-    carriage_velocity (1) m/s and, in the terrain env with terrain.observe_ground,
-    ground_friction (1) - (mean mu_s under the fin's contact points).
+    current, rate-limited commands), contact_fraction (1) - (share of contact points touching;
+    envs with ground), thrust (1) N (mean X force of the ground and the water over the last
+    control step, along the task's forward direction; 0 after reset), then optionally edge_height
+    (2N - 1) m (outer edge at every ray and mid-bay), in the rail envs carriage_velocity (1) m/s,
+    in the terrain env with terrain.observe_ground, ground_friction (1) - (mean mu_s under the
+    fin's contact points) and in the water envs wetted_fraction (1) - (share of the fin's area
+    below the free surface).
     """
 
-    def __init__(self, n_rays: int, edge_heights: bool = False, rail: bool = False, ground: bool = False):
+    def __init__(self, n_rays: int, edge_heights: bool = False, rail: bool = False, ground: bool = False, contact: bool = True, water: bool = False):
         n = int(n_rays)
         spec = [
             ("ray_angle", n, "rad", "ray angles theta_i"),
@@ -143,15 +145,18 @@ class ObservationLayout:
             ("amplitude_command", n, "rad", "current (rate-limited) amplitude commands A_i"),
             ("phase_command", n, "rad", "current (rate-limited) phase offsets phi_i, wrapped to [-pi, pi)"),
             ("frequency_command", 1, "Hz", "current (rate-limited) frequency f"),
-            ("contact_fraction", 1, "-", "fraction of the fin's contact points touching the ground"),
-            ("thrust", 1, "N", "mean X friction force on the fin over the last control step"),
         ]
+        if contact:
+            spec.append(("contact_fraction", 1, "-", "fraction of the fin's contact points touching the ground"))
+        spec.append(("thrust", 1, "N", "mean forward force of the ground and the water on the fin over the last control step"))
         if edge_heights:
             spec.append(("edge_height", 2 * n - 1, "m", "outer-edge heights at every ray and mid-bay"))
         if rail:
             spec.append(("carriage_velocity", 1, "m/s", "carriage velocity along X"))
         if ground:
             spec.append(("ground_friction", 1, "-", "mean mu_s of the ground under the fin's contact points"))
+        if water:
+            spec.append(("wetted_fraction", 1, "-", "share of the fin's area below the free surface"))
         entries, start = [], 0
         for name, size, units, desc in spec:
             entries.append(ObservationEntry(name, slice(start, start + size), units, desc))
@@ -198,7 +203,7 @@ def reward_terms(config: EnvConfig, *, thrust: float, speed: float | None, posit
     """The named reward terms of one control step (their sum is the reward).
 
     Args:
-        thrust: mean X friction force on the fin over the step [N] (tethered env).
+        thrust: mean forward force of the ground and the water on the fin over the step [N] (tethered envs).
         speed: mean carriage speed over the step [m/s] (rail env) or None (tethered).
         positive_work: actuators' positive work in the step, Int sum_i max(tau_i theta_i', 0) dt [J].
         action_change_sq: mean over components of (a_t - a_{t-1})^2 of the clipped actions [-].

@@ -8,11 +8,14 @@ plate feels a normal and a tangential drag from its velocity relative to the wat
     v_n = (v_rel . n) n,   v_t = v_rel - v_n,
 
 n the unit normal of the mid-surface, u the current, dA the current area element |r_x x r_y| dA0.
-With buoyancy the submerged volume's displaced weight acts upward: df = rho g h dA e_z (h the
-plate thickness). Only the part of the plate below the water level is wetted: the force is
-integrated over quadrature points, each counted where it lies below the level (a point on the
-level counts as dry), so a partly submerged element feels the share of its points that are
-wetted. Added mass is not modelled.
+With buoyancy the submerged volume's displaced weight acts upward: df = rho g h dA e_up (h the
+plate thickness). Only the part of the plate below the free surface is wetted: the force is
+integrated over quadrature points, each counted where it lies below the surface, e_up . r < level
+(a point on the surface counts as dry), so a partly submerged element feels the share of its
+points that are wetted. e_up is the world's up in the frame the plate is simulated in: (0, 0, 1)
+makes the surface the plane z = level; on a slope whose frame is tilted (the ground stays z = 0,
+gravity tilts: physics.fin.FinSpec.gravity_vector) the horizontal free surface is a tilted plane
+of that frame, e_up = -g / |g|. Added mass is not modelled.
 
 The generalised force of the element is Q_e = Int S^T df over the element (S the element's ANCF
 shape functions); its tangent (-dQ/dq, -dQ/dv, per element) is computed by complex-step
@@ -37,15 +40,21 @@ from physics.elements.ancf_triangle import quadrature_data
 _COMPLEX_STEP = 1e-30  # nothing is subtracted, so any tiny step is exact
 
 
+UP = (0.0, 0.0, 1.0)
+
+
 @dataclass(frozen=True)
 class Water:
-    """The fluid: density [kg/m^3], the free surface z = level [m] (inf: everything submerged),
-    the current (3,) [m/s] and gravity [m/s^2] (for buoyancy, along -Z)."""
+    """The fluid: density [kg/m^3], the free surface up . r = level [m] (inf: everything
+    submerged), the current (3,) [m/s], gravity [m/s^2] (for buoyancy, along -up) and up (3,), the
+    world's up direction in the simulation frame (normalised here; default (0, 0, 1): the surface
+    is z = level)."""
 
     density: float = 1000.0
     level: float = math.inf
     current: tuple = (0.0, 0.0, 0.0)
     gravity: float = 9.81
+    up: tuple = UP
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.density) and self.density > 0.0):
@@ -58,6 +67,16 @@ class Water:
         object.__setattr__(self, "current", tuple(float(c) for c in current))
         if not (math.isfinite(self.gravity) and self.gravity >= 0.0):
             raise ValueError(f"gravity must be a finite number >= 0, got {self.gravity!r}")
+        up = np.asarray(self.up, dtype=float)
+        length = float(np.linalg.norm(up)) if up.shape == (3,) and np.all(np.isfinite(up)) else 0.0
+        if not length > 0.0:
+            raise ValueError(f"up must be a finite, nonzero 3-vector (the world's up in the simulation frame), got {self.up!r}")
+        object.__setattr__(self, "up", tuple(float(c) for c in up / length))
+
+    @property
+    def vertical(self) -> bool:
+        """True when up is +Z, the free surface the plane z = level."""
+        return self.up == UP
 
 
 def _cross(a, b):
@@ -72,19 +91,21 @@ class ResistiveDrag(Effect):
         water: the Water.
         normal_coefficient: C_n [-] > 0, the drag coefficient of motion normal to the surface.
         tangential_coefficient: C_t [-] >= 0, of motion along it.
-        buoyancy: add the displaced water's weight rho g h dA (upward) of the wetted points.
+        buoyancy: add the displaced water's weight rho g h dA (along water.up) of the wetted points.
         quadrature: the rule integrating the drag over each element (physics.elements.quadrature);
             gauss6 integrates the drag of a rigid rotation about an edge (degree 3) exactly.
+        name: the effect's name, the prefix of its measurements in Scene.measurements.
     """
 
     name = "resistive-drag"
 
-    def __init__(self, plate, water: Water, normal_coefficient: float = 2.0, tangential_coefficient: float = 0.0, buoyancy: bool = False, quadrature: str = "gauss6"):
+    def __init__(self, plate, water: Water, normal_coefficient: float = 2.0, tangential_coefficient: float = 0.0, buoyancy: bool = False, quadrature: str = "gauss6", name: str = "resistive-drag"):
         if not isinstance(water, Water):
             raise TypeError(f"water must be a Water, got {type(water).__name__}")
         for label, value, positive in (("normal_coefficient", normal_coefficient, True), ("tangential_coefficient", tangential_coefficient, False)):
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0 or (positive and value == 0.0):
                 raise ValueError(f"{label} must be a finite number {'> 0' if positive else '>= 0'}, got {value!r}")
+        self.name = name
         self.plate = plate
         self.bodies = [plate]
         self.water = water
@@ -96,6 +117,8 @@ class ResistiveDrag(Effect):
         self._NT = np.ascontiguousarray(self._N.transpose(0, 2, 1))  # (E, 9, P)
         self._weights = qd.weights  # (E, P) reference area per point [m^2]
         self._current = np.asarray(water.current)
+        self._up = np.asarray(water.up)
+        self._steps = tuple(self._unit_steps(shape) for shape in (self._N, self._Nx, self._Ny))  # each (27, E, P, 3)
 
     def _dofs(self, scene) -> np.ndarray:
         return scene.offset(self.plate) + self.plate.element_coordinates  # (E, 27)
@@ -118,17 +141,29 @@ class ResistiveDrag(Effect):
         vt = v - vn[..., None] * n
         speed_t = np.sqrt(np.sum(vt * vt, axis=-1))
         speed_n = np.sqrt(vn * vn)
-        wet = r[..., 2].real < self.water.level
+        # The default surface reads z itself: the same operations as before up existed, bit for bit.
+        height = r[..., 2].real if self.water.vertical else r.real @ self._up
+        wet = height < self.water.level
         dA = np.where(wet, area * self._weights, 0.0)
         half_rho = 0.5 * self.water.density
         force = -half_rho * dA[..., None] * (self.normal_coefficient * (speed_n * vn)[..., None] * n + self.tangential_coefficient * speed_t[..., None] * vt)
         if self.buoyancy:
-            force = force + np.multiply.outer(self.water.density * self.water.gravity * self.plate.thickness * dA, np.array([0.0, 0.0, 1.0]))
+            force = force + np.multiply.outer(self.water.density * self.water.gravity * self.plate.thickness * dA, self._up)
         return force, wet
 
     def _project(self, force):
-        """(E, 27) generalised forces sum_p S_p^T f_p of point forces (E, P, 3)."""
-        return (self._NT @ force).reshape(force.shape[0], 27)
+        """(..., E, 27) generalised forces sum_p S_p^T f_p of point forces (..., E, P, 3)."""
+        return (self._NT @ force).reshape(*force.shape[:-2], 27)
+
+    @staticmethod
+    def _unit_steps(shape):
+        """(27, E, P, 3): for coordinate k = 3 a + d of an element, shape function a (E, P, 9)
+        in component d, zero in the others (the points' change per unit change of coordinate k)."""
+        E, P, _ = shape.shape
+        out = np.zeros((9, 3, E, P, 3))
+        for d in range(3):
+            out[:, d, :, :, d] = shape.transpose(2, 0, 1)
+        return out.reshape(27, E, P, 3)
 
     def element_forces(self, e, ed):
         """(E, 27) generalised forces Q_e = sum_p S_p^T f_p [N, N m] of element coordinates e and
@@ -148,27 +183,21 @@ class ResistiveDrag(Effect):
         np.add.at(f, dofs, self.element_forces(e, ed))
         if not want_tangent:
             return None
-        E = dofs.shape[0]
-        K = np.empty((E, 27, 27))
-        D = np.empty((E, 27, 27))
-        # A complex step in coordinate (node slot a, component d) moves only component d of the
-        # points' kinematics, by i h times shape function a: step those instead of recomputing them.
+        # A complex step in coordinate k = (node slot a, component d) moves only component d of
+        # the points' kinematics, by i h times shape function a: all 27 steps at once, along a
+        # leading axis, instead of recomputing the kinematics per coordinate.
         r, rx, ry, v = (x.astype(complex) for x in self._kinematics(e, ed))
         h = 1j * _COMPLEX_STEP
-        for k in range(27):
-            a, d = divmod(k, 3)
-            stepped = [x.copy() for x in (r, rx, ry)]
-            for x, shape in zip(stepped, (self._N, self._Nx, self._Ny)):
-                x[..., d] += h * shape[..., a]
-            K[:, :, k] = -self._project(self._point_forces(*stepped, v)[0]).imag / _COMPLEX_STEP
-            vk = v.copy()
-            vk[..., d] += h * self._N[..., a]
-            D[:, :, k] = -self._project(self._point_forces(r, rx, ry, vk)[0]).imag / _COMPLEX_STEP
+        dN, dNx, dNy = self._steps
+        by_position = self._point_forces(r + h * dN, rx + h * dNx, ry + h * dNy, v)[0]
+        by_velocity = self._point_forces(r, rx, ry, v + h * dN)[0]
+        K = -self._project(by_position).imag.transpose(1, 2, 0) / _COMPLEX_STEP
+        D = -self._project(by_velocity).imag.transpose(1, 2, 0) / _COMPLEX_STEP
         return [(K, D)]
 
     def measurements(self, ctx: EvaluationContext) -> dict:
         """force (3,) [N]: the total fluid force on the plate; wetted_fraction: the share of the
-        plate's reference area whose quadrature points lie below the level."""
+        plate's reference area whose quadrature points lie below the free surface."""
         _, e, ed = self._element_state(ctx)
         force, wet = self._point_forces(*self._kinematics(e, ed))
         return {"force": force.sum(axis=(0, 1)), "wetted_fraction": float(self._weights[wet].sum() / self._weights.sum())}

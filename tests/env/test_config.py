@@ -122,7 +122,7 @@ def test_yaml_syntax_error_names_file_line_and_column(tmp_path):
 
 def test_registered_ids_have_max_episode_steps():
     ids = [env_id for env_id, _, _ in fufgym.ENV_SPECS]
-    assert ids == ["fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0"]
+    assert ids == ["fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0", "fufgym/FinSwim-v0", "fufgym/FinAmphibious-v0"]
     for env_id in ids:
         assert gym.registry[env_id].max_episode_steps == 50
 
@@ -143,7 +143,7 @@ def test_import_fufgym_does_not_import_gymnasium():
     code = "import sys, fufgym; assert 'gymnasium' not in sys.modules; import gymnasium; print(sorted(k for k in gymnasium.registry if k.startswith('fufgym/')))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=Path(__file__).resolve().parents[2])
     assert out.returncode == 0, out.stderr
-    assert "['fufgym/FinCrawl-v0', 'fufgym/FinCrawlRail-v0', 'fufgym/FinTerrain-v0']" in out.stdout
+    assert "['fufgym/FinAmphibious-v0', 'fufgym/FinCrawl-v0', 'fufgym/FinCrawlRail-v0', 'fufgym/FinSwim-v0', 'fufgym/FinTerrain-v0']" in out.stdout
 
 
 def test_radial_mesh_must_resolve_the_ray_chuck():

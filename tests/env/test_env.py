@@ -21,8 +21,8 @@ FUFGYM_IDS = sorted(k for k in gym.registry if k.startswith("fufgym/"))
 EXPECTED_WARNINGS = ("observation space minimum value is -infinity", "observation space maximum value is infinity")
 
 
-def test_registry_holds_the_three_envs():
-    assert FUFGYM_IDS == ["fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0", "fufgym/FinTerrain-v0"]
+def test_registry_holds_the_five_envs():
+    assert FUFGYM_IDS == ["fufgym/FinAmphibious-v0", "fufgym/FinCrawl-v0", "fufgym/FinCrawlRail-v0", "fufgym/FinSwim-v0", "fufgym/FinTerrain-v0"]
 
 
 def _gymnasium_checker(env_id):
@@ -56,7 +56,8 @@ def test_checkers_pass(env_id, checker, tmp_path, monkeypatch):
 
 
 def nominal_steps(env, n, seed=0, friction=0.6):
-    obs, info = env.reset(seed=seed, options={"friction": friction})
+    """n steps of the nominal action from a reset (at mu = friction where the env has ground)."""
+    obs, info = env.reset(seed=seed, options={"friction": friction} if env.unwrapped.ground else {})
     a = env.unwrapped.action_mapping.nominal_action()
     out = [(obs, None, info)]
     for _ in range(n):
@@ -80,9 +81,14 @@ def test_reward_is_sum_of_terms_and_info_is_complete(env_id):
             total += v
         assert r == total
         assert abs(info["time"] - 0.1 * k) < 1e-12  # physics time lands exactly on the control grid
-        assert info["friction"] == 0.6
-        for key in ("contact_fraction", "n_contact", "contact_area", "normal_force", "positive_work", "thrust", "physics_steps"):
+        for key in ("positive_work", "thrust", "physics_steps"):
             assert key in info
+        if env.unwrapped.ground:
+            assert info["friction"] == 0.6
+            for key in ("contact_fraction", "n_contact", "contact_area", "normal_force"):
+                assert key in info
+        if env.unwrapped.water:
+            assert info["water_force"].shape == (3,) and 0.0 <= info["wetted_fraction"] <= 1.0
         assert info["positive_work"] >= 0.0
         assert terms["energy"] == -env.unwrapped.config.reward.energy_weight * info["positive_work"]
         if rail:
@@ -125,7 +131,7 @@ def test_same_seed_same_actions_bitwise_identical(env_id):
             out.append(obs)
             rewards.append(r)
         env.close()
-        return out, rewards, info["friction"]
+        return out, rewards, info.get("friction")  # None without ground
 
     a, ra, mu_a = run()
     b, rb, mu_b = run()
