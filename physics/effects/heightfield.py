@@ -40,13 +40,15 @@ sharply than its depth) or on a stationary point on the wrong side of the surfac
 graph while the normal distance says below, or the reverse) raises a ConvergenceError naming the point.
 
 The effect is a GroundContact (history, friction coefficients and fields, measurements) whose
-master is the height field; it offers no compiled term, so scenes call its `evaluate`.
+master is the height field, with its own compiled force term (HeightFieldTerm) for compiled
+scene evaluations.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -55,6 +57,7 @@ from physics.effects.base import EvaluationContext
 from physics.effects.contact import _NO_BLOCKS, ContactHistory, GroundContact, Plane, point_blocks, slave_point
 from physics.effects.friction import FREE, SLIP, STICK, point_law
 from physics.errors import ConvergenceError
+from physics.force_terms import BlockTangent, scatter_tangent, term_kernel
 
 CONTACT_MARGIN = 1e-3  # [m] points this far beyond touching (plus the slope allowance) are not projected
 _PROJECTION_ITERATIONS = 100
@@ -360,6 +363,55 @@ def _heightfield_kernel(q, v, dofs, weights, points, friction, base, modes, step
     return -1
 
 
+class HeightFieldTerm(NamedTuple):
+    """One slave set of a HeightFieldContact as a compiled force term (physics.force_terms).
+
+    Attributes:
+        dofs, weights, points: the set's layout as in _heightfield_kernel.
+        base (1,) [m], modes (M, 4), steps (S, 3), skip_height (1,) [m]: the field.
+        friction (2, P), anchors (P, 3), previous (P,): the state's, copied in by bind_term.
+        states (P,), forces (P, 3), positions (P, 3), normals (P, 3), gaps (P,): point outputs.
+        failed: (1,) the set's point whose projection failed in the last pass (-1: none).
+        blocks: the set's tangent blocks and their pattern positions.
+    """
+
+    dofs: np.ndarray
+    weights: np.ndarray
+    points: np.ndarray
+    base: np.ndarray
+    modes: np.ndarray
+    steps: np.ndarray
+    skip_height: np.ndarray
+    friction: np.ndarray
+    anchors: np.ndarray
+    previous: np.ndarray
+    states: np.ndarray
+    forces: np.ndarray
+    positions: np.ndarray
+    normals: np.ndarray
+    gaps: np.ndarray
+    failed: np.ndarray
+    blocks: BlockTangent
+
+
+@term_kernel(HeightFieldTerm)
+@njit(cache=True)
+def heightfield_term(term, q, v, t, load_factor, velocities, tangent, a, b, residual, applied, combined):
+    """The set's contact forces into applied (and a K + b D into combined), as
+    HeightFieldContact.evaluate; status 1 if a projection failed (term.failed says which point)."""
+    blocks = term.blocks
+    failed = _heightfield_kernel(
+        q, v, term.dofs, term.weights, term.points, term.friction, term.base[0], term.modes, term.steps, term.skip_height[0], term.anchors, term.previous,
+        tangent, applied, blocks.K, blocks.D, term.states, term.forces, term.positions, term.normals, term.gaps,
+    )
+    term.failed[0] = failed
+    if failed >= 0:
+        return 1
+    if tangent:
+        scatter_tangent(blocks, a, b, velocities, combined)
+    return 0
+
+
 # ---- the effect -----------------------------------------------------------------------------------
 class HeightFieldContact(GroundContact):
     """Penalty contact with Coulomb stick-slip friction between a HeightField and slave point
@@ -378,8 +430,28 @@ class HeightFieldContact(GroundContact):
         self._normals = None  # the last _run's per point normals (P, 3) and gaps (P,)
 
     def compiled_term(self, scene):
-        """None: scenes evaluate the height field through `evaluate`."""
-        return None
+        """One HeightFieldTerm per slave set (bind_term, GroundContact's, fills in the state's inputs)."""
+        damped = self.penalty.damped
+        terms = []
+        for dofs, (w, points), positions in zip(self._dofs(scene), self._per_set, scene.effect_positions(self)):
+            P, width = dofs.shape
+            blocks = BlockTangent(np.ascontiguousarray(positions, dtype=np.int64), np.zeros((P, width, width)), np.zeros((P, width, width)), damped)
+            terms.append(HeightFieldTerm(
+                np.ascontiguousarray(dofs), np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(points), np.array([self.field.base]), self._modes, self._steps,
+                np.array([self._skip_height]), np.zeros((2, P)), np.zeros((P, 3)), np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64), np.zeros((P, 3)),
+                np.zeros((P, 3)), np.zeros((P, 3)), np.zeros(P), np.full(1, -1, dtype=np.int64), blocks,
+            ))
+        return terms
+
+    def term_failure(self, term) -> None:
+        """Raise the ConvergenceError of a HeightFieldTerm whose projection failed."""
+        p = int(term.failed[0])
+        raise ConvergenceError(self._projection_failure(p, term.positions[p]))
+
+    @staticmethod
+    def _projection_failure(point: int, position) -> str:
+        return (f"the closest-point projection of contact point {point} at {np.round(position, 6).tolist()} m onto the height field did not converge "
+                "or found a point on the wrong side of the ground (a point deep below a sharply curved part of it)")
 
     def _run(self, ctx: EvaluationContext, history, want_tangent: bool, f, scratch: bool = False):
         """As GroundContact._run, on the height field; also keeps the points' normals and gaps."""
@@ -400,7 +472,7 @@ class HeightFieldContact(GroundContact):
                 history.anchor[a:b], history.state[a:b], want_tangent, f_target, K, D, states[a:b], forces[a:b], positions[a:b], normals[a:b], gaps[a:b],
             )
             if failed >= 0:
-                raise ConvergenceError(f"the closest-point projection of contact point {a + failed} at {np.round(positions[a + failed], 6).tolist()} m onto the height field did not converge or found a point on the wrong side of the ground (a point deep below a sharply curved part of it)", time=float(ctx.t))
+                raise ConvergenceError(self._projection_failure(a + failed, positions[a + failed]), time=float(ctx.t))
             blocks.append((K, D if self.penalty.damped else None))
         self._normals = (normals, gaps)
         return states, forces, positions, blocks

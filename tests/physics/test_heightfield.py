@@ -147,3 +147,43 @@ def test_a_projection_that_fails_raises_a_convergence_error():
     scene, ground, q = _point_over(sharp, 0.0, 0.0, -0.05)
     with pytest.raises(ConvergenceError, match="height field"):
         scene.with_history(EvaluationContext(scene, q))
+
+
+def _slide_up_a_kerb(compiled: bool, mu: float = 0.0):
+    """A point mass launched at 1.5 m/s along +X over a 5 mm kerb at x = 0.15 m whose flank (about
+    0.1 m long) is gentle enough to keep it on the ground (top curvature 0.77 H / w^2 = 1.5 /m
+    < g / v^2 = 4.4 /m), 0.35 s; rows (t, q (3), v (3), mechanical energy [J])."""
+    from physics.effects.loads import Gravity
+    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+
+    g, area, penalty = 9.81, 1e-3, 1e8
+    body = PointMass(1.0, position=(0.0, 0.0, -g / (penalty * area)), name="slider")
+    kerb = HeightField(0.0, steps=(HeightStep(0.005, 0.15, 0.05),))
+    contact = HeightFieldContact(kerb, body_points(body, None, area), penalty, mu_s=mu, name="ground")
+    scene = Scene([body], [Gravity([body], (0.0, 0.0, -g)), contact])
+    assert scene.compiled  # the height field offers its own compiled term
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=1.0, h_max=2e-4, h_min=1e-8, rtol=1e-10, atol=1e-12, compiled_iterations=compiled))
+    rows = []
+
+    def record(s):
+        energy = 0.5 * float(s.v @ s.v) + g * float(s.q[2]) + contact.potential_energy(EvaluationContext(scene, s.q, s.v, s.t, 1.0, s.extras))
+        rows.append((s.t, *s.q, *s.v, energy))
+
+    ga.advance(ga.initial_state(v=(1.5, 0.0, 0.0), h=2e-4), 0.35, on_step=record)
+    return np.array(rows)
+
+
+@pytest.mark.slow
+def test_a_frictionless_slider_climbs_a_kerb_with_its_energy_and_both_paths_agree():
+    compiled, loop = _slide_up_a_kerb(True), _slide_up_a_kerb(False)
+    # The compiled core and the Python loop evaluate the same kernel: equal to round-off (m, m/s).
+    np.testing.assert_allclose(compiled, loop, rtol=0, atol=1e-12)
+    x, z, vx, vz, energy = compiled[:, 1], compiled[:, 3], compiled[:, 4], compiled[:, 6], compiled[:, 7]
+    assert x[-1] > 0.4 and np.all(np.isfinite(compiled))
+    # Reference: a frictionless ground conserves kinetic + gravitational + penalty energy; the
+    # trapezoidal rule (rho_inf = 1) keeps it to its truncation on the 0.2 ms steps (measured 9e-8
+    # of the kinetic energy; tolerance 1e-5), and the speed on top is sqrt(v0^2 - 2 g H) (6e-5; tolerance 5e-4).
+    assert np.abs(energy - energy[0]).max() <= 1e-5 * 0.5 * 1.5**2
+    on_top = x > 0.35
+    assert np.hypot(vx[on_top], vz[on_top]).mean() == pytest.approx(np.sqrt(1.5**2 - 2 * 9.81 * 0.005), rel=5e-4)
+    assert z[on_top].mean() == pytest.approx(0.005, abs=1e-4)  # on top of the kerb (penetration 0.1 mm)
