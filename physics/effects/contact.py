@@ -397,17 +397,19 @@ class GroundContact(PenaltyContact):
         return self._dofs(scene)
 
     def compiled_term(self, scene):
-        """One GroundContactTerm per slave set (bind_term fills in the state's inputs)."""
+        """One compiled term per slave set (bind_term fills in the state's inputs)."""
         damped = self.penalty.damped
         terms = []
         for dofs, (w, points), positions in zip(self._dofs(scene), self._per_set, scene.effect_positions(self)):
             P, width = dofs.shape
             blocks = BlockTangent(np.ascontiguousarray(positions, dtype=np.int64), np.zeros((P, width, width)), np.zeros((P, width, width)), damped)
-            terms.append(GroundContactTerm(
-                np.ascontiguousarray(dofs), np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(points), self._plane, np.zeros((2, P)), np.zeros((P, 3)),
-                np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)), blocks,
-            ))
+            terms.append(self._set_term(np.ascontiguousarray(dofs), np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(points), blocks))
         return terms
+
+    def _set_term(self, dofs, weights, points, blocks):
+        """The GroundContactTerm of one slave set (dofs (P, 3B), weights (P, B), points (5, P))."""
+        P = dofs.shape[0]
+        return GroundContactTerm(dofs, weights, points, self._plane, np.zeros((2, P)), np.zeros((P, 3)), np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)), blocks)
 
     def bind_term(self, term, extras):
         """The terms with the friction coefficients and the converged history of the state."""

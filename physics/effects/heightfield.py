@@ -429,19 +429,13 @@ class HeightFieldContact(GroundContact):
         self._skip_height = (float(np.max(np.concatenate([s.offsets for s in self.slaves]))) + CONTACT_MARGIN) * (math.sqrt(1.0 + field.max_slope**2) - 1.0) + CONTACT_MARGIN
         self._normals = None  # the last _run's per point normals (P, 3) and gaps (P,)
 
-    def compiled_term(self, scene):
-        """One HeightFieldTerm per slave set (bind_term, GroundContact's, fills in the state's inputs)."""
-        damped = self.penalty.damped
-        terms = []
-        for dofs, (w, points), positions in zip(self._dofs(scene), self._per_set, scene.effect_positions(self)):
-            P, width = dofs.shape
-            blocks = BlockTangent(np.ascontiguousarray(positions, dtype=np.int64), np.zeros((P, width, width)), np.zeros((P, width, width)), damped)
-            terms.append(HeightFieldTerm(
-                np.ascontiguousarray(dofs), np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(points), np.array([self.field.base]), self._modes, self._steps,
-                np.array([self._skip_height]), np.zeros((2, P)), np.zeros((P, 3)), np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64), np.zeros((P, 3)),
-                np.zeros((P, 3)), np.zeros((P, 3)), np.zeros(P), np.full(1, -1, dtype=np.int64), blocks,
-            ))
-        return terms
+    def _set_term(self, dofs, weights, points, blocks):
+        """The HeightFieldTerm of one slave set (GroundContact.compiled_term builds one per set)."""
+        P = dofs.shape[0]
+        return HeightFieldTerm(
+            dofs, weights, points, np.array([self.field.base]), self._modes, self._steps, np.array([self._skip_height]), np.zeros((2, P)), np.zeros((P, 3)),
+            np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)), np.zeros((P, 3)), np.zeros(P), np.full(1, -1, dtype=np.int64), blocks,
+        )
 
     def term_failure(self, term) -> None:
         """Raise the ConvergenceError of a HeightFieldTerm whose projection failed."""
