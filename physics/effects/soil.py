@@ -114,7 +114,7 @@ class SoilHistory:
     Attributes:
         max_sinkage: (P,) the deepest sinkage each point has reached [m].
         anchor: (P, 2) the stick anchors (x, y) on the soil surface [m].
-        state: (P,) FREE / STICK / SLIP (0 / 1 / 2); a loaded point without friction slips.
+        state: (P,) FREE / STICK / SLIP (0 / 1 / 2); without friction a loaded point slips (f_T = 0).
         normal_force, friction_force: (P, 3) the soil's forces on the points at that step [N].
     """
 
@@ -306,8 +306,8 @@ class SoftGroundContact(Effect):
         """The history after a step that converged at ctx from `history` (the step's own)."""
         dofs, force, df_dz, df_dzdot = self._forces(ctx, history)
         _, z, _ = self._sinkage(ctx)
-        # Without friction the law still runs (at mu = 0 every loaded point slips with f_T = 0),
-        # so a later with_friction starts from anchors at the points.
+        # Without friction the law still runs (at mu = 0 a loaded point slips with f_T = 0 unless
+        # its spring is exactly unstretched), so a later with_friction starts from anchors at the points.
         law = self._friction(ctx, history, dofs, force, df_dz, df_dzdot)
         k_t = self.friction.tangential_stiffness * self.slaves.areas
         anchor = np.where((law.state == STICK)[:, None], history.anchor, law.positions)
