@@ -3,10 +3,11 @@
 The master surface is the graph of
 
     h(x, y) = base + sum_k a_k cos(kx_k x + ky_k y + phase_k)
-                   + sum_j H_j / 2 (1 + tanh((x - x_j) / w_j)),
+                   + sum_j H_j / 2 (1 + tanh((x - x_j) / w_j))
+                   + sum_i b_i exp(-((x - x_i)^2 + (y - y_i)^2) / (2 r_i^2)),
 
-a sum of cosine modes (bumps, ridges, a corrugation) and smooth steps across X (a kerb of height
-H_j at x_j whose flank is about 2 w_j wide). Every term is smooth, so the surface has a normal and
+a sum of cosine modes (ridges, a corrugation), smooth steps across X (a kerb of height H_j at x_j
+whose flank is about 2 w_j wide; a wide one is a ramp) and round bumps (stones, dents). Every term is smooth, so the surface has a normal and
 curvatures everywhere and the contact tangent is continuous.
 
 Each slave point x is projected onto the surface along its normal: the closest point c = c(s),
@@ -101,81 +102,120 @@ class HeightStep:
 
 
 @dataclass(frozen=True)
+class HeightBump:
+    """A round bump (or dent, amplitude < 0) amplitude exp(-|(x, y) - (x, y)_0|^2 / (2 radius^2)):
+    amplitude [m], centre x, y [m], radius > 0 [m] (its steepest slope is 0.61 amplitude / radius)."""
+
+    amplitude: float
+    x: float = 0.0
+    y: float = 0.0
+    radius: float = 0.01
+
+    def __post_init__(self) -> None:
+        for name in ("amplitude", "x", "y"):
+            if not math.isfinite(getattr(self, name)):
+                raise ValueError(f"height bump {name} must be finite, got {getattr(self, name)!r}")
+        if not (math.isfinite(self.radius) and self.radius > 0.0):
+            raise ValueError(f"height bump radius must be a finite length > 0 [m], got {self.radius!r}")
+
+
+@dataclass(frozen=True)
 class HeightField:
-    """The ground z = h(x, y) = base + modes + steps (module docstring) [m]."""
+    """The ground z = h(x, y) = base + modes + steps + bumps (module docstring) [m]."""
 
     base: float = 0.0
     modes: tuple = ()
     steps: tuple = ()
+    bumps: tuple = ()
 
     def __post_init__(self) -> None:
         if not math.isfinite(self.base):
             raise ValueError(f"height field base must be finite, got {self.base!r}")
         object.__setattr__(self, "modes", tuple(self.modes))
         object.__setattr__(self, "steps", tuple(self.steps))
+        object.__setattr__(self, "bumps", tuple(self.bumps))
         if not all(isinstance(m, HeightMode) for m in self.modes):
             raise TypeError("height field modes must be HeightMode instances")
         if not all(isinstance(s, HeightStep) for s in self.steps):
             raise TypeError("height field steps must be HeightStep instances")
+        if not all(isinstance(b, HeightBump) for b in self.bumps):
+            raise TypeError("height field bumps must be HeightBump instances")
 
-    def mode_array(self) -> np.ndarray:
-        """(M, 4) rows amplitude [m], kx, ky [rad/m], phase [rad] (the kernel's layout)."""
-        rows = [(m.amplitude, 2 * np.pi / m.wavelength_x, 2 * np.pi / m.wavelength_y, m.phase) for m in self.modes]
-        return np.array(rows, dtype=float).reshape(-1, 4)
-
-    def step_array(self) -> np.ndarray:
-        """(S, 3) rows height [m], position [m], width [m] (the kernel's layout)."""
-        return np.array([(s.height, s.position, s.width) for s in self.steps], dtype=float).reshape(-1, 3)
+    def feature_array(self) -> np.ndarray:
+        """(F, 5) the kernel's rows: (MODE, amplitude [m], kx, ky [rad/m], phase [rad]),
+        (STEP, height [m], position [m], width [m], 0), (BUMP, amplitude [m], x0, y0, radius [m])."""
+        rows = [(MODE, m.amplitude, 2 * np.pi / m.wavelength_x, 2 * np.pi / m.wavelength_y, m.phase) for m in self.modes]
+        rows += [(STEP, s.height, s.position, s.width, 0.0) for s in self.steps]
+        rows += [(BUMP, b.amplitude, b.x, b.y, b.radius) for b in self.bumps]
+        return np.array(rows, dtype=float).reshape(-1, 5)
 
     @property
     def max_slope(self) -> float:
         """An upper bound G of |grad h| over the ground [-]."""
         return float(sum(abs(m.amplitude) * math.hypot(2 * np.pi / m.wavelength_x, 2 * np.pi / m.wavelength_y) for m in self.modes)
-                     + sum(abs(s.height) / (2.0 * s.width) for s in self.steps))
+                     + sum(abs(s.height) / (2.0 * s.width) for s in self.steps)
+                     + sum(abs(b.amplitude) / b.radius * math.exp(-0.5) for b in self.bumps))
 
     def height(self, x, y) -> np.ndarray:
         """h at ground coordinates x, y (arrays of one shape) [m]."""
         x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
         out = np.empty(x.shape)
+        features = self.feature_array()
         for i, (xi, yi) in enumerate(zip(x.ravel(), y.ravel())):
-            out.flat[i] = _surface(xi, yi, self.base, self.mode_array(), self.step_array())[0]
+            out.flat[i] = _surface(xi, yi, self.base, features)[0]
         return out
 
 
 # ---- the surface and the projection -------------------------------------------------------------
+MODE, STEP, BUMP = 0, 1, 2  # the kinds of the kernel's feature rows
+
+
 @njit(cache=True)
-def _surface(x, y, base, modes, steps):
-    """(h, h_x, h_y, h_xx, h_xy, h_yy) of the field at (x, y) [m, -, -, 1/m, 1/m, 1/m]."""
+def _surface(x, y, base, features):
+    """(h, h_x, h_y, h_xx, h_xy, h_yy) of the field at (x, y) [m, -, -, 1/m, 1/m, 1/m];
+    features (F, 5): HeightField.feature_array's rows."""
     h, hx, hy, hxx, hxy, hyy = base, 0.0, 0.0, 0.0, 0.0, 0.0
-    for k in range(modes.shape[0]):
-        a, kx, ky, phase = modes[k, 0], modes[k, 1], modes[k, 2], modes[k, 3]
-        arg = kx * x + ky * y + phase
-        c, s = np.cos(arg), np.sin(arg)
-        h += a * c
-        hx -= a * kx * s
-        hy -= a * ky * s
-        hxx -= a * kx * kx * c
-        hxy -= a * kx * ky * c
-        hyy -= a * ky * ky * c
-    for j in range(steps.shape[0]):
-        height, x0, w = steps[j, 0], steps[j, 1], steps[j, 2]
-        th = np.tanh((x - x0) / w)
-        sech2 = 1.0 - th * th
-        h += 0.5 * height * (1.0 + th)
-        hx += 0.5 * height * sech2 / w
-        hxx -= height * th * sech2 / (w * w)
+    for k in range(features.shape[0]):
+        kind = features[k, 0]
+        if kind == MODE:
+            a, kx, ky, phase = features[k, 1], features[k, 2], features[k, 3], features[k, 4]
+            arg = kx * x + ky * y + phase
+            c, s = np.cos(arg), np.sin(arg)
+            h += a * c
+            hx -= a * kx * s
+            hy -= a * ky * s
+            hxx -= a * kx * kx * c
+            hxy -= a * kx * ky * c
+            hyy -= a * ky * ky * c
+        elif kind == STEP:
+            height, x0, w = features[k, 1], features[k, 2], features[k, 3]
+            th = np.tanh((x - x0) / w)
+            sech2 = 1.0 - th * th
+            h += 0.5 * height * (1.0 + th)
+            hx += 0.5 * height * sech2 / w
+            hxx -= height * th * sech2 / (w * w)
+        else:
+            a, x0, y0, radius = features[k, 1], features[k, 2], features[k, 3], features[k, 4]
+            dx, dy, r2 = x - x0, y - y0, radius * radius
+            e = a * np.exp(-0.5 * (dx * dx + dy * dy) / r2)
+            h += e
+            hx -= e * dx / r2
+            hy -= e * dy / r2
+            hxx += e * (dx * dx / r2 - 1.0) / r2
+            hxy += e * dx * dy / (r2 * r2)
+            hyy += e * (dy * dy / r2 - 1.0) / r2
     return h, hx, hy, hxx, hxy, hyy
 
 
 @njit(cache=True)
-def _distance2(s1, s2, x, base, modes, steps):
+def _distance2(s1, s2, x, base, features):
     """|c(s) - x|^2 [m^2]."""
-    h = _surface(s1, s2, base, modes, steps)[0]
+    h = _surface(s1, s2, base, features)[0]
     return (s1 - x[0]) ** 2 + (s2 - x[1]) ** 2 + (h - x[2]) ** 2
 
 
 @njit(cache=True)
-def _project(x, base, modes, steps, c, n, N):
+def _project(x, base, features, c, n, N):
     """Closest point c (3,) of the field to x (3,), the unit normal n (3,) there and N = dn/dx
     (3, 3), all written in place; returns the number of Newton iterations, or -1 if the projection
     did not converge.
@@ -185,11 +225,11 @@ def _project(x, base, modes, steps, c, n, N):
     sharp step's corners the undamped iteration can leave the basin); undamped, and so quadratic,
     near the solution."""
     s1, s2 = x[0], x[1]
-    phi = _distance2(s1, s2, x, base, modes, steps)
+    phi = _distance2(s1, s2, x, base, features)
     damping = 0.0
     converged = -1
     for it in range(_PROJECTION_ITERATIONS):
-        h, hx, hy, hxx, hxy, hyy = _surface(s1, s2, base, modes, steps)
+        h, hx, hy, hxx, hxy, hyy = _surface(s1, s2, base, features)
         rz = h - x[2]
         g1 = (s1 - x[0]) + rz * hx
         g2 = (s2 - x[1]) + rz * hy
@@ -205,7 +245,7 @@ def _project(x, base, modes, steps, c, n, N):
             if b11 > 0.0 and det > 0.0:
                 d1 = -(b22 * g1 - a12 * g2) / det
                 d2 = -(b11 * g2 - a12 * g1) / det
-                trial = _distance2(s1 + d1, s2 + d2, x, base, modes, steps)
+                trial = _distance2(s1 + d1, s2 + d2, x, base, features)
                 # Accept any step that does not increase the distance (beyond round-off of phi).
                 if trial <= phi * (1.0 + 1e-12) + 1e-300:
                     accepted = True
@@ -222,7 +262,7 @@ def _project(x, base, modes, steps, c, n, N):
             break
     if converged < 0:
         return -1
-    h, hx, hy, hxx, hxy, hyy = _surface(s1, s2, base, modes, steps)
+    h, hx, hy, hxx, hxy, hyy = _surface(s1, s2, base, features)
     c[0], c[1], c[2] = s1, s2, h
     rz = h - x[2]
     norm = np.sqrt(1.0 + hx * hx + hy * hy)
@@ -258,11 +298,11 @@ def _project(x, base, modes, steps, c, n, N):
 
 # ---- the kernel -----------------------------------------------------------------------------------
 @njit(cache=True)
-def _heightfield_kernel(q, v, dofs, weights, points, friction, base, modes, steps, skip_height, anchors, prev, want_tangent, f, K, D, states, F_out, x_out, n_out, gap_out):
+def _heightfield_kernel(q, v, dofs, weights, points, friction, base, features, skip_height, anchors, prev, want_tangent, f, K, D, states, F_out, x_out, n_out, gap_out):
     """Forces of every slave point on the height field; adds generalised forces to f (n_global,).
 
     dofs (P, 3B), weights (P, B), points (5, P), friction (2, P): as the plane's kernel
-    (physics.effects.contact._ground_kernel). base [m], modes (M, 4), steps (S, 3): the field.
+    (physics.effects.contact._ground_kernel). base [m], features (F, 5): the field.
     skip_height: a point higher than offset + skip_height above h(x, y) is not projected [m].
     K, D: (P, 3B, 3B) outputs of -df/dq, -df/dv (written when want_tangent).
     states (P,), F_out (P, 3), x_out (P, 3), n_out (P, 3), gap_out (P,): per point state, force,
@@ -297,12 +337,12 @@ def _heightfield_kernel(q, v, dofs, weights, points, friction, base, modes, step
                 for b in range(3 * B):
                     K[p, a, b] = 0.0
                     D[p, a, b] = 0.0
-        if x[2] - _surface(x[0], x[1], base, modes, steps)[0] > offsets[p] + skip_height:
+        if x[2] - _surface(x[0], x[1], base, features)[0] > offsets[p] + skip_height:
             continue
-        if _project(x, base, modes, steps, c, n, N) < 0:
+        if _project(x, base, features, c, n, N) < 0:
             return p
         distance = n[0] * (x[0] - c[0]) + n[1] * (x[1] - c[1]) + n[2] * (x[2] - c[2])
-        above = x[2] - _surface(x[0], x[1], base, modes, steps)[0]
+        above = x[2] - _surface(x[0], x[1], base, features)[0]
         if (above > 0.0) != (distance > 0.0) and abs(distance) > 1e-12:
             return p  # a stationary point on the wrong side: not the closest point of the surface
         gap = distance - offsets[p]
@@ -368,7 +408,7 @@ class HeightFieldTerm(NamedTuple):
 
     Attributes:
         dofs, weights, points: the set's layout as in _heightfield_kernel.
-        base (1,) [m], modes (M, 4), steps (S, 3), skip_height (1,) [m]: the field.
+        base (1,) [m], features (F, 5), skip_height (1,) [m]: the field.
         friction (2, P), anchors (P, 3), previous (P,): the state's, copied in by bind_term.
         states (P,), forces (P, 3), positions (P, 3), normals (P, 3), gaps (P,): point outputs.
         failed: (1,) the set's point whose projection failed in the last pass (-1: none).
@@ -379,8 +419,7 @@ class HeightFieldTerm(NamedTuple):
     weights: np.ndarray
     points: np.ndarray
     base: np.ndarray
-    modes: np.ndarray
-    steps: np.ndarray
+    features: np.ndarray
     skip_height: np.ndarray
     friction: np.ndarray
     anchors: np.ndarray
@@ -401,7 +440,7 @@ def heightfield_term(term, q, v, t, load_factor, velocities, tangent, a, b, resi
     HeightFieldContact.evaluate; status 1 if a projection failed (term.failed says which point)."""
     blocks = term.blocks
     failed = _heightfield_kernel(
-        q, v, term.dofs, term.weights, term.points, term.friction, term.base[0], term.modes, term.steps, term.skip_height[0], term.anchors, term.previous,
+        q, v, term.dofs, term.weights, term.points, term.friction, term.base[0], term.features, term.skip_height[0], term.anchors, term.previous,
         tangent, applied, blocks.K, blocks.D, term.states, term.forces, term.positions, term.normals, term.gaps,
     )
     term.failed[0] = failed
@@ -424,8 +463,7 @@ class HeightFieldContact(GroundContact):
             raise TypeError(f"field must be a HeightField, got {type(field).__name__}")
         super().__init__(Plane((0.0, 0.0, field.base)), slaves, normal_stiffness, tangential_stiffness, mu_s, mu_k, normal_damping, tangential_damping, named_points, name, friction_field)
         self.field = field
-        self._modes = np.ascontiguousarray(field.mode_array())
-        self._steps = np.ascontiguousarray(field.step_array())
+        self._features = np.ascontiguousarray(field.feature_array())
         self._skip_height = (float(np.max(np.concatenate([s.offsets for s in self.slaves]))) + CONTACT_MARGIN) * (math.sqrt(1.0 + field.max_slope**2) - 1.0) + CONTACT_MARGIN
         self._normals = None  # the last _run's per point normals (P, 3) and gaps (P,)
 
@@ -433,7 +471,7 @@ class HeightFieldContact(GroundContact):
         """The HeightFieldTerm of one slave set (GroundContact.compiled_term builds one per set)."""
         P = dofs.shape[0]
         return HeightFieldTerm(
-            dofs, weights, points, np.array([self.field.base]), self._modes, self._steps, np.array([self._skip_height]), np.zeros((2, P)), np.zeros((P, 3)),
+            dofs, weights, points, np.array([self.field.base]), self._features, np.array([self._skip_height]), np.zeros((2, P)), np.zeros((P, 3)),
             np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)), np.zeros((P, 3)), np.zeros(P), np.full(1, -1, dtype=np.int64), blocks,
         )
 
@@ -462,7 +500,7 @@ class HeightFieldContact(GroundContact):
             K = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             D = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             failed = _heightfield_kernel(
-                ctx.q, v, dofs, w, points, np.ascontiguousarray(friction[:, a:b]), self.field.base, self._modes, self._steps, self._skip_height,
+                ctx.q, v, dofs, w, points, np.ascontiguousarray(friction[:, a:b]), self.field.base, self._features, self._skip_height,
                 history.anchor[a:b], history.state[a:b], want_tangent, f_target, K, D, states[a:b], forces[a:b], positions[a:b], normals[a:b], gaps[a:b],
             )
             if failed >= 0:

@@ -12,14 +12,14 @@ import pytest
 from physics.bodies.plate import Plate
 from physics.effects.base import EvaluationContext
 from physics.effects.contact import GroundContact, Plane, body_points, plate_nodes
-from physics.effects.heightfield import HeightField, HeightFieldContact, HeightMode, HeightStep, _project, _surface
+from physics.effects.heightfield import HeightBump, HeightField, HeightFieldContact, HeightMode, HeightStep, _project, _surface
 from physics.errors import ConvergenceError
 from physics.materials import NeoHookean
 from physics.mesh import rectangle_mesh
 from physics.scene import Scene
 from physics.bodies.reference_node import PointMass
 
-FIELD = HeightField(0.01, (HeightMode(0.004, 0.12, 0.2, 0.3), HeightMode(0.002, math.inf, -0.09, 1.0)), (HeightStep(0.003, 0.05, 0.01), HeightStep(-0.002, -0.04, 0.02)))
+FIELD = HeightField(0.01, (HeightMode(0.004, 0.12, 0.2, 0.3), HeightMode(0.002, math.inf, -0.09, 1.0)), (HeightStep(0.003, 0.05, 0.01), HeightStep(-0.002, -0.04, 0.02)), (HeightBump(0.003, 0.02, -0.01, 0.015), HeightBump(-0.002, -0.05, 0.04, 0.01)))
 
 
 @pytest.mark.parametrize("make, message", [
@@ -28,6 +28,7 @@ FIELD = HeightField(0.01, (HeightMode(0.004, 0.12, 0.2, 0.3), HeightMode(0.002, 
     (lambda: HeightStep(0.01, 0.0, 0.0), "width"),
     (lambda: HeightStep(float("inf")), "finite"),
     (lambda: HeightField(float("nan")), "base"),
+    (lambda: HeightBump(0.01, radius=-0.01), "radius"),
 ])
 def test_bad_fields_raise(make, message):
     with pytest.raises(ValueError, match=message):
@@ -44,12 +45,12 @@ def test_bad_types_raise():
 
 def test_surface_derivatives_match_finite_differences():
     rng = np.random.default_rng(0)
-    modes, steps = FIELD.mode_array(), FIELD.step_array()
+    features = FIELD.feature_array()
     h = 1e-6
     for x, y in rng.uniform(-0.1, 0.1, (20, 2)):
-        v = np.array(_surface(x, y, FIELD.base, modes, steps))
-        dx = (np.array(_surface(x + h, y, FIELD.base, modes, steps)) - np.array(_surface(x - h, y, FIELD.base, modes, steps))) / (2 * h)
-        dy = (np.array(_surface(x, y + h, FIELD.base, modes, steps)) - np.array(_surface(x, y - h, FIELD.base, modes, steps))) / (2 * h)
+        v = np.array(_surface(x, y, FIELD.base, features))
+        dx = (np.array(_surface(x + h, y, FIELD.base, features)) - np.array(_surface(x - h, y, FIELD.base, features))) / (2 * h)
+        dy = (np.array(_surface(x, y + h, FIELD.base, features)) - np.array(_surface(x, y - h, FIELD.base, features))) / (2 * h)
         # Reference: central differences of h and its first derivatives; tolerance 1e-6 of the
         # derivatives' scale (truncation h^2 |h'''| ~ 1e-9, round-off 1e-16 / h ~ 1e-10).
         np.testing.assert_allclose([dx[0], dy[0], dx[1], dx[2], dy[2]], [v[1], v[2], v[3], v[4], v[5]], rtol=0, atol=1e-6 * max(1.0, np.abs(v[3:]).max()))
@@ -57,11 +58,11 @@ def test_surface_derivatives_match_finite_differences():
 
 def test_projection_is_the_closest_point():
     rng = np.random.default_rng(1)
-    modes, steps = FIELD.mode_array(), FIELD.step_array()
+    features = FIELD.feature_array()
     c, n, N = np.zeros(3), np.zeros(3), np.zeros((3, 3))
     for xy in rng.uniform(-0.08, 0.08, (10, 2)):
         x = np.array([xy[0], xy[1], float(FIELD.height(*xy)) + rng.uniform(-0.004, 0.004)])
-        assert _project(x, FIELD.base, modes, steps, c, n, N) > 0
+        assert _project(x, FIELD.base, features, c, n, N) > 0
         # The closest point lies on the surface and x - c is along its normal (1e-12 m).
         assert c[2] == pytest.approx(float(FIELD.height(c[0], c[1])), abs=1e-15)
         r = x - c

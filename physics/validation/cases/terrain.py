@@ -93,17 +93,17 @@ def heightfield_rest() -> list[Metric]:
 
 @register(
     "heightfield-tangent",
-    "the height-field contact's tangent (-df/dq, -df/dv) on a bent, tilted sheet pressed 0-6 mm into bumps and a 3 mm step, points free, sticking and slipping, with normal and tangential damping",
+    "the height-field contact's tangent (-df/dq, -df/dv) on a bent, tilted sheet pressed 0-6 mm into cosine bumps, a round bump and a 3 mm step, points free, sticking and slipping, with normal and tangential damping",
     "central finite differences of the generalised force (step 1e-7 m or m/s) over every coupled coordinate; tolerance 1e-6 of the largest entry",
 )
 def heightfield_tangent() -> list[Metric]:
     from physics.effects.contact import ContactHistory, plate_edge_midpoints, plate_nodes
     from physics.effects.friction import FREE, SLIP, STICK
-    from physics.effects.heightfield import HeightField, HeightFieldContact, HeightMode, HeightStep
+    from physics.effects.heightfield import HeightBump, HeightField, HeightFieldContact, HeightMode, HeightStep
     from physics.scene import Scene
 
     sheet = _sheet(2)
-    field = HeightField(0.0, (HeightMode(0.004, 0.12, 0.2, 0.3), HeightMode(0.002, 0.07, -0.09, 1.0)), (HeightStep(0.003, 0.05, 0.01),))
+    field = HeightField(0.0, (HeightMode(0.004, 0.12, 0.2, 0.3), HeightMode(0.002, 0.07, -0.09, 1.0)), (HeightStep(0.003, 0.05, 0.01),), (HeightBump(0.003, 0.01, 0.02, 0.015),))
     ground = HeightFieldContact(field, [plate_nodes(sheet), plate_edge_midpoints(sheet)], PENALTY, 0.5 * PENALTY, mu_s=MU, mu_k=0.4, normal_damping=300.0, tangential_damping=200.0)
     scene = Scene([sheet], [ground])
     rng = np.random.default_rng(2)
