@@ -58,6 +58,10 @@ THRUST_WINDOW = (4.0, 8.0)  # the second gait period at 0.25 Hz
 BENCH_FREQUENCY = 0.25
 
 
+STOP_TANGENTIAL_SCALES = (1.0, 100.0, 10000.0)
+STOP_STEPS = (1e-3, 2.5e-4)
+
+
 def _config(step=None):
     """The crawl config (configs/experiments/crawl.yaml) at BENCH_FREQUENCY, with its largest
     step replaced if given."""
@@ -339,6 +343,23 @@ def plot_accuracy_cost(path, thrust_rows, ref_key, solver_tables) -> Path:
     return path
 
 
+def friction_stop_table() -> list[str]:
+    """What a friction stop's accuracy costs: the incline slider's final position against the exact
+    Coulomb stop for tangential penalties k_T / k_N and time steps h (the table's lines)."""
+    from physics.validation.cases.contact import stop_accuracy
+
+    rows, base = [], None
+    for scale in STOP_TANGENTIAL_SCALES:
+        for h in STOP_STEPS:
+            r = stop_accuracy(scale, h)
+            base = base if rows else r["cpu_s"]
+            rows.append([f"{scale:g}", f"{1e3 * h:g}", f"{1e6 * r['final_error']:+.2f}", f"{1e6 * r['interpolated_stop_error']:+.2f}", r["steps"], f"{r['cpu_s']:.2f}", f"{r['cpu_s'] / base:.2f}"])
+    return table(
+        ["k_T / k_N", "h ms", "final - exact stop um", "velocity reversal - exact um", "steps", "CPU s", "cost x first"], rows,
+        title="Friction stop: the incline slider (15 deg, mu 0.6, launched up at 2.5 m/s, 1.3 s) at rest against the exact Coulomb stop, by tangential penalty and step (critical damping scaled with k_T)",
+    ) + [stage_line("friction stop")]
+
+
 def main(argv=None) -> int:
     code = reexec_single_core(__file__, list(sys.argv[1:] if argv is None else argv))
     if code is not None:
@@ -348,6 +369,7 @@ def main(argv=None) -> int:
     parser.add_argument("--markdown", type=Path, help="also write the tables to this file")
     parser.add_argument("--plot", type=Path, help="also draw what accuracy costs in time (PNG) to this file")
     parser.add_argument("--json", action="store_true", help="print every table's rows as a JSON list on stdout (the tables go to stderr)")
+    parser.add_argument("--stage", choices=("all", "friction-stop"), default="all", help="run every table (default) or only the friction stop's accuracy and cost")
     args = parser.parse_args(argv)
     if not args.json:
         return _measure(args)
@@ -363,6 +385,14 @@ def _measure(args: argparse.Namespace) -> int:
     steps = QUICK_STEPS if args.quick else STEPS
     lines = [machine_line(), ""]
     print(lines[0], flush=True)
+
+    block = friction_stop_table()
+    print("\n".join(block), flush=True)
+    lines += block + [""]
+    if args.stage == "friction-stop":
+        if args.markdown:
+            args.markdown.write_text("```\n" + "\n".join(lines) + "\n```\n")
+        return 0
 
     rows = []
     for mesh in meshes:
@@ -461,9 +491,9 @@ def _measure(args: argparse.Namespace) -> int:
     return 0
 
 
-def run(quick: bool = False, markdown=None, plot=None, json_out: bool = False) -> int:
+def run(quick: bool = False, markdown=None, plot=None, json_out: bool = False, stage: str = "all") -> int:
     """Entry point of `fufgym bench contact`."""
-    argv = (["--quick"] if quick else []) + (["--markdown", str(markdown)] if markdown else []) + (["--plot", str(plot)] if plot else []) + (["--json"] if json_out else [])
+    argv = (["--quick"] if quick else []) + (["--markdown", str(markdown)] if markdown else []) + (["--plot", str(plot)] if plot else []) + (["--json"] if json_out else []) + ["--stage", stage]
     return main(argv)
 
 

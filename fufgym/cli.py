@@ -236,6 +236,7 @@ def format_table(rows: list[dict]) -> str:
 # --------------------------------------------------------------------------------------------
 
 BENCHMARKS = ("fidelity", "plate", "fin", "env", "solvers", "scene", "ties", "accuracy", "contact", "viscous", "reproducibility")
+STAGES = {"fidelity": ("presets", "reference", "pareto", "ranking"), "contact": ("all", "friction-stop")}  # the benchmarks with stages, default first
 
 
 def configure_bench(parser: argparse.ArgumentParser) -> None:
@@ -244,7 +245,7 @@ def configure_bench(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
     parser.add_argument("--plot", metavar="FILE", help="also draw a figure as a PNG to FILE (contact: what accuracy costs in time; fidelity --stage reference|pareto)")
     parser.add_argument("--json", action="store_true", help="print the rows as a JSON list on stdout, the tables on stderr (fidelity, env, contact, fin, plate, solvers)")
-    parser.add_argument("--stage", choices=("presets", "reference", "pareto", "ranking"), help="fidelity only: presets (default), reference (the convergence study, rewrites the stored reference), pareto (error against cost), ranking (the grid's gaits ranked per preset against a fine mesh; long)")
+    parser.add_argument("--stage", choices=STAGES["fidelity"] + STAGES["contact"][1:], help="fidelity: presets (default), reference (the convergence study, rewrites the stored reference), pareto (error against cost), ranking (the grid's gaits ranked per preset against a fine mesh; long); contact: all (default) or friction-stop (only the friction stop's accuracy against k_T and h, and its cost)")
     parser.add_argument("--fresh", action="store_true", help="fidelity --stage reference|pareto: re-run the cached episodes")
 
 
@@ -262,10 +263,13 @@ def run_bench(args: argparse.Namespace) -> int:
     if args.json and args.benchmark not in JSON_BENCHMARKS:
         print(f"fufgym bench: error: --json is only for {', '.join(JSON_BENCHMARKS)}", file=sys.stderr)
         return EXIT_USAGE
-    for flag, given in (("--stage", args.stage), ("--fresh", args.fresh)):
-        if given and args.benchmark != "fidelity":
-            print(f"fufgym bench: error: {flag} is only for fidelity", file=sys.stderr)
-            return EXIT_USAGE
+    if args.stage and args.stage not in STAGES.get(args.benchmark, ()):
+        offered = "; ".join(f"{name}: {', '.join(stages)}" for name, stages in STAGES.items())
+        print(f"fufgym bench: error: --stage {args.stage} is not a stage of {args.benchmark} (stages: {offered})", file=sys.stderr)
+        return EXIT_USAGE
+    if args.fresh and args.benchmark != "fidelity":
+        print("fufgym bench: error: --fresh is only for fidelity", file=sys.stderr)
+        return EXIT_USAGE
     # The benchmarks live next to the packages in the source tree, not in the installed package.
     repo_root = str(Path(__file__).resolve().parents[1])
     if repo_root not in sys.path:
@@ -281,6 +285,8 @@ def run_bench(args: argparse.Namespace) -> int:
             extra.update(json_out=args.json)
         if args.benchmark == "fidelity":
             extra.update(stage=args.stage or "presets", fresh=args.fresh)
+        elif args.benchmark in STAGES:
+            extra.update(stage=args.stage or STAGES[args.benchmark][0])
         return module.run(quick=args.quick, markdown=args.markdown, **extra)
     except (RuntimeError, FileNotFoundError) as exc:  # a worker process failed (its stderr is in the message), or a stored reference is missing
         print(f"fufgym bench: error: {exc}", file=sys.stderr)

@@ -101,11 +101,16 @@ def test_a_missing_reference_names_the_command_that_makes_it(tmp_path):
         bench_fidelity.load_reference(tmp_path / "none.json")
 
 
-@pytest.mark.parametrize("flag", [["--stage", "pareto"], ["--fresh"]])
-def test_fidelity_flags_are_usage_errors_on_other_benchmarks(capsys, flag):
-    code = cli.main(["bench", "plate", *flag])
+@pytest.mark.parametrize("bench_name, flag, message", [
+    ("plate", ["--stage", "pareto"], "not a stage of plate"),
+    ("contact", ["--stage", "pareto"], "not a stage of contact"),
+    ("fidelity", ["--stage", "friction-stop"], "not a stage of fidelity"),
+    ("plate", ["--fresh"], "only for fidelity"),
+])
+def test_stage_flags_are_usage_errors_where_the_benchmark_has_no_such_stage(capsys, bench_name, flag, message):
+    code = cli.main(["bench", bench_name, *flag])
     assert code == cli.EXIT_USAGE
-    assert "only for fidelity" in capsys.readouterr().err
+    assert message in capsys.readouterr().err
 
 
 def test_json_is_a_usage_error_on_a_benchmark_without_rows(capsys):

@@ -89,6 +89,31 @@ def run_slider(slope_deg: float, speed: float, t_end: float, step: float = STEP,
     return r[:, 0], r[:, 1], r[:, 2], r[:, 3].astype(int)
 
 
+def stop_accuracy(tangential_scale: float = 1.0, step: float = STEP, t_end: float = 1.3) -> dict:
+    """The incline slider launched up (SLOPE, MU, SPEED) with k_T = tangential_scale k_N (its
+    critical damping scaled with it) and time step `step`: {interpolated_stop_error,
+    final_error [m] against the exact Coulomb stop, steps, cpu_s}."""
+    import time
+
+    plane = Plane.incline(SLOPE)
+    a = math.radians(SLOPE)
+    tangent = np.array([math.cos(a), 0.0, math.sin(a)])
+    start = -MASS * G * math.cos(a) / (PENALTY * AREA) * np.asarray(plane.normal)
+    body = PointMass(MASS, position=tuple(start), name="slider")
+    c = _critical(MASS, AREA)
+    contact = GroundContact(plane, body_points(body, None, AREA), PENALTY, PENALTY * tangential_scale, mu_s=MU, normal_damping=c, tangential_damping=c * math.sqrt(tangential_scale), name="ground")
+    scene = Scene([body], [Gravity([body], (0.0, 0.0, -G)), contact])
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=step, h_min=step * 1e-4))
+    rows = []
+    began = time.process_time()
+    ga.advance(ga.initial_state(v=SPEED * tangent, h=step), t_end, on_step=lambda st: rows.append((st.t, float((st.q - start) @ tangent), float(st.v @ tangent))))
+    cpu = time.process_time() - began
+    t, s, sd = np.array(rows).T
+    _, s_stop = stop_event(t, s, sd)
+    exact = analytic_stop(SLOPE, SPEED)[1]
+    return {"interpolated_stop_error": s_stop - exact, "final_error": s[-1] - exact, "steps": len(rows), "cpu_s": cpu}
+
+
 def stop_event(t, s, sd):
     """(time, position) where the slope velocity first changes sign, linearly interpolated."""
     k = int(np.flatnonzero(np.sign(sd[1:]) != np.sign(sd[0]))[0]) + 1
