@@ -187,7 +187,10 @@ class FinModel:
         )
         # The rest formation does not depend on the nominal gait (its rays rest at the offset):
         # waves that differ only in amplitude, lag or frequency share it.
-        key = (dataclasses.replace(spec, amplitude=0.0, frequency=1.0, phase_lag=0.0, ramp_periods=0.0), fid.contact_stiffness if self.contact else None, scene.damping_time, config.water)
+        # The water's drag and buoyancy act on the settling fin: its surface (level and up, which
+        # the beach derives from the shoreline) and coefficients are part of the key.
+        water = None if config.water is None else (config.water, water_surface(config))
+        key = (dataclasses.replace(spec, amplitude=0.0, frequency=1.0, phase_lag=0.0, ramp_periods=0.0), fid.contact_stiffness if self.contact else None, scene.damping_time, water)
         if key not in _FORM_CACHE:
             if len(_FORM_CACHE) >= _FORM_CACHE_SIZE:
                 _FORM_CACHE.pop(next(iter(_FORM_CACHE)))
