@@ -167,7 +167,7 @@ class HeightField:
 
 
 # ---- the surface and the projection -------------------------------------------------------------
-MODE, STEP, BUMP = 0, 1, 2  # the kinds of the kernel's feature rows
+NONE, MODE, STEP, BUMP = -1, 0, 1, 2  # the kinds of the kernel's feature rows (NONE: an unused row)
 
 
 @njit(cache=True)
@@ -194,7 +194,7 @@ def _surface(x, y, base, features):
             h += 0.5 * height * (1.0 + th)
             hx += 0.5 * height * sech2 / w
             hxx -= height * th * sech2 / (w * w)
-        else:
+        elif kind == BUMP:
             a, x0, y0, radius = features[k, 1], features[k, 2], features[k, 3], features[k, 4]
             dx, dy, r2 = x - x0, y - y0, radius * radius
             e = a * np.exp(-0.5 * (dx * dx + dy * dy) / r2)
@@ -454,24 +454,51 @@ def heightfield_term(term, q, v, t, load_factor, velocities, tangent, a, b, resi
 # ---- the effect -----------------------------------------------------------------------------------
 class HeightFieldContact(GroundContact):
     """Penalty contact with Coulomb stick-slip friction between a HeightField and slave point
-    sets (physics.effects.contact.SlavePoints); arguments after `field` as GroundContact's.
+    sets (physics.effects.contact.SlavePoints); arguments after `field` as GroundContact's, and
+    capacity: the most features a field given to set_field may have (None: the first field's).
     The history (anchors in world coordinates, states, forces) lives in extras["contact/<name>"];
     the measurements add each point's normal at its closest point."""
 
-    def __init__(self, field: HeightField, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground", friction_field=None):
+    def __init__(self, field: HeightField, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground", friction_field=None, capacity: int | None = None):
         if not isinstance(field, HeightField):
             raise TypeError(f"field must be a HeightField, got {type(field).__name__}")
         super().__init__(Plane((0.0, 0.0, field.base)), slaves, normal_stiffness, tangential_stiffness, mu_s, mu_k, normal_damping, tangential_damping, named_points, name, friction_field)
+        n_features = len(field.modes) + len(field.steps) + len(field.bumps)
+        if capacity is None:
+            capacity = n_features
+        if not isinstance(capacity, int) or capacity < n_features:
+            raise ValueError(f"capacity must be an int >= the field's {n_features} features, got {capacity!r}")
+        # The kernels' inputs live in arrays the compiled terms share, so set_field changes the
+        # ground without rebuilding the scene's terms: base (1,) [m], features (capacity, 5)
+        # (unused rows of kind NONE), skip height (1,) [m].
+        self._base = np.zeros(1)
+        self._features = np.zeros((capacity, 5))
+        self._skip = np.zeros(1)
+        self._max_offset = float(np.max(np.concatenate([s.offsets for s in self.slaves])))
+        self.set_field(field)
+
+    def set_field(self, field: HeightField) -> None:
+        """Replace the ground by `field` (in place, e.g. per episode): at most `capacity` features.
+        The contact history is kept; a point's anchor is a world point, so a point that sticks
+        stays attached where it is."""
+        if not isinstance(field, HeightField):
+            raise TypeError(f"field must be a HeightField, got {type(field).__name__}")
+        rows = field.feature_array()
+        if rows.shape[0] > self._features.shape[0]:
+            raise ValueError(f"the field has {rows.shape[0]} features, more than this contact's capacity {self._features.shape[0]}")
         self.field = field
-        self._features = np.ascontiguousarray(field.feature_array())
-        self._skip_height = (float(np.max(np.concatenate([s.offsets for s in self.slaves]))) + CONTACT_MARGIN) * (math.sqrt(1.0 + field.max_slope**2) - 1.0) + CONTACT_MARGIN
+        self._base[0] = field.base
+        self._features[:] = 0.0
+        self._features[:, 0] = NONE
+        self._features[: rows.shape[0]] = rows
+        self._skip[0] = (self._max_offset + CONTACT_MARGIN) * (math.sqrt(1.0 + field.max_slope**2) - 1.0) + CONTACT_MARGIN
         self._normals = None  # the last _run's per point normals (P, 3) and gaps (P,)
 
     def _set_term(self, dofs, weights, points, blocks):
         """The HeightFieldTerm of one slave set (GroundContact.compiled_term builds one per set)."""
         P = dofs.shape[0]
         return HeightFieldTerm(
-            dofs, weights, points, np.array([self.field.base]), self._features, np.array([self._skip_height]), np.zeros((2, P)), np.zeros((P, 3)),
+            dofs, weights, points, self._base, self._features, self._skip, np.zeros((2, P)), np.zeros((P, 3)),
             np.zeros(P, dtype=np.int64), np.zeros(P, dtype=np.int64), np.zeros((P, 3)), np.zeros((P, 3)), np.zeros((P, 3)), np.zeros(P), np.full(1, -1, dtype=np.int64), blocks,
         )
 
@@ -500,7 +527,7 @@ class HeightFieldContact(GroundContact):
             K = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             D = np.empty((m, width, width)) if want_tangent else _NO_BLOCKS
             failed = _heightfield_kernel(
-                ctx.q, v, dofs, w, points, np.ascontiguousarray(friction[:, a:b]), self.field.base, self._features, self._skip_height,
+                ctx.q, v, dofs, w, points, np.ascontiguousarray(friction[:, a:b]), self._base[0], self._features, self._skip[0],
                 history.anchor[a:b], history.state[a:b], want_tangent, f_target, K, D, states[a:b], forces[a:b], positions[a:b], normals[a:b], gaps[a:b],
             )
             if failed >= 0:

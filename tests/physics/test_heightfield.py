@@ -188,3 +188,27 @@ def test_a_frictionless_slider_climbs_a_kerb_with_its_energy_and_both_paths_agre
     on_top = x > 0.35
     assert np.hypot(vx[on_top], vz[on_top]).mean() == pytest.approx(np.sqrt(1.5**2 - 2 * 9.81 * 0.005), rel=5e-4)
     assert z[on_top].mean() == pytest.approx(0.005, abs=1e-4)  # on top of the kerb (penetration 0.1 mm)
+
+
+def test_set_field_changes_the_ground_of_a_compiled_scene_in_place():
+    from physics.effects.loads import Gravity
+
+    mass = PointMass(0.1, position=(0.02, 0.0, 0.004))
+    ground = HeightFieldContact(HeightField(0.0), body_points(mass, None, 1e-4), 1e7, capacity=2)
+    scene = Scene([mass], [Gravity([mass], (0.0, 0.0, -9.81)), ground])
+    assert scene.compiled
+    q = np.array([0.02, 0.0, 0.004])
+    extras = scene.with_history(EvaluationContext(scene, q))
+
+    def compiled_force():
+        return -scene.evaluate(EvaluationContext(scene, q, np.zeros(3), 0.0, 1.0, extras), False).residual.copy()  # the applied force: a point mass has no internal force
+
+    above = compiled_force()  # 4 mm above the flat ground: gravity only
+    ground.set_field(HeightField(0.0, bumps=(HeightBump(0.005, 0.02, 0.0, 0.01),)))  # a 5 mm bump under the point
+    pressed = compiled_force()
+    # Reference: the penalty law, f = k_N A (h - z) = 1e7 1e-4 (0.005 - 0.004) = 1 N up at the bump's top.
+    assert pressed[2] - above[2] == pytest.approx(1.0, rel=1e-9)
+    ground.set_field(HeightField(0.0))
+    np.testing.assert_array_equal(compiled_force(), above)
+    with pytest.raises(ValueError, match="capacity 2"):
+        ground.set_field(HeightField(0.0, bumps=tuple(HeightBump(0.001, x) for x in (0.0, 0.1, 0.2))))
