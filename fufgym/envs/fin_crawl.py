@@ -26,7 +26,7 @@ from pathlib import Path
 
 from physics.errors import PhysicsError
 
-from fufgym.configuration import merge, read_config
+from fufgym.configuration import ConfigError, merge, read_config
 from fufgym.envs.config import EnvConfig, load_config
 from fufgym.envs.simulation import FinModel, Simulation, check_chuck_resolved, fin_spec
 from fufgym.envs.task import ActionMapping, ObservationLayout, is_real_number, reward_terms, total_reward
@@ -98,8 +98,13 @@ class FinCrawlEnv(gym.Env):
         """The EnvConfig of `config` and the keyword overrides, over env_defaults."""
         if not self.env_defaults or isinstance(config, EnvConfig):
             return load_config(config, **overrides)
-        data = read_config(EnvConfig, config) if isinstance(config, (str, Path)) else dict(config or {})
-        return load_config(merge(self.env_defaults, data), **overrides)
+        if not isinstance(config, (str, Path)):
+            return load_config(merge(self.env_defaults, dict(config or {})), **overrides)
+        try:
+            return load_config(merge(self.env_defaults, read_config(EnvConfig, config)), **overrides)
+        except ConfigError:
+            load_config(config)  # an error of the file itself is reported with its name
+            raise
 
     def _settle_config(self, cfg: EnvConfig) -> EnvConfig:
         """cfg with this env's sections filled in (defaults where null); ValueError for a section

@@ -73,6 +73,17 @@ def test_bad_config_raises_a_clear_error(config, message):
         gym.make("fufgym/FinAmphibious-v0", **config)
 
 
+def test_a_yaml_config_goes_over_the_defaults_and_its_errors_name_the_file(tmp_path):
+    good = tmp_path / "beach.yaml"
+    good.write_text("scene:\n  slope_deg: 20.0\n")
+    cfg = gym.make("fufgym/FinAmphibious-v0", config=good).unwrapped.config
+    assert (cfg.scene.slope_deg, cfg.rail.carriage_mass) == (20.0, 0.2)
+    bad = tmp_path / "cliff.yaml"
+    bad.write_text("scene:\n  slope_deg: 100\n")
+    with pytest.raises(ConfigError, match=r"cliff\.yaml: scene.slope_deg = 100 is invalid"):
+        gym.make("fufgym/FinAmphibious-v0", config=bad)
+
+
 def test_an_env_config_instance_is_taken_as_it_is():
     # No defaults beneath an EnvConfig: its flat ground is refused, not silently tilted.
     with pytest.raises(ConfigError, match="scene.slope_deg = 0.0"):
