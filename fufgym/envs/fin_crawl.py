@@ -18,11 +18,10 @@ from the first step, the ramp scales all amplitudes until it ends).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
-
-from pathlib import Path
 
 from physics.errors import PhysicsError
 
@@ -31,6 +30,14 @@ from fufgym.envs.config import EnvConfig, load_config
 from fufgym.envs.simulation import FinModel, Simulation, check_chuck_resolved, fin_spec
 from fufgym.envs.task import ActionMapping, ObservationLayout, is_real_number, reward_terms, total_reward
 from fufgym.envs.threads import limit_physics_threads
+
+
+# The water envs' config sections and the envs that take them (for the dry envs' errors).
+WET_SECTION_ENVS = {
+    "water": "fufgym/FinSwim-v0 and fufgym/FinAmphibious-v0 take",
+    "swim": "fufgym/FinSwim-v0 takes",
+    "amphibious": "fufgym/FinAmphibious-v0 takes",
+}
 
 
 class FinCrawlEnv(gym.Env):
@@ -117,9 +124,9 @@ class FinCrawlEnv(gym.Env):
             cfg = load_config(cfg, terrain={})
         if not self.terrain and cfg.terrain is not None:
             raise ValueError("only fufgym/FinTerrain-v0 takes a terrain config (terrain: null for uniform ground)")
-        for name, env_id in (("water", "fufgym/FinSwim-v0 and fufgym/FinAmphibious-v0"), ("swim", "fufgym/FinSwim-v0"), ("amphibious", "fufgym/FinAmphibious-v0")):
+        for name, takers in WET_SECTION_ENVS.items():
             if getattr(cfg, name) is not None and name not in self.wet_sections:
-                raise ValueError(f"only {env_id} take{'s' if ' and ' not in env_id else ''} a {name} config; this env takes {name}: null")
+                raise ValueError(f"only {takers} a {name} config; this env takes {name}: null")
         return cfg
 
     # ---- episode parameters -----------------------------------------------------------------

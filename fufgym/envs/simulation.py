@@ -3,10 +3,11 @@
 `FinModel` is the fin of one set of physical parameters and fidelity: the Fin scene with ground
 contact (except in the swim env, which has no ground: its scene computes no contact), water
 (config.water: resistive drag and buoyancy, physics.effects.fluid) and material damping, and its
-formed shape (flat rays; the gait's amplitude ramp starts from it). `Simulation` integrates one episode on a FinModel: it applies ray commands through
-the rate-limited kinematics, advances one control interval, and accumulates what the task needs
-over that interval from per-step data that costs little (the contact history the integrator
-already stores, and the ray torques):
+formed shape (flat rays; the gait's amplitude ramp starts from it). `Simulation` integrates one
+episode on a FinModel: it applies ray commands through the rate-limited kinematics, advances
+one control interval, and accumulates what the task needs over that interval from per-step data
+that costs little (the contact history the integrator already stores, the water's force, and the
+ray torques):
 
 - thrust: the time mean of the X force of the surroundings on the fin, ground friction plus
   water (trapezoid rule over the physics steps) [N];
@@ -17,9 +18,9 @@ already stores, and the ray torques):
 The rail carriage (FinCrawlRail-v0) is coupled explicitly (staggered): each control interval is
 split into coupling intervals of fidelity.coupling_interval; over one, the carriage moves with the
 constant acceleration a = (F_x - c v) / (m_carriage + m_fin), F_x the X force of the ground and
-the water on the fin at the interval's start, c the rail damping; the fin's ray poses follow that motion
-(extras["carriage"], physics.fin.carriage_motion). Treating the fin as moving rigidly with the
-carriage neglects the fin's own X momentum changes relative to the carriage; the explicit
+the water on the fin at the interval's start, c the rail damping; the fin's ray poses follow that
+motion (extras["carriage"], physics.fin.carriage_motion). Treating the fin as moving rigidly with
+the carriage neglects the fin's own X momentum changes relative to the carriage; the explicit
 coupling error is first order in the interval (docs/accuracy.md measures it).
 """
 
