@@ -83,6 +83,12 @@ def _cross(a, b):
     return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1], a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2], a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
 
 
+def _dot(a, b):
+    """a . b over the last axis (length 3), summed left to right as np.sum does for three terms,
+    without its reduction machinery (the drag's hot loop calls it on small arrays)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2]
+
+
 class ResistiveDrag(Effect):
     """Resistive-force drag (and optionally buoyancy) of water on a plate (module docstring).
 
@@ -135,11 +141,11 @@ class ResistiveDrag(Effect):
         """(forces (E, P, 3) [N] at the quadrature points, wetted (E, P) bool) from the points'
         kinematics (_kinematics), real or complex."""
         c = _cross(rx, ry)
-        area = np.sqrt(np.sum(c * c, axis=-1))  # |r_x x r_y|: current area per reference area
+        area = np.sqrt(_dot(c, c))  # |r_x x r_y|: current area per reference area
         n = c / area[..., None]
-        vn = np.sum(v * n, axis=-1)
+        vn = _dot(v, n)
         vt = v - vn[..., None] * n
-        speed_t = np.sqrt(np.sum(vt * vt, axis=-1))
+        speed_t = np.sqrt(_dot(vt, vt))
         speed_n = np.sqrt(vn * vn)
         # The default surface reads z itself: the same operations as before up existed, bit for bit.
         height = r[..., 2].real if self.water.vertical else r.real @ self._up
