@@ -28,6 +28,7 @@ from fufgym.configuration import (
     ConfigError,
     FieldError,
     Integer,
+    ListOf,
     Number,
     Range,
     load,
@@ -276,19 +277,34 @@ class RailConfig:
     rail_damping: Number = Field(0.0, ge=0, description="Viscous drag on the carriage [N s/m].")
 
 
+TerrainKind = Literal["friction", "rough", "ramp"]
+SlopeRange = Range(ge=-30, le=30)
+
+
 @section("terrain")
 class TerrainConfig:
-    """The course of FinTerrain-v0: strips of ground across the crawl direction X, each with its own
-    friction coefficient, drawn per episode from the env's np_random (the same seed, the same
+    """The course of FinTerrain-v0 (fufgym.envs.courses): sections of ground across the crawl
+    direction X, each with its own friction coefficient and kind (flat, rough with round bumps, or
+    a ramp up or down), drawn per episode from the env's np_random (the same seed, the same
     course). Beyond the course the ground has the episode's mu (randomization.friction)."""
 
-    course_start: Number = Field(-0.1, description="X where the course's first strip begins [m] (the fin's base runs from 0 to scene.base_length at reset).")
+    course_start: Number = Field(-0.1, description="X where the course's first section begins [m] (the fin's base runs from 0 to scene.base_length at reset).")
     course_length: Number = Field(1.5, gt=0, description="Length of the course along X [m].")
-    section_length: PositiveRange = Field((0.05, 0.2), description="Range of each strip's length along X [m].")
-    friction: NonNegativeRange = Field((0.2, 1.0), description="Range of each strip's friction coefficient mu_s (mu_k = scene.kinetic_friction_ratio mu_s).")
+    section_length: PositiveRange = Field((0.05, 0.2), description="Range of each section's length along X [m].")
+    friction: NonNegativeRange = Field((0.2, 1.0), description="Range of each section's friction coefficient mu_s (mu_k = scene.kinetic_friction_ratio mu_s).")
+    kinds: ListOf(TerrainKind) = Field(("friction", "rough", "ramp"), description=(
+        "The kinds a section is drawn from, each equally likely: 'friction' (flat), 'rough' (round bumps), 'ramp' (a slope "
+        "up or down). [friction] alone is flat ground with friction strips and keeps the plane's compiled contact."))
+    relief_start: Number = Field(0.5, description="X before which every section is flat [m]: the fin forms and starts on flat ground.")
+    bump_height: Range(ge=0, le=0.05) = Field((0.002, 0.006), description="Range of a rough section's bump heights [m].")
+    bump_radius: Range(gt=0, le=0.2) = Field((0.01, 0.03), description="Range of a bump's radius (the Gaussian's standard deviation) [m].")
+    bump_density: Number = Field(150.0, ge=0, le=2000, description="Mean number of bumps per square metre of a rough section [1/m^2].")
+    lateral_extent: Range() = Field((-0.02, 0.14), description="Range of Y over which bumps are scattered [m] (the fin spans 0..scene.width).")
+    ramp_slope_deg: SlopeRange = Field((-10.0, 10.0), description="Range of a ramp's steepest slope [deg] (> 0: uphill along +X).")
     observe_ground: bool = Field(True, description=(
-        "Add ground_friction to the observation: the mean mu_s of the ground under the fin's contact points. False makes the "
-        "task partially observed: the policy must infer the ground from its own motion."))
+        "Add the ground under the fin to the observation: ground_friction (mean mu_s under the fin's contact points) and, "
+        "with rough or ramp sections, ground_slope (mean slope along X under them). False makes the task partially "
+        "observed: the policy must infer the ground from its own motion."))
 
 
 Vector3 = Annotated[tuple[Number, Number, Number], Allowed("a list of 3 finite numbers [x, y, z]")]

@@ -26,6 +26,7 @@ import numpy as np
 from physics.errors import PhysicsError
 
 from fufgym.configuration import ConfigError, merge, read_config
+from fufgym.envs import courses
 from fufgym.envs.config import EnvConfig, load_config
 from fufgym.envs.simulation import FinModel, Simulation, check_chuck_resolved, fin_spec
 from fufgym.envs.task import ActionMapping, ObservationLayout, is_real_number, reward_terms, total_reward
@@ -85,7 +86,8 @@ class FinCrawlEnv(gym.Env):
         self.metadata = dict(self.metadata, render_fps=cfg.control_frequency)
         n = cfg.scene.n_rays
         self.action_mapping = ActionMapping(n, cfg.action, cfg.gait)
-        self.observation_layout = ObservationLayout(n, cfg.observation.edge_heights, rail=self.rail, ground=self.terrain and cfg.terrain.observe_ground, contact=self.ground, water=self.water)
+        observe = self.terrain and cfg.terrain.observe_ground
+        self.observation_layout = ObservationLayout(n, cfg.observation.edge_heights, rail=self.rail, ground=observe, contact=self.ground, water=self.water, relief=observe and courses.has_relief(cfg.terrain))
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.action_mapping.dim,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.observation_layout.size,), dtype=np.float32)
         self._models: dict = {}
@@ -170,8 +172,8 @@ class FinCrawlEnv(gym.Env):
         # Drawn after the episode parameters, so a seed's mu, base height and modulus do not
         # depend on whether the start is perturbed.
         q_start = model.perturbed_start(self.np_random, self.config.randomization.start_perturbation)
+        self._prepare_ground(model, params)  # before the start state, whose contact history and forces depend on the ground
         self.sim = Simulation(model, params.get("friction"), rail=self.config.rail if self.rail else None, q_start=q_start)
-        self._prepare_ground(self.sim, params)
         self.episode_parameters = params
         self._failed = False
         self._step_index = 0
@@ -277,11 +279,12 @@ class FinCrawlEnv(gym.Env):
         crawl direction); the swim env counts its swimming direction."""
         return x_value
 
-    def _prepare_ground(self, sim: Simulation, params: dict) -> None:
-        """Set the episode's ground on sim's contact before the first measurement (uniform ground:
-        the episode's mu, which Simulation has set; FinTerrainEnv draws its course here)."""
-        if sim.model.contact is not None:
-            sim.model.contact.friction_field = None
+    def _prepare_ground(self, model: FinModel, params: dict) -> None:
+        """Set the episode's ground on the model's contact before the episode's Simulation starts
+        (uniform ground: no field, the Simulation sets the episode's mu; FinTerrainEnv draws its
+        course here)."""
+        if model.contact is not None:
+            model.contact.friction_field = None
 
     def _observation(self, meas: dict) -> np.ndarray:
         sim = self.sim
@@ -305,6 +308,8 @@ class FinCrawlEnv(gym.Env):
             values["carriage_velocity"] = sim.carriage_v
         if "ground_friction" in self.observation_layout:
             values["ground_friction"] = float(np.mean(meas["ground/mu_s"]))
+        if "ground_slope" in self.observation_layout:
+            values["ground_slope"] = ground_slope(meas)
         return self.observation_layout.pack(values)
 
     def _base_info(self, meas: dict) -> dict:
@@ -343,43 +348,48 @@ class FinCrawlRailEnv(FinCrawlEnv):
     rail = True
 
 
+def ground_slope(meas: dict) -> float:
+    """The mean slope dh/dx [-] of the ground under the fin's touching contact points (0 where none
+    touches): -n_x / n_z of each point's normal force, which lies along the ground's normal."""
+    touching = np.asarray(meas["ground/state"]) != 0
+    if not touching.any():
+        return 0.0
+    normal = np.asarray(meas["ground/normal_force"], float)[touching]
+    return float(np.mean(-normal[:, 0] / normal[:, 2]))
+
+
 class FinTerrainEnv(FinCrawlRailEnv):
-    """The fin on the rail over a course of friction strips (config.terrain): strips across X of
-    random lengths and friction coefficients, drawn per episode from np_random, so a gait that
-    suits one strip meets another as the fin crawls on. With terrain.observe_ground the
-    observation adds ground_friction (the mean mu_s under the fin's contact points); without it
-    the ground is hidden. info["ground_friction"] holds it either way, and info["course"] (at
-    reset) the strips as (x_start, x_end, mu_s) [m, m, -]."""
+    """The fin on the rail over a course (config.terrain, fufgym.envs.courses): sections across X of
+    random lengths and friction coefficients, flat, rough (round bumps) or ramps up and down,
+    drawn per episode from np_random, so a gait that suits one section meets another as the fin
+    crawls on. With terrain.observe_ground the observation adds ground_friction (the mean mu_s
+    under the fin's contact points) and, where the course has relief, ground_slope (the mean
+    slope along X under them); without it the ground is hidden. info["ground_friction"] and
+    info["ground_slope"] hold them either way, and info["course"] (at reset) the sections as
+    (x_start, x_end, kind, mu_s, rise [m], bumps)."""
 
     terrain = True
 
-    def course(self, friction: float) -> list[tuple[float, float, float]]:
-        """The strips (x_start, x_end, mu_s) of a course drawn from np_random; `friction` (the
-        episode's mu) holds beyond the course."""
-        t = self.config.terrain
-        strips, x, end = [], float(t.course_start), float(t.course_start + t.course_length)
-        (l_lo, l_hi), (m_lo, m_hi) = t.section_length, t.friction
-        while x < end:
-            length = float(self.np_random.uniform(l_lo, l_hi)) if l_lo < l_hi else float(l_lo)
-            mu = float(self.np_random.uniform(m_lo, m_hi)) if m_lo < m_hi else float(m_lo)
-            strips.append((x, min(x + length, end), mu))
-            x += length
-        return strips
+    def course(self, friction: float) -> list:
+        """The Sections (fufgym.envs.courses.Section) of a course drawn from np_random; `friction`
+        (the episode's mu) holds beyond the course."""
+        return courses.draw_course(self.np_random, self.config.terrain)
 
-    def _prepare_ground(self, sim: Simulation, params: dict) -> None:
-        from physics.effects.terrain import FrictionField, FrictionPatch
-
+    def _prepare_ground(self, model: FinModel, params: dict) -> None:
         ratio = self.config.scene.kinetic_friction_ratio
         self._course = self.course(params["friction"])
-        patches = tuple(FrictionPatch.strip_x(x0, x1, mu, ratio * mu) for x0, x1, mu in self._course)
-        sim.model.contact.friction_field = FrictionField((sim.friction, ratio * sim.friction), patches)
+        contact, mu = model.contact, float(params["friction"])
+        contact.friction_field = courses.friction_field(self._course, (mu, ratio * mu), ratio)
+        if courses.has_relief(self.config.terrain):
+            contact.set_field(courses.height_field(self._course))
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = super().reset(seed=seed, options=options)
-        info["course"] = list(self._course)
+        info["course"] = [s.summary() for s in self._course]
         return obs, info
 
     def _base_info(self, meas: dict) -> dict:
         info = super()._base_info(meas)
         info["ground_friction"] = float(np.mean(meas["ground/mu_s"]))
+        info["ground_slope"] = ground_slope(meas)
         return info

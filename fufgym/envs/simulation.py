@@ -35,12 +35,14 @@ import numpy as np
 from physics.effects.base import EvaluationContext
 from physics.effects.contact import GroundContact, Plane, plate_nodes
 from physics.effects.fluid import ResistiveDrag, Water
+from physics.effects.heightfield import HeightField, HeightFieldContact
 from physics.effects.material_damping import KelvinVoigtDamping
 from physics.fin import Fin, FinSpec, carriage_motion
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 from physics.rays import RayKinematics
 
 from fufgym.envs.config import UNUSED_LAW_CONSTANTS, ConfigError, EnvConfig, Fidelity, SceneConfig
+from fufgym.envs.courses import feature_capacity, has_relief
 
 CONTACT_NAME = "ground"
 HISTORY_KEY = f"contact/{CONTACT_NAME}"
@@ -104,21 +106,23 @@ def integrator_settings(fidelity: Fidelity) -> IntegratorSettings:
     )
 
 
-def build_fin(spec: FinSpec, normal_stiffness: float, tangential_stiffness: float | None = None, mu_s: float = 0.6, mu_k: float | None = None, damping_time: float = 0.0, normal_damping: float = 0.0, tangential_damping: float = 0.0, *, ground: bool = True, extra_effects=()):
+def build_fin(spec: FinSpec, normal_stiffness: float, tangential_stiffness: float | None = None, mu_s: float = 0.6, mu_k: float | None = None, damping_time: float = 0.0, normal_damping: float = 0.0, tangential_damping: float = 0.0, *, ground: bool = True, extra_effects=(), relief_capacity: int | None = None):
     """(fin, ground contact) of the rig: the Fin of `spec` on the ground plane z = 0, every plate
     node a slave on the plate's face (marker points named), with Kelvin-Voigt material damping of
     retardation time damping_time [s] (none at 0). Penalties per unit area [N/m^3] (tangential
     default: the normal one), damping per unit area [N s/m^3]. ground=False leaves the contact out
     (contact None: the scene computes none); extra_effects (effects or callables fin -> Effect,
-    as physics.fin.Fin takes them) follow the damping."""
+    as physics.fin.Fin takes them) follow the damping. relief_capacity: the ground is a height
+    field instead (physics.effects.heightfield.HeightFieldContact, flat until its set_field) that
+    can take that many features."""
     made = {"contact": None}
 
     def contact(fin):
-        made["contact"] = GroundContact(
-            Plane(), plate_nodes(fin.plate), normal_stiffness, tangential_stiffness, mu_s=mu_s, mu_k=mu_k,
-            normal_damping=normal_damping, tangential_damping=tangential_damping,
-            named_points={name: (0, node) for name, node in fin.markers.items()}, name=CONTACT_NAME,
-        )
+        kw = dict(mu_s=mu_s, mu_k=mu_k, normal_damping=normal_damping, tangential_damping=tangential_damping, named_points={name: (0, node) for name, node in fin.markers.items()}, name=CONTACT_NAME)
+        if relief_capacity is None:
+            made["contact"] = GroundContact(Plane(), plate_nodes(fin.plate), normal_stiffness, tangential_stiffness, **kw)
+        else:
+            made["contact"] = HeightFieldContact(HeightField(0.0), plate_nodes(fin.plate), normal_stiffness, tangential_stiffness, capacity=relief_capacity, **kw)
         return made["contact"]
 
     effects = [contact] if ground else []
@@ -170,9 +174,10 @@ class FinModel:
                 return self.water
 
             wet.append(water)
+        relief = feature_capacity(config.terrain) if config.terrain is not None and has_relief(config.terrain) else None
         self.fin, self.contact = build_fin(
             spec, fid.contact_stiffness, mu_s=scene.friction, mu_k=scene.friction * scene.kinetic_friction_ratio, damping_time=scene.damping_time,
-            ground=config.swim is None, extra_effects=wet,
+            ground=config.swim is None, extra_effects=wet, relief_capacity=relief,
         )
         fin = self.fin
         a = config.action
@@ -191,7 +196,9 @@ class FinModel:
         # The water's drag and buoyancy act on the settling fin: its surface (level and up, which
         # the beach derives from the shoreline) and coefficients are part of the key.
         water = None if config.water is None else (config.water, water_surface(config))
-        key = (dataclasses.replace(spec, amplitude=0.0, frequency=1.0, phase_lag=0.0, ramp_periods=0.0), fid.contact_stiffness if self.contact else None, scene.damping_time, water)
+        # The fin forms on flat ground either way, but a height field's flat ground agrees with the
+        # plane only to round-off: the kind of ground is part of the key.
+        key = (dataclasses.replace(spec, amplitude=0.0, frequency=1.0, phase_lag=0.0, ramp_periods=0.0), fid.contact_stiffness if self.contact else None, scene.damping_time, water, relief is not None)
         if key not in _FORM_CACHE:
             if len(_FORM_CACHE) >= _FORM_CACHE_SIZE:
                 _FORM_CACHE.pop(next(iter(_FORM_CACHE)))

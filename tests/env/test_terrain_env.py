@@ -1,4 +1,5 @@
-"""FinTerrain-v0: the rail over a course of friction strips drawn per episode."""
+"""FinTerrain-v0: the rail over a course of sections (friction strips, rough ground, ramps) drawn per
+episode. The course generator itself: tests/env/test_courses.py."""
 
 from __future__ import annotations
 
@@ -19,11 +20,12 @@ def test_the_course_tiles_its_length_and_follows_the_seed():
     a, b, c = courses
     assert a == b and a != c  # the same seed draws the same course
     for course in courses:
-        starts, ends, mus = (np.array(x) for x in zip(*course))
+        starts, ends, kinds, mus, rises, bumps = (np.array(x) for x in zip(*course))
         assert starts[0] == -0.1 and ends[-1] == pytest.approx(0.9, abs=1e-12)
         np.testing.assert_array_equal(starts[1:], ends[:-1])  # no gaps, no overlaps
         assert np.all(ends[:-1] - starts[:-1] >= 0.05) and np.all(ends - starts <= 0.2 + 1e-12)
         assert np.all((mus >= 0.2) & (mus <= 1.0))
+        assert set(kinds) <= {"friction", "rough", "ramp"} and np.all(kinds[starts < 0.5] == "friction")  # relief from relief_start on
 
 
 def test_the_ground_under_the_fin_is_observed_or_hidden():
@@ -38,7 +40,8 @@ def test_the_ground_under_the_fin_is_observed_or_hidden():
     env.close()
     hidden = gym.make("fufgym/FinTerrain-v0", terrain=dict(one, observe_ground=False))
     obs_hidden, info_hidden = hidden.reset(seed=0, options={"friction": 0.3})
-    assert "ground_friction" not in hidden.unwrapped.observation_layout and obs_hidden.size == obs.size - 1
+    assert "ground_slope" in layout and obs[layout["ground_slope"]][0] == 0.0  # flat under the fin at reset
+    assert "ground_friction" not in hidden.unwrapped.observation_layout and obs_hidden.size == obs.size - 2
     assert info_hidden["ground_friction"] == pytest.approx(0.9, rel=1e-12)  # still reported in info
     hidden.close()
 
@@ -46,3 +49,34 @@ def test_the_ground_under_the_fin_is_observed_or_hidden():
 def test_only_the_terrain_env_takes_a_terrain_config():
     with pytest.raises(ValueError, match="FinTerrain-v0"):
         gym.make("fufgym/FinCrawl-v0", terrain={})
+
+
+def test_the_contact_follows_the_drawn_relief():
+    from fufgym.envs import courses
+    from physics.effects.contact import GroundContact
+    from physics.effects.heightfield import HeightFieldContact
+
+    env = gym.make("fufgym/FinTerrain-v0", fidelity="fast")
+    _, info = env.reset(seed=4)
+    contact = env.unwrapped.sim.model.contact
+    assert isinstance(contact, HeightFieldContact)
+    drawn = env.unwrapped._course
+    assert contact.field == courses.height_field(drawn) and {s.kind for s in drawn} == {"friction", "rough", "ramp"}
+    assert [s.summary() for s in drawn] == info["course"]
+    for _ in range(2):  # the contact runs through the compiled core on the course
+        _, _, terminated, truncated, step_info = env.step(env.action_space.sample() * 0.0)
+        assert not (terminated or truncated) and np.isfinite(step_info["ground_slope"])
+    env.close()
+    flat = gym.make("fufgym/FinTerrain-v0", fidelity="fast", terrain={"kinds": ["friction"]})
+    flat.reset(seed=4)
+    # Friction strips only: the plane's contact, no slope in the observation.
+    assert type(flat.unwrapped.sim.model.contact) is GroundContact and "ground_slope" not in flat.unwrapped.observation_layout
+    flat.close()
+
+
+@pytest.mark.parametrize("terrain, message", [({"kinds": []}, "kinds"), ({"kinds": ["gravel"]}, "kinds"), ({"ramp_slope_deg": [-40, 10]}, "ramp_slope_deg"), ({"bump_height": [0.01, 0.001]}, "bump_height")])
+def test_bad_terrain_settings_name_the_field(terrain, message):
+    from fufgym.configuration import ConfigError
+
+    with pytest.raises(ConfigError, match=message):
+        gym.make("fufgym/FinTerrain-v0", terrain=terrain)
