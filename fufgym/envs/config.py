@@ -295,7 +295,9 @@ class TerrainConfig:
     kinds: ListOf(TerrainKind) = Field(("friction", "rough", "ramp"), description=(
         "The kinds a section is drawn from, each equally likely: 'friction' (flat), 'rough' (round bumps), 'ramp' (a slope "
         "up or down). [friction] alone is flat ground with friction strips and keeps the plane's compiled contact."))
-    relief_start: Number = Field(0.5, description="X before which every section is flat [m]: the fin forms and starts on flat ground.")
+    relief_start: Number = Field(-0.1, description=(
+        "X before which every section is flat [m]. The fin is formed on each episode's ground, so relief may lie under it "
+        "from the start (the default: the whole course); a larger value keeps the ground under the fin's start flat."))
     bump_height: Range(ge=0, le=0.05) = Field((0.002, 0.006), description="Range of a rough section's bump heights [m].")
     bump_radius: Range(gt=0, le=0.2) = Field((0.01, 0.03), description="Range of a bump's radius (the Gaussian's standard deviation) [m].")
     bump_density: Number = Field(150.0, ge=0, le=2000, description="Mean number of bumps per square metre of a rough section [1/m^2].")

@@ -23,7 +23,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from physics.errors import PhysicsError
+from physics.errors import FormationError, PhysicsError
 
 from fufgym.configuration import ConfigError, merge, read_config
 from fufgym.envs import courses
@@ -171,9 +171,10 @@ class FinCrawlEnv(gym.Env):
         model = self._model(params["base_height"], params["shear_modulus"])
         # Drawn after the episode parameters, so a seed's mu, base height and modulus do not
         # depend on whether the start is perturbed.
-        q_start = model.perturbed_start(self.np_random, self.config.randomization.start_perturbation)
-        self._prepare_ground(model, params)  # before the start state, whose contact history and forces depend on the ground
-        self.sim = Simulation(model, params.get("friction"), rail=self.config.rail if self.rail else None, q_start=q_start)
+        displacement = model.start_displacement(self.np_random, self.config.randomization.start_perturbation)
+        # The ground before the start state, whose contact history and forces depend on it.
+        start = self._prepare_ground(model, params)
+        self.sim = Simulation(model, params.get("friction"), rail=self.config.rail if self.rail else None, q_start=model.displaced(displacement, start))
         self.episode_parameters = params
         self._failed = False
         self._step_index = 0
@@ -279,12 +280,13 @@ class FinCrawlEnv(gym.Env):
         crawl direction); the swim env counts its swimming direction."""
         return x_value
 
-    def _prepare_ground(self, model: FinModel, params: dict) -> None:
+    def _prepare_ground(self, model: FinModel, params: dict) -> np.ndarray | None:
         """Set the episode's ground on the model's contact before the episode's Simulation starts
         (uniform ground: no field, the Simulation sets the episode's mu; FinTerrainEnv draws its
-        course here)."""
+        course here). Returns the formed fin to start from on that ground, None: model.q0."""
         if model.contact is not None:
             model.contact.friction_field = None
+        return None
 
     def _observation(self, meas: dict) -> np.ndarray:
         sim = self.sim
@@ -348,6 +350,9 @@ class FinCrawlRailEnv(FinCrawlEnv):
     rail = True
 
 
+COURSE_DRAWS = 5  # courses FinTerrainEnv draws at most per reset until the fin forms on one
+
+
 def ground_slope(meas: dict) -> float:
     """The mean slope dh/dx [-] of the ground under the fin's touching contact points (0 where none
     touches): -n_x / n_z of each point's normal force, which lies along the ground's normal."""
@@ -375,13 +380,25 @@ class FinTerrainEnv(FinCrawlRailEnv):
         (the episode's mu) holds beyond the course."""
         return courses.draw_course(self.np_random, self.config.terrain)
 
-    def _prepare_ground(self, model: FinModel, params: dict) -> None:
+    def _prepare_ground(self, model: FinModel, params: dict) -> np.ndarray | None:
+        """Draw the course and set it on the contact; with relief the fin is formed on it (a few
+        tenths of a second per reset on the fast preset). A course whose relief flips a bay of the
+        formed fin off its buckle branch is drawn again (up to COURSE_DRAWS times: the course
+        distribution excludes those); then the FormationError is raised."""
         ratio = self.config.scene.kinetic_friction_ratio
-        self._course = self.course(params["friction"])
         contact, mu = model.contact, float(params["friction"])
-        contact.friction_field = courses.friction_field(self._course, (mu, ratio * mu), ratio)
-        if courses.has_relief(self.config.terrain):
+        for attempt in range(COURSE_DRAWS):
+            self._course = self.course(mu)
+            contact.friction_field = courses.friction_field(self._course, (mu, ratio * mu), ratio)
+            if not courses.has_relief(self.config.terrain):
+                return None
             contact.set_field(courses.height_field(self._course))
+            try:
+                return model.form_on_ground()
+            except FormationError:
+                if attempt == COURSE_DRAWS - 1:
+                    raise
+        return None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs, info = super().reset(seed=seed, options=options)

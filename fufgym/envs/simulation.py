@@ -216,19 +216,37 @@ class FinModel:
         self.edge_index = np.arange(0, n_edge, spec.n_per_bay // 2)
         self._plate_slice = fin.scene.body_slice(fin.plate)
 
-    def perturbed_start(self, rng: np.random.Generator, radius: float) -> np.ndarray:
-        """(n_global,) the formed fin with every free plate node displaced by a vector drawn
-        uniformly from the ball of `radius` [m] (slopes and tied nodes unchanged); radius 0
-        returns q0 itself."""
+    def perturbed_start(self, rng: np.random.Generator, radius: float, start: np.ndarray | None = None) -> np.ndarray:
+        """(n_global,) the formed fin (`start`, default q0) with every free plate node displaced by
+        a vector drawn uniformly from the ball of `radius` [m] (slopes and tied nodes unchanged);
+        radius 0 returns the start itself."""
+        return self.displaced(self.start_displacement(rng, radius), start)
+
+    def start_displacement(self, rng: np.random.Generator, radius: float) -> np.ndarray | None:
+        """(n_free, 3) displacements [m] of the free plate nodes drawn uniformly from the ball of
+        `radius`, or None for radius 0 (perturbed_start's draw, for a start formed later)."""
         if radius == 0.0:
-            return self.q0
+            return None
         n = self._free_positions.shape[0]
         direction = rng.standard_normal((n, 3))
         direction /= np.linalg.norm(direction, axis=1, keepdims=True)
         length = radius * rng.random(n) ** (1.0 / 3.0)  # uniform in the ball's volume
-        q = self.q0.copy()
-        q[self._free_positions] += direction * length[:, None]
+        return direction * length[:, None]
+
+    def displaced(self, displacement: np.ndarray | None, start: np.ndarray | None = None) -> np.ndarray:
+        """The start (default q0) with the free plate nodes moved by `displacement` (None: the start itself)."""
+        start = self.q0 if start is None else start
+        if displacement is None:
+            return start
+        q = start.copy()
+        q[self._free_positions] += displacement
         return q
+
+    def form_on_ground(self) -> np.ndarray:
+        """(n_global,) the fin formed at rest on the contact's current ground (a height field set by
+        the episode), from the flat-ground formation q0 (physics.fin.Fin.form_rest: the same
+        buckle branch, checked; raises FormationError if the ground flips a bay)."""
+        return self.fin.form_rest(guess=self.q0)
 
     # ---- cheap reads of a state -------------------------------------------------------------
     def friction_x(self, state) -> float:

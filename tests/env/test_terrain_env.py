@@ -25,7 +25,7 @@ def test_the_course_tiles_its_length_and_follows_the_seed():
         np.testing.assert_array_equal(starts[1:], ends[:-1])  # no gaps, no overlaps
         assert np.all(ends[:-1] - starts[:-1] >= 0.05) and np.all(ends - starts <= 0.2 + 1e-12)
         assert np.all((mus >= 0.2) & (mus <= 1.0))
-        assert set(kinds) <= {"friction", "rough", "ramp"} and np.all(kinds[starts < 0.5] == "friction")  # relief from relief_start on
+        assert set(kinds) <= {"friction", "rough", "ramp"}
 
 
 def test_the_ground_under_the_fin_is_observed_or_hidden():
@@ -63,6 +63,9 @@ def test_the_contact_follows_the_drawn_relief():
     drawn = env.unwrapped._course
     assert contact.field == courses.height_field(drawn) and {s.kind for s in drawn} == {"friction", "rough", "ramp"}
     assert [s.summary() for s in drawn] == info["course"]
+    # The fin starts formed on its episode's ground (relief under it from the course's start), not on the flat one.
+    assert any(s.kind != "friction" and s.x_start < 0.4 for s in drawn)
+    assert np.abs(env.unwrapped.sim.state.q - env.unwrapped.sim.model.q0).max() > 1e-4
     for _ in range(2):  # the contact runs through the compiled core on the course
         _, _, terminated, truncated, step_info = env.step(env.action_space.sample() * 0.0)
         assert not (terminated or truncated) and np.isfinite(step_info["ground_slope"])
