@@ -374,6 +374,9 @@ class FinTerrainEnv(FinCrawlRailEnv):
     (x_start, x_end, kind, mu_s, rise [m], bumps)."""
 
     terrain = True
+    # On the rail the crawl is slow (a few mm/s): a speed weight of 1 s/m would leave the energy
+    # term 10 times larger than the speed term, and standing still the best gait.
+    env_defaults = {"reward": {"speed_weight": 100.0}}
 
     def course(self, friction: float) -> list:
         """The Sections (fufgym.envs.courses.Section) of a course drawn from np_random; `friction`
