@@ -81,15 +81,13 @@ def run_episode(job: Job) -> dict:
     base = env.unwrapped
     policy = job.policy
     policy.reset(seed=job.seed, action_space=env.action_space)
-    obs, info = env.reset(seed=job.seed, options={"friction": float(job.friction)})
+    obs, info = env.reset(seed=job.seed, options={"friction": float(job.friction)} if base.ground else {})  # no ground (FinSwim-v0): mu means nothing
     acc = EpisodeAccumulator(rail=bool(base.rail))
     acc.reset(info)
     recorder = None
     if job.rrd:
-        from fufgym.recording import RerunRecorder
-
         Path(job.rrd).parent.mkdir(parents=True, exist_ok=True)
-        recorder = RerunRecorder(config.recording, path=job.rrd)
+        recorder = type(base).recorder_class()(config.recording, path=job.rrd)
         recorder.start_episode(base, base.last_measurements, info)
     try:
         while True:

@@ -335,7 +335,7 @@ SIMULATE_GAITS = ("traveling-wave", "random")
 
 
 def configure_simulate(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--config", metavar="FILE", help="env config YAML (configs/env/fin_crawl.yaml; a `rail` section selects the rail env); default: the defaults")
+    parser.add_argument("--config", metavar="FILE", help="env config YAML (configs/env/*.yaml); its sections select the env: swim (FinSwim), amphibious (FinAmphibious), terrain (FinTerrain), rail (FinCrawlRail), none of them FinCrawl; default: the defaults")
     parser.add_argument("--gait", choices=SIMULATE_GAITS, default="traveling-wave", help="scripted gait: traveling-wave (the config's nominal wave) or random (uniform random actions); default traveling-wave")
     parser.add_argument("--seconds", type=float, default=10.0, help="simulated seconds (default 10)")
     parser.add_argument("--friction", type=float, help="friction coefficient mu (default: drawn from the config's range with --seed)")
@@ -356,7 +356,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         return EXIT_USAGE
     from fufgym.compilation import announce_compilation
     from fufgym.envs.config import ConfigError, load_config
-    from fufgym.envs.fin_crawl import FinCrawlEnv, FinCrawlRailEnv
+    from fufgym.envs import env_class_for
     from fufgym.progress import Progress
 
     try:
@@ -366,7 +366,12 @@ def run_simulate(args: argparse.Namespace) -> int:
         print(f"fufgym simulate: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     announce_compilation("simulate")
-    env = (FinCrawlRailEnv if config.rail is not None else FinCrawlEnv)(config=config)
+    env_class = env_class_for(config)
+    try:
+        env = env_class(config=config)
+    except (ValueError, ConfigError) as exc:
+        print(f"fufgym simulate: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     recorder = None
     options = {} if args.friction is None else {"friction": args.friction}
     try:
@@ -375,9 +380,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         print(f"fufgym simulate: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     if args.rrd:
-        from fufgym.recording import RerunRecorder
-
-        recorder = RerunRecorder(config.recording, path=args.rrd)
+        recorder = env_class.recorder_class()(config.recording, path=args.rrd)
         recorder.start_episode(env, env.last_measurements, info)
     env.action_space.seed(args.seed)
     nominal = env.action_mapping.nominal_action()
@@ -405,11 +408,12 @@ def run_simulate(args: argparse.Namespace) -> int:
     seconds = steps / config.control_frequency
     ramp = config.gait.ramp_periods / config.gait.frequency_hz
     after = [f for k, f in enumerate(thrust) if (k + 1) / config.control_frequency > ramp + 1e-9]
-    kind = "FinCrawlRail" if config.rail is not None else "FinCrawl"
-    print(f"{kind}, fidelity {config.fidelity.name}, mu = {info['friction']:.3f}, gait {args.gait}: {seconds:.2f} s simulated")
+    kind = env_class.__name__.removesuffix("Env")
+    ground = f", mu = {info['friction']:.3f}" if "friction" in info else ""
+    print(f"{kind}, fidelity {config.fidelity.name}{ground}, gait {args.gait}: {seconds:.2f} s simulated")
     print(f"mean thrust: {sum(thrust) / max(len(thrust), 1):+.4f} N over the run, {sum(after) / max(len(after), 1):+.4f} N after the {ramp:g} s ramp")
     print(f"energy: positive actuator work {work:.4f} J, mean positive power {work / max(seconds, 1e-12):.4f} W")
-    if config.rail is not None:
+    if env.rail:
         print(f"carriage: distance {distance:+.4f} m, mean speed {distance / max(seconds, 1e-12):+.4f} m/s")
     if args.rrd:
         print(f"recording: {args.rrd}")

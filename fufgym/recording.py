@@ -188,7 +188,8 @@ class RecordEpisodes(gym.Wrapper):
         super().__init__(env)
         from fufgym.envs.config import RecordingConfig
 
-        self.recorder = RerunRecorder(RecordingConfig(folder=str(folder), stream=stream, url=url, force_scale=force_scale))
+        recorder = type(env.unwrapped).recorder_class() if hasattr(env.unwrapped, "recorder_class") else RerunRecorder
+        self.recorder = recorder(RecordingConfig(folder=str(folder), stream=stream, url=url, force_scale=force_scale))
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)

@@ -2,7 +2,7 @@
 
     fufgym/FinCrawl-v0       FinCrawlEnv: tethered fin, reward from thrust
     fufgym/FinCrawlRail-v0   FinCrawlRailEnv: fin on a free carriage, reward from forward speed
-    fufgym/FinTerrain-v0     FinTerrainEnv: the rail over a course of friction strips
+    fufgym/FinTerrain-v0     FinTerrainEnv: the rail over a course of friction strips, rough ground and ramps
     fufgym/FinSwim-v0        FinSwimEnv: the fin in deep water on the carriage (or tethered)
     fufgym/FinAmphibious-v0  FinAmphibiousEnv: from water up a beach onto land
 
@@ -14,4 +14,19 @@ from fufgym.envs.config import FIDELITY_PRESETS, ConfigError, EnvConfig, Fidelit
 from fufgym.envs.fin_crawl import FinCrawlEnv, FinCrawlRailEnv, FinTerrainEnv
 from fufgym.envs.fin_swim import FinAmphibiousEnv, FinSwimEnv
 
-__all__ = ["FIDELITY_PRESETS", "ConfigError", "EnvConfig", "Fidelity", "FinAmphibiousEnv", "FinCrawlEnv", "FinCrawlRailEnv", "FinSwimEnv", "FinTerrainEnv", "load_config"]
+
+
+def env_class_for(config: EnvConfig) -> type:
+    """The env class a config's sections select: swim -> FinSwimEnv, amphibious ->
+    FinAmphibiousEnv, terrain -> FinTerrainEnv, rail -> FinCrawlRailEnv, none -> FinCrawlEnv
+    (what `fufgym simulate --config` runs)."""
+    if config.swim is not None:
+        return FinSwimEnv
+    if config.amphibious is not None:
+        return FinAmphibiousEnv
+    if config.terrain is not None:
+        return FinTerrainEnv
+    return FinCrawlRailEnv if config.rail is not None else FinCrawlEnv
+
+
+__all__ = ["FIDELITY_PRESETS", "ConfigError", "EnvConfig", "Fidelity", "FinAmphibiousEnv", "FinCrawlEnv", "FinCrawlRailEnv", "FinSwimEnv", "FinTerrainEnv", "env_class_for", "load_config"]

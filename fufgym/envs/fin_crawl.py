@@ -268,11 +268,18 @@ class FinCrawlEnv(gym.Env):
         self.sim = None
 
     # ---- pieces -----------------------------------------------------------------------------
+    @classmethod
+    def recorder_class(cls):
+        """The rerun recorder of this env's episodes (fufgym.recording.RerunRecorder; the water envs
+        draw the free surface too): what render_mode="rerun", RecordEpisodes, `fufgym simulate
+        --rrd` and the agents' recordings use."""
+        from fufgym.recording import RerunRecorder
+
+        return RerunRecorder
+
     def _recording(self):
         if self._recorder is None:
-            from fufgym.recording import RerunRecorder
-
-            self._recorder = RerunRecorder(self.config.recording, announce=True)
+            self._recorder = self.recorder_class()(self.config.recording, announce=True)
         return self._recorder
 
     def _forward(self, x_value: float) -> float:

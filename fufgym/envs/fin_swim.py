@@ -41,12 +41,11 @@ class _WaterEnv:
                 cfg = load_config(cfg, **{name: {}})
         return cfg
 
-    def _recording(self):
-        if self._recorder is None:
-            from fufgym.envs.water_recording import WaterRecorder
+    @classmethod
+    def recorder_class(cls):
+        from fufgym.envs.water_recording import WaterRecorder
 
-            self._recorder = WaterRecorder(self.config.recording, announce=True)
-        return self._recorder
+        return WaterRecorder
 
 
 class FinSwimEnv(_WaterEnv, FinCrawlEnv):

@@ -4,6 +4,7 @@ and the `fufgym evaluate` / `fufgym train` command lines."""
 import csv
 import json
 
+import numpy as np
 import pytest
 
 pytest.importorskip("stable_baselines3", reason="the agents layer needs the rl extra (pip install -e '.[rl]')", exc_type=ImportError)
@@ -179,3 +180,16 @@ def test_console_script_help_imports_nothing_heavy():
     proc = subprocess.run([sys.executable, "-c", code], cwd=Path(__file__).resolve().parents[2], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.strip() == "[]"
+
+
+@pytest.mark.slow  # the water fin's formation and two episodes: seconds on a loaded machine
+def test_the_swim_env_evaluates_without_a_ground_friction(tmp_path):
+    from agents.evaluation import Job, evaluate, make_policy, run_episode
+
+    # FinSwim-v0 has no ground: its reset takes no friction, and the episode runs (a recording with the water's recorder).
+    result = evaluate(["traveling-wave"], friction=[0.6], env_id="fufgym/FinSwim-v0", max_episode_steps=2, out_dir=tmp_path, progress=False)
+    assert result.rows[0]["physics_errors"] == 0 and np.isfinite(result.rows[0]["speed"])
+    from fufgym.envs import load_config
+
+    out = run_episode(Job(make_policy("traveling-wave"), "fufgym/FinSwim-v0", load_config(None, swim={}, water={}, rail={}), 0.6, 0, 2, rrd=str(tmp_path / "swim.rrd")))
+    assert (tmp_path / "swim.rrd").stat().st_size > 0 and out

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import pytest
+
 from fufgym import cli
 
 CONFIGS = Path(__file__).resolve().parents[2] / "configs" / "env"
@@ -37,3 +39,20 @@ def test_simulate_reports_a_yaml_syntax_error_with_its_place(tmp_path, capsys):
     assert cli.main(["simulate", "--config", str(bad), "--seconds", "0.1"]) == cli.EXIT_USAGE
     err = capsys.readouterr().err
     assert "broken.yaml" in err and "line 3, column 1" in err and "Traceback" not in err
+
+
+def test_the_config_sections_select_the_env():
+    from fufgym.envs import FinAmphibiousEnv, FinCrawlEnv, FinCrawlRailEnv, FinSwimEnv, FinTerrainEnv, env_class_for, load_config
+
+    expected = {"fin_crawl": FinCrawlEnv, "fin_crawl_rail": FinCrawlRailEnv, "fin_terrain": FinTerrainEnv, "fin_swim": FinSwimEnv, "fin_amphibious": FinAmphibiousEnv}
+    for name, cls in expected.items():
+        assert env_class_for(load_config(CONFIGS / f"{name}.yaml")) is cls, name
+
+
+@pytest.mark.slow  # seconds on a loaded machine (the water fin forms in its first reset)
+def test_simulate_runs_the_water_env_with_its_recorder(tmp_path, capsys):
+    rrd = tmp_path / "swim.rrd"
+    code = cli.main(["simulate", "--config", str(CONFIGS / "fin_swim.yaml"), "--seconds", "0.2", "--rrd", str(rrd)])
+    out = capsys.readouterr().out
+    assert code == 0 and out.startswith("FinSwim, fidelity") and "mu =" not in out and "carriage: distance" in out
+    assert rrd.stat().st_size > 0

@@ -130,3 +130,17 @@ def test_a_recording_draws_the_free_surface(tmp_path):
     entities = {chunk.entity_path for chunk in rc.RrdReader(path).stream()}
     assert {"/world/water_surface", "/world/water_force", "/world/fin", "/plots/wetted_fraction"} <= entities
     assert "/world/ground" not in entities
+
+
+def test_the_record_episodes_wrapper_uses_the_water_recorder(swim, tmp_path):
+    pytest.importorskip("rerun")
+    import rerun.chunk as rc
+
+    from fufgym.recording import RecordEpisodes
+
+    wrapped = RecordEpisodes(swim, folder=tmp_path)
+    wrapped.reset(seed=0)
+    wrapped.step(swim.unwrapped.action_mapping.nominal_action())
+    wrapped.recorder.close()
+    (path,) = tmp_path.glob("*.rrd")
+    assert "/world/water_force" in {chunk.entity_path for chunk in rc.RrdReader(path).stream()}
