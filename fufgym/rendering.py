@@ -15,6 +15,7 @@ FREE = (0.59, 0.67, 0.78)
 STICK = (0.16, 0.67, 0.24)
 SLIP = (0.94, 0.55, 0.12)
 GROUND = (0.80, 0.78, 0.74)
+WATER = (0.72, 0.83, 0.93)  # the floor of a scene without ground (deep water)
 
 
 class FinRenderer:
@@ -67,7 +68,8 @@ class FinRenderer:
         spec = fin.spec
         meas = env.last_measurements
         pos = model.plate_positions(sim.state)
-        state = np.asarray(meas["ground/state"])
+        has_ground = "ground/state" in meas  # FinSwim-v0 has none: the floor is drawn as water
+        state = np.asarray(meas["ground/state"]) if has_ground else np.zeros(fin.mesh.n_nodes, dtype=int)
         fig, ax = self._canvas()
         ax.clear()
         ax.set_axis_off()
@@ -75,7 +77,7 @@ class FinRenderer:
         L, W = spec.base_length, spec.width
         ground = np.array([[x_c - 0.15 * L, -0.4 * W, 0.0], [x_c + 1.15 * L, -0.4 * W, 0.0], [x_c + 1.15 * L, 2.0 * W, 0.0], [x_c - 0.15 * L, 2.0 * W, 0.0]])
         g2, _ = self.project(ground)
-        ax.add_collection(PolyCollection([g2], facecolors=[GROUND], edgecolors="none", zorder=0))
+        ax.add_collection(PolyCollection([g2], facecolors=[GROUND if has_ground else WATER], edgecolors="none", zorder=0))
         # Shadow of the fin on the ground: where it is, how high it is.
         shadow = pos.copy()
         shadow[:, 2] = 0.0
@@ -113,8 +115,12 @@ class FinRenderer:
         ax.set_xlim(centre[0] - half[0], centre[0] + half[0])
         ax.set_ylim(centre[1] - half[1], centre[1] + half[1])
         thrust = getattr(env, "_last_thrust", 0.0)
-        ax.text(0.01, 0.98, f"t = {sim.t:5.2f} s   mu = {sim.friction:.2f}   thrust {thrust:+.3f} N   contact {int(meas['ground/n_contact'])} nodes",
-                transform=ax.transAxes, va="top", ha="left", fontsize=9, family="monospace", color="0.1")
+        status = f"t = {sim.t:5.2f} s   " + (f"mu = {sim.friction:.2f}   " if has_ground else "") + f"thrust {thrust:+.3f} N"
+        if has_ground:
+            status += f"   contact {int(meas['ground/n_contact'])} nodes"
+        if "water/wetted_fraction" in meas:
+            status += f"   wetted {100 * float(meas['water/wetted_fraction']):.0f} %"
+        ax.text(0.01, 0.98, status, transform=ax.transAxes, va="top", ha="left", fontsize=9, family="monospace", color="0.1")
         for k, (label, color) in enumerate((("slip", SLIP), ("stick", STICK), ("free", FREE))):
             ax.text(0.99 - 0.07 * k, 0.98, label, transform=ax.transAxes, va="top", ha="right", fontsize=8, color=color, fontweight="bold")
         fig.canvas.draw()

@@ -56,10 +56,11 @@ class FinSwimEnv(_WaterEnv, FinCrawlEnv):
     info["speed"] and info["distance"] count along that direction, info["carriage_position"] is
     the carriage's X. Tethered: reward = thrust_weight * (the water's mean force along
     swim.direction_x). There is no ground: no friction option, no contact entries in the
-    observation or info. Only render_mode "rerun" (the water surface is drawn when it has one).
+    observation or info. render_mode "rerun" (the water surface drawn when it has one) or
+    "rgb_array" (the floor drawn as water).
     """
 
-    metadata = {"render_modes": ["rerun"], "render_fps": 10}
+    metadata = {"render_modes": ["rerun", "rgb_array"], "render_fps": 10}
     rail = True
     ground = False
     wet_sections = ("water", "swim")

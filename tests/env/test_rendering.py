@@ -72,3 +72,15 @@ def test_sb3_vec_video_recorder_writes_a_video(tmp_path):
     venv.close()
     videos = list(tmp_path.glob("fin*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+@pytest.mark.slow  # the water fin's formation: seconds on a loaded machine
+def test_the_swim_env_renders_without_a_ground():
+    env = gym.make("fufgym/FinSwim-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    env.step(env.unwrapped.action_mapping.nominal_action())
+    second = env.render()
+    env.close()
+    assert first.shape == (360, 640, 3) and first.dtype == np.uint8
+    assert np.any(first != second)  # the fin moved
