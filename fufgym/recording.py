@@ -10,7 +10,9 @@ Every episode gets its own RecordingStream (application "fufgym", recording id
 the plots. One frame is logged at reset and one per env step, on the "physics_time" timeline
 (duration, seconds of simulated time):
 
-    world/ground                static  Mesh3D    the ground plane z = 0
+    world/ground                static  Mesh3D    the ground: the plane z = 0, or with a friction field
+                                                  or a height field (FinTerrain-v0) a 5 mm grid of
+                                                  the surface, shaded by mu_s (darker: grippier)
     world/fin                   frame   Mesh3D    the plate surface, vertices coloured by contact
                                                   state (free grey-blue, stick green, slip orange)
     world/rays                  frame   LineStrips3D  each ray's chuck, from the base line outwards
@@ -141,8 +143,13 @@ class RerunRecorder:
         fin = env.sim.model.fin
         L, W = fin.spec.base_length, fin.spec.width
         x0, x1, y0, y1 = -0.3 * L, 1.3 * L + 2.0, -0.5 * W, 2.5 * W
-        ground = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
-        self.rec.log("world/ground", rr.Mesh3D(vertex_positions=ground, triangle_indices=[[0, 1, 2], [0, 2, 3]], albedo_factor=(205, 200, 190, 255)), static=True)
+        contact = env.sim.model.contact
+        if getattr(contact, "friction_field", None) is None and getattr(contact, "field", None) is None:
+            ground = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
+            self.rec.log("world/ground", rr.Mesh3D(vertex_positions=ground, triangle_indices=[[0, 1, 2], [0, 2, 3]], albedo_factor=(205, 200, 190, 255)), static=True)
+        else:
+            vertices, triangles, colors = ground_grid(contact, (x0, x1), (y0, y1))
+            self.rec.log("world/ground", rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles, vertex_colors=colors), static=True)
         self.rec.log("plots/mu", rr.SeriesLines(names="mu"), static=True)
 
     def _frame(self, env, meas: dict, info: dict) -> None:
@@ -173,6 +180,29 @@ class RerunRecorder:
         rec.log("world/marker_M", rr.Points3D([m], radii=0.005, colors=(30, 30, 220)))
         rec.log("world/marker_M_trail", rr.LineStrips3D([np.array(self._trail)], radii=0.0015, colors=(30, 30, 220)))
         rec.log("plots/mu", rr.Scalars(float(info["friction"])))
+
+
+GROUND_SPACING = 0.005  # [m] grid of a recorded terrain
+
+
+def ground_grid(contact, x_range, y_range, spacing: float = GROUND_SPACING):
+    """(vertices (V, 3) [m], triangles (T, 3), colours (V, 3) uint8) of the ground under a contact
+    with a friction field and/or a height field, on a grid of `spacing` over x_range x y_range:
+    the surface z = h(x, y) (0 without a height field), shaded from light (mu_s 0) to dark (mu_s 1.2
+    and above)."""
+    xs = np.arange(x_range[0], x_range[1] + 0.5 * spacing, spacing)
+    ys = np.arange(y_range[0], y_range[1] + 0.5 * spacing, spacing)
+    X, Y = np.meshgrid(xs, ys, indexing="ij")
+    field = getattr(contact, "field", None)
+    Z = field.height(X, Y) if field is not None else np.zeros_like(X)
+    friction = getattr(contact, "friction_field", None)
+    mu = friction.coefficients(np.stack([X.ravel(), Y.ravel()], axis=1))[0] if friction is not None else np.full(X.size, contact.mu_s)
+    shade = 1.0 - 0.55 * np.clip(mu / 1.2, 0.0, 1.0)
+    colors = (np.array([215, 208, 195])[None, :] * shade[:, None]).astype(np.uint8)
+    nx, ny = X.shape
+    k = np.arange(nx * ny).reshape(nx, ny)[:-1, :-1].ravel()
+    triangles = np.concatenate([np.stack([k, k + ny, k + ny + 1], axis=1), np.stack([k, k + ny + 1, k + 1], axis=1)])
+    return np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1), triangles, colors
 
 
 class RecordEpisodes(gym.Wrapper):

@@ -13,6 +13,7 @@ import fufgym  # noqa: F401
 # The Gymnasium and SB3 checkers run on every registered env in tests/env/test_env.py.
 
 
+@pytest.mark.slow  # three resets, each forming the fin on its course: seconds on a loaded machine
 def test_the_course_tiles_its_length_and_follows_the_seed():
     env = gym.make("fufgym/FinTerrain-v0", terrain={"course_start": -0.1, "course_length": 1.0, "section_length": [0.05, 0.2], "friction": [0.2, 1.0]})
     courses = [env.reset(seed=s)[1]["course"] for s in (1, 1, 2)]
@@ -83,3 +84,32 @@ def test_bad_terrain_settings_name_the_field(terrain, message):
 
     with pytest.raises(ConfigError, match=message):
         gym.make("fufgym/FinTerrain-v0", terrain=terrain)
+
+
+def test_the_recording_draws_the_course():
+    from fufgym.envs import courses
+    from fufgym.recording import ground_grid
+
+    env = gym.make("fufgym/FinTerrain-v0", fidelity="fast")
+    env.reset(seed=4)
+    contact = env.unwrapped.sim.model.contact
+    vertices, triangles, colors = ground_grid(contact, (-0.1, 0.6), (-0.05, 0.15))
+    env.close()
+    # The grid lies on the drawn relief (the height field itself; 1e-12 m) and is shaded by each section's mu.
+    field = courses.height_field(env.unwrapped._course)
+    np.testing.assert_allclose(vertices[:, 2], field.height(vertices[:, 0], vertices[:, 1]), rtol=0, atol=1e-12)
+    assert triangles.max() < len(vertices) and colors.dtype == np.uint8
+    assert np.ptp(vertices[:, 2]) > 1e-3 and len(np.unique(colors, axis=0)) > 3  # relief and several frictions in view
+
+
+@pytest.mark.slow  # a recorded reset and step: seconds on a loaded machine
+def test_a_terrain_recording_has_the_ground_grid(tmp_path):
+    pytest.importorskip("rerun")
+    import rerun.chunk as rc
+
+    env = gym.make("fufgym/FinTerrain-v0", fidelity="fast", render_mode="rerun", recording={"folder": str(tmp_path)})
+    env.reset(seed=4)
+    env.step(env.unwrapped.action_mapping.nominal_action())
+    env.close()
+    (path,) = tmp_path.glob("*.rrd")
+    assert "/world/ground" in {chunk.entity_path for chunk in rc.RrdReader(path).stream()}
