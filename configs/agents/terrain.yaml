@@ -12,8 +12,10 @@ env:
   fidelity: fast
   action:
     mode: residual               # a = 0 is the nominal travelling wave
+    residual_phase_deg: 180.0    # per-ray phase deviation up to +-180 deg: any wave (phases are modulo 360 deg)
+    residual_frequency_hz: 0.75  # 0.25-1.75 Hz
 name: terrain
-total_timesteps: 8192
+total_timesteps: 12288
 n_envs: null                     # one SubprocVecEnv worker per CPU
 seed: 0
 zero_init_action_mean: true      # the initial policy is the traveling-wave baseline
