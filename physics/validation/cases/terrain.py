@@ -1,5 +1,5 @@
 """Rough ground (physics.effects.heightfield) against statics and finite differences
-(docs/validation.md, "Terrain").
+(docs/validation.md, "Frictional contact").
 
 The plate is a rubber sheet (neo-Hookean, G = 0.5 MPa, 4 mm, 1200 kg/m^3) as thin and soft as
 the fin, so it drapes over the bumps; every plate node is a slave on the plate's lower face.
