@@ -76,7 +76,8 @@ def wave_action(env, wave: Wave) -> np.ndarray:
     For scripting waves inside one env (the baselines above run waves as the nominal gait
     instead, which needs no command transition). Absolute mode wraps each ray's phase into the
     phase range; residual mode expresses the wave as a deviation from the nominal one and can
-    only reach waves within the residual scales (the clip shows where it cannot).
+    only reach waves within the residual scales (the clip shows where it cannot); its deviation
+    is from the residual centre (the nominal wave unless action.residual_center says otherwise).
     """
     mapping = env.unwrapped.action_mapping
     cfg = mapping.cfg
@@ -86,7 +87,7 @@ def wave_action(env, wave: Wave) -> np.ndarray:
     phase = -i * np.deg2rad(wave.phase_lag_deg)
     freq = wave.frequency_hz
     if cfg.mode == "residual":
-        nom = mapping.nominal
+        nom = mapping.center
         a = np.concatenate([
             (amp - nom.amplitude) / max(np.deg2rad(cfg.residual_amplitude_deg), 1e-300),
             (phase - nom.phase) / max(np.deg2rad(cfg.residual_phase_deg), 1e-300),
@@ -274,25 +275,29 @@ class AgentPolicy:
     Args:
         model_path: the SB3 model .zip; vecnormalize_path: the pickled VecNormalize or None.
         name: label (default "ppo").
+        env: env overrides the run trained with beyond the evaluation env (EnvConfig keys), e.g.
+            its action's residual_center; {} when it trained in the evaluation env's action space.
     """
 
-    def __init__(self, model_path: str | Path, vecnormalize_path: str | Path | None, name: str = "ppo"):
+    def __init__(self, model_path: str | Path, vecnormalize_path: str | Path | None, name: str = "ppo", env: dict | None = None):
         self.model_path = str(model_path)
         self.vecnormalize_path = None if vecnormalize_path is None else str(vecnormalize_path)
         self.name = name
+        self.env = dict(env or {})
         self._model = None
         self._norm = None
 
     def __getstate__(self):
-        return {"model_path": self.model_path, "vecnormalize_path": self.vecnormalize_path, "name": self.name}
+        return {"model_path": self.model_path, "vecnormalize_path": self.vecnormalize_path, "name": self.name, "env": self.env}
 
     def __setstate__(self, state):
         self.__dict__.update(state)
+        self.__dict__.setdefault("env", {})
         self._model = None
         self._norm = None
 
     def env_overrides(self, env_config) -> dict:
-        return {}
+        return self.env
 
     def describe(self, env_config) -> str:
         return f"PPO {self.model_path}"

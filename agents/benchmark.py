@@ -10,6 +10,9 @@ preset or budget recomputes what depends on it):
     cma-es/      agents.cmaes.optimize: the robust gait and one oracle gait per evaluated mu, for
                  each cma_es seed, in the training env (the agent config's env)
     ppo/seed_S/  agents.sweep: one PPO run per training seed, in the training env
+    ppo-cma-es/seed_S/
+                 when "ppo-cma-es" is evaluated: PPO residual around the robust CMA-ES gait
+                 (config.ppo_cma_es), one run per training seed
     evaluation/episodes.jsonl
                  every (policy, run, mu, episode) of the evaluation env (the training env with
                  evaluation.env over it, e.g. the accurate preset), keyed by what the episode
@@ -66,6 +69,28 @@ def evaluation_env(config: BenchmarkConfig):
 
 def benchmark_dir(config: BenchmarkConfig) -> Path:
     return Path(config.out) / config.name
+
+
+def cma_center(config: BenchmarkConfig, cma_results: list[dict]) -> dict:
+    """The action overrides of PPO residual around the robust CMA-ES gait: {"action": {mode:
+    residual, residual_center: the gait of the best robust result over the CMA-ES seeds, the
+    residual scales of config.ppo_cma_es}, "label": the gait}."""
+    from agents.baselines import absolute_gait
+
+    robust = [r for r in cma_results if r["target"] == "robust"]
+    if not robust:
+        raise ValueError("ppo-cma-es needs the robust CMA-ES gait: the CMA-ES stage ran no robust optimisation")
+    best = max(robust, key=lambda r: r["best"]["reward"])
+    gait = absolute_gait(best["best"]["action"], training_env(config))
+    scales = config.ppo_cma_es
+    action = {
+        "mode": "residual",
+        "residual_center": {"amplitude_deg": [float(x) for x in gait["amplitude_deg"]], "phase_deg": [float(x) for x in gait["phase_deg"]], "frequency_hz": gait["frequency_hz"]},
+        "residual_amplitude_deg": scales.residual_amplitude_deg,
+        "residual_phase_deg": scales.residual_phase_deg,
+        "residual_frequency_hz": scales.residual_frequency_hz,
+    }
+    return {"action": action, "label": f"{best['best']['label']}, seed {best['seed']}"}
 
 
 # ---- the episode cache --------------------------------------------------------------------------
@@ -145,8 +170,10 @@ def run_benchmark(config: BenchmarkConfig, backend=None, log=None) -> dict:
     try:
         log(f"benchmark {config.name}: in {out} on {backend.describe()}")
         cma_results = []
-        if {"cma-es-robust", "cma-es-oracle"} & set(config.evaluation.policies):
-            targets = tuple(t for t, name in (("robust", "cma-es-robust"), ("oracle", "cma-es-oracle")) if name in config.evaluation.policies)
+        policies = set(config.evaluation.policies)
+        if {"cma-es-robust", "cma-es-oracle", "ppo-cma-es"} & policies:
+            wanted = {"robust": bool({"cma-es-robust", "ppo-cma-es"} & policies), "oracle": "cma-es-oracle" in policies}
+            targets = tuple(t for t in ("robust", "oracle") if wanted[t])
             cma = replace(config.cma_es, targets=targets, friction=config.evaluation.friction)
             log(f"benchmark: CMA-ES ({', '.join(targets)}; seeds {', '.join(map(str, cma.seeds))}; {cma.generations} generations)")
             cma_results = optimize(cma, env_id=agent.env_id, env_config=train_env, max_episode_steps=agent.max_episode_steps, out_dir=out / "cma-es", backend=backend)
@@ -154,6 +181,12 @@ def run_benchmark(config: BenchmarkConfig, backend=None, log=None) -> dict:
         if "ppo" in config.evaluation.policies:
             log(f"benchmark: PPO, {len(config.seeds)} training seed(s) of {agent.total_timesteps} steps")
             runs = sweep(agent, config.seeds, out / "ppo", backend=backend)
+        if "ppo-cma-es" in config.evaluation.policies:
+            center = cma_center(config, cma_results)
+            log(f"benchmark: PPO residual around the robust CMA-ES gait ({center['label']}), {len(config.seeds)} training seed(s) of {agent.total_timesteps} steps")
+            residual = load_agent_config(agent, {"env": {"action": center["action"]}})
+            for run in sweep(residual, config.seeds, out / "ppo-cma-es", backend=backend):
+                runs.append(dict(run, policy="ppo-cma-es", env={"action": center["action"]}))
         log("benchmark: evaluation")
         episodes = evaluate_all(config, cma_results, runs, backend, out)
     finally:
@@ -192,10 +225,11 @@ def evaluate_all(config: BenchmarkConfig, cma_results: list[dict], runs: list[di
                 for r in cma_results:
                     if r["target"] == target and (target == "robust" or abs(r["friction"][0] - mu) < 1e-9):
                         plan.append((name, f"seed {r['seed']}", mu, FixedGait(r["best"]["action"], name=name)))
-            elif name == "ppo":
+            elif name in ("ppo", "ppo-cma-es"):
                 for run in runs:
-                    model, norm = run_model_paths(run["run_dir"], ev.model)
-                    plan.append((name, f"seed {run['seed']}", mu, AgentPolicy(model, norm, name="ppo")))
+                    if run.get("policy", "ppo") == name:
+                        model, norm = run_model_paths(run["run_dir"], ev.model)
+                        plan.append((name, f"seed {run['seed']}", mu, AgentPolicy(model, norm, name=name, env=run.get("env"))))
     physics = physics_hash()
     cache = EpisodeCache(out / "evaluation" / "episodes.jsonl")
     from fufgym.envs.config import load_config
@@ -261,17 +295,21 @@ def make_tables(config: BenchmarkConfig, episodes: dict, runs: list[dict], cma_r
     return {"rows": rows, "targets": targets(rows, ev.friction), "learning": learning_rows(runs), "cma_es": [_cma_row(r) for r in cma_results]}
 
 
+LEARNED_POLICIES = ("ppo", "ppo-cma-es")
+
+
 def targets(rows: list[dict], friction) -> list[dict]:
-    """Per mu: PPO's IQM against the robust CMA-ES gait's and the oracle's, and whether the
-    targets are met (PPO above robust; PPO >= oracle - (1 - ORACLE_SHARE) |oracle|, which is 95 %
-    of the oracle's reward when that is positive)."""
+    """Per learned policy (PPO, PPO around the CMA-ES gait) and mu: its IQM against the robust
+    CMA-ES gait's and the oracle's, and whether the targets are met (above robust; at least
+    oracle - (1 - ORACLE_SHARE) |oracle|, which is 95 % of the oracle's reward when that is
+    positive)."""
     at = {(r["policy"], r["friction"]): r for r in rows}
     out = []
-    for mu in friction:
-        ppo, robust, oracle = at.get(("ppo", mu)), at.get(("cma-es-robust", mu)), at.get(("cma-es-oracle", mu))
+    for name, mu in ((n, m) for n in LEARNED_POLICIES for m in friction):
+        ppo, robust, oracle = at.get((name, mu)), at.get(("cma-es-robust", mu)), at.get(("cma-es-oracle", mu))
         if ppo is None or (robust is None and oracle is None):
             continue
-        row = {"friction": mu, "ppo": ppo["reward_iqm"]}
+        row = {"policy": name, "friction": mu, "ppo": ppo["reward_iqm"]}
         if robust is not None:
             row.update(robust=robust["reward_iqm"], above_robust=ppo["reward_iqm"] > robust["reward_iqm"], above_robust_ci=ppo["reward_ci_low"] > robust["reward_ci_high"])
         if oracle is not None:
@@ -288,7 +326,7 @@ def learning_rows(runs: list[dict]) -> list[dict]:
     out = []
     for run in runs:
         s = run["summary"]
-        row = {"seed": run["seed"], "run_dir": run["run_dir"], "timesteps": s["timesteps"], "best_mean_reward": s.get("best_mean_reward"), "best_timesteps": s.get("best_timesteps"), "steps_per_second": s.get("steps_per_second")}
+        row = {"policy": run.get("policy", "ppo"), "seed": run["seed"], "run_dir": run["run_dir"], "timesteps": s["timesteps"], "best_mean_reward": s.get("best_mean_reward"), "best_timesteps": s.get("best_timesteps"), "steps_per_second": s.get("steps_per_second")}
         progress = Path(run["run_dir"]) / "sb3" / "progress.csv"
         last = _last_row(progress)
         for key, column in (("entropy", "train/entropy_loss"), ("value_loss", "train/value_loss"), ("approx_kl", "train/approx_kl"), ("explained_variance", "train/explained_variance"), ("std", "train/std")):
@@ -343,12 +381,15 @@ def format_report(config: BenchmarkConfig, tables: dict) -> str:
     agent = agent_config(config)
     m = tables.get("machine") or machine()
     pct = f"{100 * config.statistics.confidence:g} %"
+    r = config.ppo_cma_es
+    ppo_cma = (f", and as ppo-cma-es residual around the robust CMA-ES gait (+-{r.residual_amplitude_deg:g} deg amplitude, +-{r.residual_phase_deg:g} deg phase, "
+               f"+-{r.residual_frequency_hz:g} Hz)") if "ppo-cma-es" in ev.policies else ""
     lines = [
         f"# Benchmark {config.name}",
         "",
         f"Training env: {agent.env_id}, {training_env(config).fidelity.name} fidelity; evaluation env: {evaluation_env(config).fidelity.name} fidelity, "
         f"{ev.episodes} episode(s) per run and mu (seeds {ev.seed}..{ev.seed + ev.episodes - 1}). PPO: {len(config.seeds)} seed(s) x {agent.total_timesteps} steps "
-        f"({config.agent or 'AgentConfig defaults'}); CMA-ES: {len(config.cma_es.seeds)} seed(s) x {config.cma_es.generations} generations. "
+        f"({config.agent or 'AgentConfig defaults'}){ppo_cma}; CMA-ES: {len(config.cma_es.seeds)} seed(s) x {config.cma_es.generations} generations. "
         f"Reward: interquartile mean over runs x episodes [{pct} stratified bootstrap interval].",
         "",
         f"Machine: {m['cpu']} ({m['cpus']} CPUs), load average {m['load_average'][0]:g} at the end; commit {m['commit']}; {tables.get('seconds', float('nan')):.0f} s.",
@@ -371,18 +412,18 @@ def format_report(config: BenchmarkConfig, tables: dict) -> str:
         lines.append(f"| {r['policy']} | {r['friction']:g} | {r['runs']} | {r['episodes']} | {_f(r['reward_iqm'])} | [{_f(r['reward_ci_low'])}, {_f(r['reward_ci_high'])}] | {_f(r['reward_mean'])} | {_f(r['thrust_mean'], '.4f')} | {_f(r['positive_work_mean'], '.3f')} | {r['physics_errors']} | {r['gait']} |")
     if tables["targets"]:
         lines += ["", "## Targets", "", f"PPO above the robust CMA-ES gait, and at least {100 * ORACLE_SHARE:g} % of the per-mu oracle (IQM against IQM).", "",
-                  "| mu | PPO | CMA-ES robust | above robust | intervals apart | CMA-ES oracle | PPO / oracle | oracle target | met |", "|---:|---:|---:|---|---|---:|---:|---|---|"]
+                  "| policy | mu | reward | CMA-ES robust | above robust | intervals apart | CMA-ES oracle | share of oracle | oracle target | met |", "|---|---:|---:|---:|---|---|---:|---:|---|---|"]
         for t in tables["targets"]:
             yes = lambda b: "n/a" if b is None else ("yes" if b else "no")  # noqa: E731
-            lines.append(f"| {t['friction']:g} | {_f(t['ppo'])} | {_f(t.get('robust'))} | {yes(t.get('above_robust'))} | {yes(t.get('above_robust_ci'))} | {_f(t.get('oracle'))} | {_f(t.get('share_of_oracle'), '.1%')} | {yes(t.get('oracle_target'))} | {yes(t['met'])} |")
+            lines.append(f"| {t.get('policy', 'ppo')} | {t['friction']:g} | {_f(t['ppo'])} | {_f(t.get('robust'))} | {yes(t.get('above_robust'))} | {yes(t.get('above_robust_ci'))} | {_f(t.get('oracle'))} | {_f(t.get('share_of_oracle'), '.1%')} | {yes(t.get('oracle_target'))} | {yes(t['met'])} |")
     if tables["cma_es"]:
         lines += ["", "## CMA-ES optimisations (objective on the optimisation episodes, training env)", "", "| optimisation | seed | best objective | generations | evaluations | episodes | gait |", "|---|---:|---:|---:|---:|---:|---|"]
         for c in tables["cma_es"]:
             lines.append(f"| {c['name']} | {c['seed']} | {_f(c['best_reward'])} | {c['generations']} | {c['evaluations']} | {c['episodes']} | {c['gait']} |")
     if tables["learning"]:
-        lines += ["", "## PPO runs (training env; last logged update)", "", "| seed | steps | best held-out reward | at step | steps/s | entropy | policy std | value loss | approx. KL | explained variance |", "|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
+        lines += ["", "## PPO runs (training env; last logged update)", "", "| policy | seed | steps | best held-out reward | at step | steps/s | entropy | policy std | value loss | approx. KL | explained variance |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
         for r in tables["learning"]:
-            lines.append(f"| {r['seed']} | {r['timesteps']} | {_f(r['best_mean_reward'])} | {r['best_timesteps']} | {_f(r['steps_per_second'], '.1f')} | {_f(r['entropy'], '.3f')} | {_f(r['std'], '.3f')} | {_f(r['value_loss'], '.3g')} | {_f(r['approx_kl'], '.3g')} | {_f(r['explained_variance'], '.3f')} |")
+            lines.append(f"| {r.get('policy', 'ppo')} | {r['seed']} | {r['timesteps']} | {_f(r['best_mean_reward'])} | {r['best_timesteps']} | {_f(r['steps_per_second'], '.1f')} | {_f(r['entropy'], '.3f')} | {_f(r['std'], '.3f')} | {_f(r['value_loss'], '.3g')} | {_f(r['approx_kl'], '.3g')} | {_f(r['explained_variance'], '.3f')} |")
     return "\n".join(lines) + "\n"
 
 

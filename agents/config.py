@@ -390,7 +390,10 @@ class CMAESConfig:
 
 
 # ---- the benchmark ------------------------------------------------------------------------------
-BENCHMARK_POLICIES = ("traveling-wave", "random", "grid-search", "cma-es-robust", "cma-es-oracle", "ppo")
+# "ppo-cma-es" is PPO residual around the robust CMA-ES gait (BenchmarkConfig.ppo_cma_es): not in
+# the default list, it trains a second set of runs.
+BENCHMARK_POLICIES = ("traveling-wave", "random", "grid-search", "cma-es-robust", "cma-es-oracle", "ppo", "ppo-cma-es")
+DEFAULT_BENCHMARK_POLICIES = BENCHMARK_POLICIES[:-1]
 
 
 @section("evaluation", error=AgentConfigError)
@@ -403,9 +406,22 @@ class BenchmarkEvaluation:
     env: Annotated[dict, Allowed("a mapping of env overrides (EnvConfig keys)")] = Field(default_factory=lambda: {"fidelity": "accurate"}, description=(
         "Env overrides of the evaluation over the training env (EnvConfig keys), e.g. {fidelity: accurate}: agents and "
         "gaits are trained and optimised in the training env and judged in this one."))
-    policies: ListOf(Literal[BENCHMARK_POLICIES]) = Field(BENCHMARK_POLICIES, description="The policies of the tables, in order.")
+    policies: ListOf(Literal[BENCHMARK_POLICIES]) = Field(DEFAULT_BENCHMARK_POLICIES, description=(
+        "The policies of the tables, in order ('ppo-cma-es', PPO residual around the robust CMA-ES gait, only when listed)."))
     grid: Literal["default", "coarse"] = Field("default", description="grid-search's grid (agents.config.GRIDS).")
     model: Literal["best", "final"] = Field("best", description="Which model of each PPO run: best on the held-out coefficients during training, or final.")
+
+
+@section("ppo_cma_es", error=AgentConfigError)
+class ResidualAroundGait:
+    """PPO residual around the robust CMA-ES gait (policy "ppo-cma-es"): the agent config's PPO
+    trained with action.mode residual centred on the best robust gait of the CMA-ES stage (its
+    seeds' best objective), so a = 0 is that gait and the policy learns to adapt it. The episode
+    starts on the env's nominal gait like every other policy's."""
+
+    residual_amplitude_deg: Number = Field(10.0, ge=0, description="Amplitude deviation of a residual action of 1 [deg].")
+    residual_phase_deg: Number = Field(45.0, ge=0, description="Phase deviation of a residual action of 1 [deg].")
+    residual_frequency_hz: Number = Field(0.25, ge=0, description="Frequency deviation of a residual action of 1 [Hz].")
 
 
 @section("statistics", error=AgentConfigError)
@@ -436,6 +452,7 @@ class BenchmarkConfig:
     seeds: ListOf(Integer) = Field((0, 1, 2, 3, 4), description="PPO training seeds: one run each.")
     cma_es: CMAESConfig = Field(default_factory=CMAESConfig, description="The CMA-ES baselines (their oracle coefficients are the evaluation's).")
     evaluation: BenchmarkEvaluation = Field(default_factory=BenchmarkEvaluation, description="The evaluation.")
+    ppo_cma_es: ResidualAroundGait = Field(default_factory=ResidualAroundGait, description="PPO residual around the robust CMA-ES gait (policy 'ppo-cma-es').")
     statistics: BootstrapConfig = Field(default_factory=BootstrapConfig, description="The interval estimates.")
 
 

@@ -144,7 +144,7 @@ def plot_learning_curves(run_dirs, path) -> Path:
         run = Path(run)
         color = f"C{k % 10}"
         evals = [r for r in _read_csv(run / "eval.csv") if r["friction"] == "mean"]
-        axes[0].plot([_num(r["timesteps"]) for r in evals], [_num(r["reward"]) for r in evals], "o-", ms=3, color=color, label=run.name)
+        axes[0].plot([_num(r["timesteps"]) for r in evals], [_num(r["reward"]) for r in evals], "o-", ms=3, color=color, label=f"{run.parent.name}/{run.name}")
         progress = [r for r in _read_csv(run / "sb3" / "progress.csv") if r.get("train/value_loss")]
         steps = [_num(r.get("time/total_timesteps")) for r in progress]
         axes[1].plot(steps, [-_num(r.get("train/entropy_loss")) for r in progress], "-", color=color)

@@ -249,7 +249,7 @@ def _apply(cls, base, overrides, path: tuple, error):
     for key, value in overrides.items():
         if key not in fields:
             raise error(unknown_key(cls, path, key))
-        current = getattr(base, key)
+        current = None if base is None else getattr(base, key)
         kind = _section_type(fields[key].annotation)
         if kind is not None:
             changes[key] = _resolve(kind, value, current, path + (key,), error)
@@ -257,7 +257,8 @@ def _apply(cls, base, overrides, path: tuple, error):
             changes[key] = merge(current, value)
         else:
             changes[key] = value
-    values = {f.name: getattr(base, f.name) for f in dataclasses.fields(cls)}
+    # Without a base (a section with required fields, made afresh) the validator fills in the defaults.
+    values = {} if base is None else {f.name: getattr(base, f.name) for f in dataclasses.fields(cls)}
     values.update(changes)
     try:
         return cls.__pydantic_validator__.validate_python(values)
@@ -283,11 +284,19 @@ def _resolve(kind, value, current, path: tuple, error):
             raise error(f"{_dotted(path)}.preset = {name!r} is invalid; allowed values: {', '.join(map(repr, presets))}")
         start = presets[name]
     else:
-        start = current if current is not None else kind()
+        start = current if current is not None else _defaults_or_none(kind)
     made = _apply(kind, start, data, path, error)
     if presets is not None and "name" not in data and _differs(made, start):
         made = dataclasses.replace(made, name="custom")
     return made
+
+
+def _defaults_or_none(kind):
+    """kind() when every field has a default, else None (the override must give the rest)."""
+    try:
+        return kind()
+    except ConfigError:
+        return None
 
 
 def resolve_section(kind, value, base=None, path: tuple | None = None):

@@ -1,6 +1,7 @@
 # Does adapting pay on rough, changing ground? PPO (which observes the friction and slope under
-# the fin) against the best robust fixed wave, CMA-ES over the course distribution, and the fixed
-# baselines, on fufgym/FinTerrain-v0 (docs/agents.md, "Terrain").
+# the fin), from the nominal wave and residual around the robust CMA-ES gait, against that gait
+# (CMA-ES over the course distribution) and the fixed baselines, on fufgym/FinTerrain-v0
+# (docs/agents.md, "Terrain").
 #
 #   fufgym benchmark --config configs/benchmarks/terrain.yaml
 #
@@ -26,4 +27,9 @@ evaluation:
   episodes: 10                      # courses (randomised starts) per policy
   env: {fidelity: fast}
   grid: coarse
-  policies: [traveling-wave, grid-search, cma-es-robust, ppo]
+  policies: [traveling-wave, grid-search, cma-es-robust, ppo, ppo-cma-es]
+
+ppo_cma_es:                         # PPO residual around the robust CMA-ES gait: a = 0 is that gait
+  residual_amplitude_deg: 10.0
+  residual_phase_deg: 45.0
+  residual_frequency_hz: 0.25

@@ -33,6 +33,7 @@ from fufgym.configuration import (
     Range,
     load,
     merge,
+    number,
     plain,
     read_config,
     read_mapping,
@@ -218,6 +219,16 @@ PositiveRange = Range(gt=0)
 NonNegativeRange = Range(ge=0)
 
 
+@section("action.residual_center")
+class ResidualCenter:
+    """An open-loop gait at the centre of the residual action mode (a = 0), e.g. a CMA-ES gait,
+    instead of the nominal travelling wave. One value per ray (N = scene.n_rays)."""
+
+    amplitude_deg: ListOf(number(ge=0, le=90)) = Field(..., description="Per-ray amplitude A_i [deg] (N values).")
+    phase_deg: ListOf(Number) = Field(..., description="Per-ray phase phi_i [deg] (N values): theta_i = A_i sin(2 pi f t + phi_i) + b.")
+    frequency_hz: Number = Field(..., gt=0, description="Common frequency f [Hz].")
+
+
 @section("action")
 class ActionConfig:
     """How the Box[-1, 1]^(2N+1) action maps to ray commands (fufgym.envs.task.ActionMapping)."""
@@ -231,6 +242,9 @@ class ActionConfig:
     residual_amplitude_deg: Number = Field(15.0, ge=0, description="Amplitude deviation of a residual action of 1 [deg].")
     residual_phase_deg: Number = Field(90.0, ge=0, description="Phase deviation of a residual action of 1 [deg].")
     residual_frequency_hz: Number = Field(0.5, ge=0, description="Frequency deviation of a residual action of 1 [Hz].")
+    residual_center: Optional[ResidualCenter] = Field(None, description=(
+        "The gait at a = 0 in residual mode (per-ray amplitude_deg and phase_deg, frequency_hz); null means the nominal "
+        "travelling wave (gait). The episode still starts on the nominal gait."))
     amplitude_rate_deg: Number = Field(60.0, gt=0, description="Rate limit of the amplitude and the offset [deg/s].")
     phase_rate_deg: Number = Field(180.0, gt=0, description="Rate limit of the phases [deg/s].")
     frequency_rate_hz: Number = Field(1.0, gt=0, description="Rate limit of the frequency [Hz/s].")

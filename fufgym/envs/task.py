@@ -44,8 +44,9 @@ class ActionMapping:
     absolute mode: A_i = A_lo + (a_i + 1)/2 (A_hi - A_lo), phi_i = phi_lo + (a_{N+i} + 1)/2
     (phi_hi - phi_lo), f = f_lo + (a_2N + 1)/2 (f_hi - f_lo) (defaults 0-45 deg, -180..180 deg,
     0.1-2 Hz).
-    residual mode: A_i = A_nom + a_i dA, phi_i = phi_nom_i + a_{N+i} dphi, f = f_nom + a_2N df
-    around the nominal travelling wave, then A and f clipped to their ranges (phase is free).
+    residual mode: A_i = A_c + a_i dA, phi_i = phi_c_i + a_{N+i} dphi, f = f_c + a_2N df
+    around the centre gait c (action.residual_center, or the nominal travelling wave when that is
+    null), then A and f clipped to their ranges (phase is free).
 
     An action that is not an array of real numbers (strings, complex or bool entries), NaN or Inf
     raises ValueError; components outside [-1, 1] are clipped to it.
@@ -62,9 +63,20 @@ class ActionMapping:
         self.dim = 2 * self.n + 1
         nominal = RayCommands.traveling_wave(self.n, np.deg2rad(gait.amplitude_deg), gait.frequency_hz, np.deg2rad(gait.phase_lag_deg), np.deg2rad(gait.offset_deg))
         self.nominal = nominal
+        self.center = nominal if action.residual_center is None else self._center(action.residual_center, nominal)
         self._A = np.deg2rad(np.asarray(action.amplitude_range_deg, float))
         self._P = np.deg2rad(np.asarray(action.phase_range_deg, float))
         self._F = np.asarray(action.frequency_range_hz, float)
+
+    def _center(self, center, nominal: RayCommands) -> RayCommands:
+        """The residual centre's RayCommands (ConfigError unless it has one value per ray)."""
+        from fufgym.configuration import ConfigError
+
+        for key in ("amplitude_deg", "phase_deg"):
+            values = getattr(center, key)
+            if len(values) != self.n:
+                raise ConfigError(f"action.residual_center.{key}: needs one value per ray ({self.n}), got {len(values)}")
+        return RayCommands(np.deg2rad(np.asarray(center.amplitude_deg, float)), np.deg2rad(np.asarray(center.phase_deg, float)), nominal.offset.copy(), float(center.frequency_hz))
 
     def check(self, action) -> np.ndarray:
         """(2N+1,) float64 action clipped to [-1, 1]; ValueError for entries that are not real
@@ -87,16 +99,25 @@ class ActionMapping:
             freq = self._F[0] + u[2 * n] * (self._F[1] - self._F[0])
         else:
             c = self.cfg
-            amp = np.clip(self.nominal.amplitude + a[:n] * np.deg2rad(c.residual_amplitude_deg), *self._A)
-            phase = self.nominal.phase + a[n : 2 * n] * np.deg2rad(c.residual_phase_deg)
-            freq = float(np.clip(self.nominal.frequency + a[2 * n] * c.residual_frequency_hz, *self._F))
+            amp = np.clip(self.center.amplitude + a[:n] * np.deg2rad(c.residual_amplitude_deg), *self._A)
+            phase = self.center.phase + a[n : 2 * n] * np.deg2rad(c.residual_phase_deg)
+            freq = float(np.clip(self.center.frequency + a[2 * n] * c.residual_frequency_hz, *self._F))
         return RayCommands(np.asarray(amp, float), np.asarray(phase, float), self.nominal.offset.copy(), float(freq))
 
     def nominal_action(self) -> np.ndarray:
         """(2N+1,) float32 action whose commands are the nominal travelling wave (phases wrapped
-        into the phase range in absolute mode; zeros in residual mode)."""
+        into the phase range in absolute mode; in residual mode its deviation from the centre,
+        zeros without a residual_center, clipped to [-1, 1] where the residual scales cannot reach it)."""
         if self.cfg.mode == "residual":
-            return np.zeros(self.dim, dtype=np.float32)
+            if self.center is self.nominal:
+                return np.zeros(self.dim, dtype=np.float32)
+            c, nom, cen = self.cfg, self.nominal, self.center
+            a = np.concatenate([
+                (nom.amplitude - cen.amplitude) / max(np.deg2rad(c.residual_amplitude_deg), 1e-300),
+                (np.mod(nom.phase - cen.phase + np.pi, 2 * np.pi) - np.pi) / max(np.deg2rad(c.residual_phase_deg), 1e-300),
+                [(nom.frequency - cen.frequency) / max(c.residual_frequency_hz, 1e-300)],
+            ])
+            return np.clip(a, -1.0, 1.0).astype(np.float32)
         n, nom = self.n, self.nominal
         lo, hi = self._P
         phase = lo + np.mod(nom.phase - lo, 2 * np.pi)

@@ -94,6 +94,29 @@ def test_ray_gives_the_same_tables(serial, tmp_path):
     assert _rows(tmp_path) == _rows(out)
 
 
+@pytest.mark.slow  # one tiny CMA-ES and one 32-step PPO run: about 30 s on a loaded 2-core machine
+def test_ppo_around_the_cma_es_gait_trains_on_that_gait(tmp_path):
+    """ppo-cma-es: its runs train with action.residual_center = the robust CMA-ES gait (the
+    absolute action's commands, agents.baselines.absolute_gait), are evaluated in that action
+    space, and get their own rows, targets and learning diagnostics."""
+    import yaml
+
+    from agents.baselines import absolute_gait
+
+    config = load_benchmark_config(dict(TINY, out=str(tmp_path), seeds=[0], cma_es=dict(TINY["cma_es"], robust_friction=[0.6]),
+                                        evaluation=dict(TINY["evaluation"], policies=["cma-es-robust", "ppo-cma-es"])))
+    tables = run_benchmark(config, backend=LocalBackend(1))
+    assert [r["policy"] for r in tables["rows"]] == ["cma-es-robust", "ppo-cma-es"]
+    best = json.loads((tmp_path / "tiny" / "cma-es" / "runs" / "robust_seed0.json").read_text())["best"]["action"]
+    gait = absolute_gait(best, training_env(config))
+    action = yaml.safe_load((tmp_path / "tiny" / "ppo-cma-es" / "seed_0" / "config.yaml").read_text())["env"]["action"]
+    assert action["mode"] == "residual" and action["residual_phase_deg"] == 45.0
+    assert action["residual_center"]["amplitude_deg"] == pytest.approx(list(gait["amplitude_deg"]), abs=1e-12)
+    assert action["residual_center"]["phase_deg"] == pytest.approx(list(gait["phase_deg"]), abs=1e-12)
+    assert [(t["policy"], t["friction"]) for t in tables["targets"]] == [("ppo-cma-es", 0.6)]
+    assert [r["policy"] for r in tables["learning"]] == ["ppo-cma-es"]
+
+
 def test_targets_compare_ppo_with_both_cma_es_gaits():
     rows = [
         {"policy": "ppo", "friction": 0.5, "reward_iqm": 9.6, "reward_ci_low": 9.0, "reward_ci_high": 10.0},

@@ -96,6 +96,44 @@ def test_residual_mode_scales_and_clips():
     assert np.isclose(big.commands(np.r_[np.ones(N), np.zeros(N + 1)]).amplitude[0], np.deg2rad(45.0), atol=1e-12)
 
 
+CENTER = {"amplitude_deg": [21.0, 25.0, 30.0, 33.0, 36.0], "phase_deg": [10.0, -30.0, -70.0, -110.0, -150.0], "frequency_hz": 1.02}
+
+
+def test_residual_center_is_the_zero_action():
+    """With a residual_center, a = 0 commands that gait (to 1e-12 rad and Hz, round-off of the
+    degree conversion) and a residual of 1 moves it by the scales; the nominal wave's own action is
+    its wrapped deviation from the centre, clipped where the scales cannot reach it."""
+    m = mapping(mode="residual", residual_center=CENTER, residual_amplitude_deg=10.0, residual_phase_deg=45.0, residual_frequency_hz=0.25)
+    zero = m.commands(np.zeros(2 * N + 1))
+    assert np.allclose(zero.amplitude, np.deg2rad(CENTER["amplitude_deg"]), atol=1e-12)
+    assert np.allclose(zero.phase, np.deg2rad(CENTER["phase_deg"]), atol=1e-12)
+    assert abs(zero.frequency - 1.02) < 1e-12
+    a = np.zeros(2 * N + 1)
+    a[2], a[N + 3], a[2 * N] = 1.0, -1.0, -1.0
+    cmd = m.commands(a)
+    assert np.isclose(cmd.amplitude[2], np.deg2rad(40.0), atol=1e-12)
+    assert np.isclose(cmd.phase[3], np.deg2rad(-155.0), atol=1e-12)
+    assert np.isclose(cmd.frequency, 0.77, atol=1e-12)
+    # The nominal wave (30 deg, lag 90 deg, 1 Hz) from this centre: amplitude (30 - A_c) / 10,
+    # phase wrapped into (-180, 180] over 45, frequency -0.02 / 0.25.
+    nominal = m.nominal_action()
+    assert np.allclose(nominal[:N], np.clip((30.0 - np.array(CENTER["amplitude_deg"])) / 10.0, -1, 1), atol=1e-6)
+    dphi = (np.array([0.0, -90.0, -180.0, -270.0, -360.0]) - CENTER["phase_deg"] + 180.0) % 360.0 - 180.0
+    assert np.allclose(nominal[N : 2 * N], np.clip(dphi / 45.0, -1, 1), atol=1e-6)
+    assert np.isclose(nominal[2 * N], -0.08, atol=1e-6)
+    # Without a centre the nominal wave is a = 0, as before.
+    assert not np.any(mapping(mode="residual").nominal_action())
+
+
+def test_residual_center_needs_one_value_per_ray():
+    from fufgym.configuration import ConfigError
+
+    with pytest.raises(ConfigError, match=r"residual_center.amplitude_deg: needs one value per ray \(5\), got 4"):
+        mapping(mode="residual", residual_center=dict(CENTER, amplitude_deg=[20.0] * 4))
+    with pytest.raises(ConfigError, match="frequency_hz"):
+        ActionConfig(mode="residual", residual_center=dict(CENTER, frequency_hz=0.0))
+
+
 @pytest.mark.parametrize("edge, rail, size", [(False, False, 25), (True, False, 34), (False, True, 26), (True, True, 35)])
 def test_observation_layout_is_contiguous(edge, rail, size):
     lay = ObservationLayout(N, edge_heights=edge, rail=rail)
