@@ -183,8 +183,9 @@ def run_benchmark(config: BenchmarkConfig, backend=None, log=None) -> dict:
             runs = sweep(agent, config.seeds, out / "ppo", backend=backend)
         if "ppo-cma-es" in config.evaluation.policies:
             center = cma_center(config, cma_results)
-            log(f"benchmark: PPO residual around the robust CMA-ES gait ({center['label']}), {len(config.seeds)} training seed(s) of {agent.total_timesteps} steps")
-            residual = load_agent_config(agent, {"env": {"action": center["action"]}})
+            steps = config.ppo_cma_es.total_timesteps or agent.total_timesteps
+            log(f"benchmark: PPO residual around the robust CMA-ES gait ({center['label']}), {len(config.seeds)} training seed(s) of {steps} steps")
+            residual = load_agent_config(agent, {"env": {"action": center["action"]}, "total_timesteps": steps})
             for run in sweep(residual, config.seeds, out / "ppo-cma-es", backend=backend):
                 runs.append(dict(run, policy="ppo-cma-es", env={"action": center["action"]}))
         log("benchmark: evaluation")
@@ -383,7 +384,7 @@ def format_report(config: BenchmarkConfig, tables: dict) -> str:
     pct = f"{100 * config.statistics.confidence:g} %"
     r = config.ppo_cma_es
     ppo_cma = (f", and as ppo-cma-es residual around the robust CMA-ES gait (+-{r.residual_amplitude_deg:g} deg amplitude, +-{r.residual_phase_deg:g} deg phase, "
-               f"+-{r.residual_frequency_hz:g} Hz)") if "ppo-cma-es" in ev.policies else ""
+               f"+-{r.residual_frequency_hz:g} Hz; {r.total_timesteps or agent.total_timesteps} steps)") if "ppo-cma-es" in ev.policies else ""
     lines = [
         f"# Benchmark {config.name}",
         "",

@@ -422,6 +422,7 @@ class ResidualAroundGait:
     residual_amplitude_deg: Number = Field(10.0, ge=0, description="Amplitude deviation of a residual action of 1 [deg].")
     residual_phase_deg: Number = Field(45.0, ge=0, description="Phase deviation of a residual action of 1 [deg].")
     residual_frequency_hz: Number = Field(0.25, ge=0, description="Frequency deviation of a residual action of 1 [Hz].")
+    total_timesteps: Optional[Integer] = Field(None, gt=0, description="Training steps per run; null means the agent config's total_timesteps.")
 
 
 @section("statistics", error=AgentConfigError)

@@ -524,7 +524,11 @@ def plain(x):
     """Nested dicts, lists and scalars (YAML-serialisable) of a config: sections become mappings,
     tuples lists."""
     if dataclasses.is_dataclass(x) and not isinstance(x, type):
-        return {f.name: plain(getattr(x, f.name)) for f in dataclasses.fields(x)}
+        # A section's __omit_when_null__ fields appear only when set: an optional extension of a
+        # section leaves the plain form, and so the cache fingerprints made from it, of every
+        # config that does not use it unchanged.
+        omit = getattr(type(x), "__omit_when_null__", ())
+        return {f.name: plain(getattr(x, f.name)) for f in dataclasses.fields(x) if not (f.name in omit and getattr(x, f.name) is None)}
     if isinstance(x, (tuple, list)):
         return [plain(v) for v in x]
     if isinstance(x, Mapping):

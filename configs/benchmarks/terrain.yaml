@@ -33,3 +33,4 @@ ppo_cma_es:                         # PPO residual around the robust CMA-ES gait
   residual_amplitude_deg: 10.0
   residual_phase_deg: 45.0
   residual_frequency_hz: 0.25
+  total_timesteps: 8192             # two thirds of the PPO from the nominal wave's budget

@@ -250,6 +250,8 @@ class ActionConfig:
     frequency_rate_hz: Number = Field(1.0, gt=0, description="Rate limit of the frequency [Hz/s].")
     min_transition: Number = Field(0.2, gt=0, description="Shortest transition of a command change [s]; every change is a smooth transition.")
 
+    __omit_when_null__ = ("residual_center",)
+
 
 @section("observation")
 class ObservationConfig:
