@@ -13,7 +13,7 @@
 
 name: terrain
 agent: ../agents/terrain.yaml       # the training env (fast preset) and PPO's hyperparameters; relative to this file
-seeds: [0, 1, 2]
+seeds: [1, 2]                       # PPO training seeds (each PPO policy: one run per seed)
 
 cma_es:
   targets: [robust]
