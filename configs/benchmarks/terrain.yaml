@@ -13,7 +13,7 @@
 
 name: terrain
 agent: ../agents/terrain.yaml       # the training env (fast preset) and PPO's hyperparameters; relative to this file
-seeds: [1, 2]                       # PPO training seeds (each PPO policy: one run per seed)
+seeds: [0, 1, 2]                    # PPO training seeds (each PPO policy: one run per seed)
 
 cma_es:
   targets: [robust]
@@ -33,4 +33,3 @@ ppo_cma_es:                         # PPO residual around the robust CMA-ES gait
   residual_amplitude_deg: 10.0
   residual_phase_deg: 45.0
   residual_frequency_hz: 0.25
-  total_timesteps: 8192             # two thirds of the PPO from the nominal wave's budget
