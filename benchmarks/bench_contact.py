@@ -28,6 +28,7 @@ import argparse
 import contextlib
 import dataclasses
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -60,6 +61,16 @@ BENCH_FREQUENCY = 0.25
 
 STOP_TANGENTIAL_SCALES = (1.0, 100.0, 10000.0)
 STOP_STEPS = (1e-3, 2.5e-4)
+STOP_MASSES = (0.01, 1.0, 100.0)  # [kg]: omega h from 3.2 (the step does not resolve the stick spring) to 0.03
+STOP_DAMPING_RATIOS = (1.0, 0.3)
+STOP_MASS_T_END = 2.3  # [s]: 2 s after the stop, for the heaviest slider's slower recovery
+
+
+def stop_stiffness() -> float:
+    """The incline slider's stick spring k_T = k_N (per area) x its area [N/m]."""
+    from physics.validation.cases.contact import AREA, PENALTY
+
+    return PENALTY * AREA
 
 
 def _config(step=None):
@@ -348,16 +359,31 @@ def friction_stop_table() -> list[str]:
     Coulomb stop for tangential penalties k_T / k_N and time steps h (the table's lines)."""
     from physics.validation.cases.contact import stop_accuracy
 
+    from physics.effects.contact import STICK_RECOVERY
+
     rows, base = [], None
     for scale in STOP_TANGENTIAL_SCALES:
         for h in STOP_STEPS:
-            r = stop_accuracy(scale, h)
-            base = base if rows else r["cpu_s"]
-            rows.append([f"{scale:g}", f"{1e3 * h:g}", f"{1e6 * r['final_error']:+.2f}", f"{1e6 * r['interpolated_stop_error']:+.2f}", r["steps"], f"{r['cpu_s']:.2f}", f"{r['cpu_s'] / base:.2f}"])
-    return table(
-        ["k_T / k_N", "h ms", "final - exact stop um", "velocity reversal - exact um", "steps", "CPU s", "cost x first"], rows,
-        title="Friction stop: the incline slider (15 deg, mu 0.6, launched up at 2.5 m/s, 1.3 s) at rest against the exact Coulomb stop, by tangential penalty and step (critical damping scaled with k_T)",
-    ) + [stage_line("friction stop")]
+            for kappa in (0.0, STICK_RECOVERY):
+                r = stop_accuracy(scale, h, stick_recovery=kappa)
+                base = base if rows else r["cpu_s"]
+                rows.append([f"{scale:g}", f"{1e3 * h:g}", f"{kappa:g}", f"{1e6 * r['final_error']:+.2f}", f"{1e6 * r['max_error_after_stop']:.2f}", f"{1e6 * r['interpolated_stop_error']:+.2f}", r["steps"], f"{r['cpu_s']:.2f}", f"{r['cpu_s'] / base:.2f}"])
+    lines = table(
+        ["k_T / k_N", "h ms", "stick recovery", "final - exact stop um", "max |x - exact| after the stop um", "velocity reversal - exact um", "steps", "CPU s", "cost x first"], rows,
+        title="Friction stop: the incline slider (1 kg, 15 deg, mu 0.6, launched up at 2.5 m/s, 1.3 s) at rest against the exact Coulomb stop, by tangential penalty, step and stick recovery (critical damping scaled with k_T)",
+    )
+    rows = []
+    for mass in STOP_MASSES:
+        for zeta in STOP_DAMPING_RATIOS:
+            for kappa in (0.0, STICK_RECOVERY):
+                r = stop_accuracy(stick_recovery=kappa, mass=mass, damping_ratio=zeta, t_end=STOP_MASS_T_END)
+                omega_h = math.sqrt(stop_stiffness() / mass) * STOP_STEPS[0]
+                rows.append([f"{mass:g}", f"{omega_h:.3g}", f"{zeta:g}", f"{kappa:g}", f"{1e6 * r['final_error']:+.2f}", f"{1e6 * r['max_error_after_stop']:.2f}"])
+    lines += [""] + table(
+        ["mass kg", "omega h", "damping ratio", "stick recovery", f"final - exact stop um (at {STOP_MASS_T_END:g} s)", "max |x - exact| after the stop um"], rows,
+        title="Friction stop by the slider's mass (default k_T, h = 1 ms): omega h = sqrt(k_T / m) h says whether the step resolves the stick spring",
+    )
+    return lines + [stage_line("friction stop")]
 
 
 def main(argv=None) -> int:

@@ -28,7 +28,7 @@ import numpy as np
 from numba import njit
 
 from physics.effects.base import EvaluationContext
-from physics.effects.friction import FREE, SLIP, point_law, slip_anchor
+from physics.effects.friction import FREE, SLIP, STICK, point_law, slip_anchor
 from physics.effects.penalty import PenaltyContact, PenaltyFriction, point_measurements
 from physics.effects.terrain import FrictionField
 from physics.elements.ancf_triangle import shape_values
@@ -171,6 +171,11 @@ class ContactHistory:
         state: (P,) FREE / STICK / SLIP (0 / 1 / 2).
         normal_force, friction_force: (P, 3) forces on the points at that step [N].
         t: time of the step [s].
+        stick_point, stick_fixed, reversal, reversed, position, velocity: with stick recovery only
+            (else None; GroundContact._recover_stick): (P, 3) where each sticking point stopped and
+            (P,) whether it has; (P, 3) where each point's velocity reversed in this step and (P,)
+            whether it did; (P, 3) the points' positions in the master's frame [m] and velocities
+            relative to the master [m/s] at the step.
     """
 
     anchor: np.ndarray
@@ -178,6 +183,12 @@ class ContactHistory:
     normal_force: np.ndarray
     friction_force: np.ndarray
     t: float
+    stick_point: np.ndarray | None = None
+    stick_fixed: np.ndarray | None = None
+    reversal: np.ndarray | None = None
+    reversed: np.ndarray | None = None
+    position: np.ndarray | None = None
+    velocity: np.ndarray | None = None
 
 
 # ---- the kernel -----------------------------------------------------------------------------------
@@ -282,6 +293,11 @@ def _commit_points(states, forces, positions, anchor_prev, normal, belt, t, kt, 
                 anchor[p, c] = (anchor_prev[p, c] + belt[c] * t) - belt[c] * t
 
 
+# Ground contact's default stick-recovery gain kappa: beta = kappa c_T h / m at a quarter of the
+# bound c_T h / m (measured on the incline slider, h = 1 ms, critical damping: stable up to
+# about half of it at 1, 10 and 100 kg; docs/contact.md).
+STICK_RECOVERY = 0.25
+
 _NO_BLOCKS = np.empty((0, 0, 0))  # the kernel's K and D when no tangent is asked for (never written)
 
 
@@ -338,9 +354,12 @@ class GroundContact(PenaltyContact):
         friction_field: a FrictionField (physics.effects.terrain): mu per point from its anchor's
             ground coordinates (x, y), evaluated once per step; its default replaces mu_s, mu_k.
             None: mu_s, mu_k everywhere.
+        stick_recovery: PenaltyFriction.stick_recovery, the gain kappa (0: off; without a
+            tangential damper there is none): a body that stops stays where it stopped, its stop
+            located inside the step (_recover_stick).
     """
 
-    def __init__(self, plane: Plane, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground", friction_field: FrictionField | None = None):
+    def __init__(self, plane: Plane, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground", friction_field: FrictionField | None = None, stick_recovery=STICK_RECOVERY):
         if not isinstance(plane, Plane):
             raise TypeError(f"plane must be a Plane, got {type(plane).__name__}")
         if friction_field is not None and not isinstance(friction_field, FrictionField):
@@ -352,7 +371,7 @@ class GroundContact(PenaltyContact):
         self.slaves = [slaves] if isinstance(slaves, SlavePoints) else list(slaves)
         if not self.slaves or not all(isinstance(s, SlavePoints) for s in self.slaves):
             raise TypeError("slaves must be a SlavePoints or a non-empty list of them")
-        self.penalty = PenaltyFriction(normal_stiffness, tangential_stiffness, mu_s, mu_k, normal_damping, tangential_damping)
+        self.penalty = PenaltyFriction(normal_stiffness, tangential_stiffness, mu_s, mu_k, normal_damping, tangential_damping, stick_recovery)
         self.name = name
         self.history_key = f"contact/{name}"
         self.bodies = list({id(s.body): s.body for s in self.slaves}.values())
@@ -378,6 +397,7 @@ class GroundContact(PenaltyContact):
         self._scratch = None  # evaluate's point outputs (states, forces, positions), never returned
         self._constant_friction = None  # ((mu_s, mu_k), (2, P) values, per set) without a field
         self._dofs_cache = None
+        self._masses = None  # (scene, (P,) each point's mass [kg]) for stick recovery
 
     @property
     def n_points(self) -> int:
@@ -499,7 +519,80 @@ class GroundContact(PenaltyContact):
         P = states.size
         anchor, normal, friction = np.empty((P, 3)), np.empty((P, 3)), np.empty((P, 3))
         _commit_points(states, forces, positions, history.anchor, self._normal, self._belt, float(ctx.t), self._kt_areas, anchor, normal, friction)
-        return ContactHistory(anchor, states, normal, friction, float(ctx.t))
+        if self.penalty.stick_recovery == 0.0 or self.penalty.tangential_damping == 0.0:
+            return ContactHistory(anchor, states, normal, friction, float(ctx.t))
+        return self._recover_stick(ctx, history, states, positions, anchor, normal, friction)
+
+    def _point_masses(self, scene) -> np.ndarray:
+        """(P,) each slave point's mass [kg]: the lumped masses of its blocks (the mass matrix's
+        rows of their X coordinates summed over the X coordinates of every slave block, the
+        momentum of a translation of the contact's points) weighted by the point's weights."""
+        if self._masses is None or self._masses[0] is not scene:
+            per = self._dofs(scene)
+            x_dofs = np.unique(np.concatenate([d[:, 0::3].ravel() for d in per]))
+            translation = np.zeros(scene.mass_matrix.shape[0])
+            translation[x_dofs] = 1.0
+            lumped = scene.mass_matrix @ translation
+            masses = np.concatenate([np.einsum("pb,pb->p", w, lumped[d[:, 0::3]]) for d, (w, _) in zip(per, self._per_set)])
+            self._masses = (scene, masses)
+        return self._masses[1]
+
+    def _point_velocities(self, ctx) -> np.ndarray:
+        """(P, 3) the slave points' velocities relative to the master [m/s] (zero without ctx.v)."""
+        out = np.zeros((self.n_points, 3))
+        if ctx.v is not None:
+            for dofs, (w, _), sl in zip(self._dofs(ctx.scene), self._per_set, self._set_points):
+                out[sl] = np.einsum("pb,pbc->pc", w, ctx.v[dofs].reshape(dofs.shape[0], -1, 3))
+        return out - self._belt[None, :]
+
+    def _recover_stick(self, ctx, history, states, positions, anchor, normal, friction) -> ContactHistory:
+        """The history with stick recovery (PenaltyFriction.stick_recovery = kappa).
+
+        A point stops where its tangential velocity relative to the master reverses while it
+        slips, or, for a point that began to stick while still creeping forward (the damper's
+        share of the trial force fades before the velocity does), where it first reverses after
+        that. The reversal is located inside its step where the velocity along the step's
+        starting direction, interpolated linearly, is zero, at the position interpolated alike;
+        that is the point's stop s. A slipping point that stops gets its anchor at s: its spring
+        restarts from no force at the stop instead of pulling with the kinetic friction it carried
+        (which would drag the body on). While it then sticks, the anchor moves by beta (s - x)
+        after each step: the spring's force -k_T (x - a) is what it was, now centred at the stop,
+        so a body at rest creeps back to s instead of resting where its stick spring balances the
+        load (an augmented-Lagrangian update of the stick force per step). beta = min(1, kappa
+        c_T h / m) per point keeps that integral action below its stability bound c_T h / m (the
+        Routh-Hurwitz condition of m e'' + c_T e' + k_T e + (beta k_T / h) integral(e) = 0). A point that slips
+        again or leaves the ground has no stop until the next one.
+        """
+        t = float(ctx.t)
+        x = positions - self._belt[None, :] * t  # master frame
+        u = self._point_velocities(ctx)
+        n = self._normal
+        P = states.size
+        stick = states == STICK
+        s, fixed = x.copy(), np.zeros(P, dtype=bool)
+        reversal, reversed_ = x.copy(), np.zeros(P, dtype=bool)
+        anchor = anchor.copy()
+        if history.stick_point is not None:
+            h = t - history.t
+            u0t = history.velocity - np.outer(history.velocity @ n, n)
+            speed0 = np.linalg.norm(u0t, axis=1)
+            r1 = np.einsum("pc,pc->p", u, u0t) / np.where(speed0 > 0.0, speed0, 1.0)
+            reversed_ = (states != FREE) & (history.state != FREE) & (speed0 > 0.0) & (r1 < 0.0) & (h > 0.0)
+            if np.any(reversed_):
+                w = (speed0[reversed_] / (speed0[reversed_] - r1[reversed_]))[:, None]
+                reversal[reversed_] = history.position[reversed_] + w * (x[reversed_] - history.position[reversed_])
+            kept = stick & history.stick_fixed
+            s[kept], fixed[kept] = history.stick_point[kept], True
+            stops = reversed_ & (history.state == SLIP)
+            s[stops], fixed[stops] = reversal[stops], True
+            anchor[stops] = s[stops]
+            creeping = reversed_ & stick & (history.state == STICK) & ~history.stick_fixed
+            s[creeping], fixed[creeping] = reversal[creeping], True
+            recover = fixed & ~stops
+            if np.any(recover) and h > 0.0:
+                beta = np.minimum(1.0, self.penalty.stick_recovery * self.penalty.tangential_damping * self._areas * h / self._point_masses(ctx.scene))
+                anchor[recover] += beta[recover, None] * (s[recover] - x[recover])
+        return ContactHistory(anchor, states, normal, friction, t, s, fixed, reversal, reversed_, x, u)
 
     def potential_energy(self, ctx: EvaluationContext) -> float:
         """Elastic energy stored in the penalty springs [J]: 1/2 k_N g^2 for penetrating points

@@ -462,7 +462,8 @@ class HeightFieldContact(GroundContact):
     def __init__(self, field: HeightField, slaves, normal_stiffness=1e7, tangential_stiffness=None, mu_s=0.6, mu_k=None, normal_damping=0.0, tangential_damping=0.0, named_points=None, name="ground", friction_field=None, capacity: int | None = None):
         if not isinstance(field, HeightField):
             raise TypeError(f"field must be a HeightField, got {type(field).__name__}")
-        super().__init__(Plane((0.0, 0.0, field.base)), slaves, normal_stiffness, tangential_stiffness, mu_s, mu_k, normal_damping, tangential_damping, named_points, name, friction_field)
+        # No stick recovery on a height field (its history keeps no stops): the plain stick spring.
+        super().__init__(Plane((0.0, 0.0, field.base)), slaves, normal_stiffness, tangential_stiffness, mu_s, mu_k, normal_damping, tangential_damping, named_points, name, friction_field, stick_recovery=0.0)
         n_features = len(field.modes) + len(field.steps) + len(field.bumps)
         if capacity is None:
             capacity = n_features

@@ -23,6 +23,13 @@ class PenaltyFriction:
         mu_s, mu_k: static and kinetic friction coefficients, 0 <= mu_k <= mu_s (mu_k None: mu_s).
         normal_damping: c_N per unit area [N s/m^3] >= 0; the damped force never pulls.
         tangential_damping: c_T per unit area [N s/m^3] >= 0, damps the stick spring.
+        stick_recovery: kappa in [0, 1], the gain of stick recovery (ground contact on a plane
+            only; docs/contact.md): after each converged step a point that stopped moves its anchor
+            by beta (s - x) towards its stop s, with beta = min(1, kappa c_T h / m) from its
+            tangential damper c_T [N s/m], the step h and its mass m, below the bound c_T h / m
+            past which the update (an integral action on the stick spring) destabilises it.
+            0, or no tangential damper: the plain penalty spring, under which a stopped body
+            slides on by the spring's reloading.
     """
 
     normal_stiffness: float = 1e7
@@ -31,6 +38,7 @@ class PenaltyFriction:
     mu_k: float | None = None
     normal_damping: float = 0.0
     tangential_damping: float = 0.0
+    stick_recovery: float = 0.0
 
     def __post_init__(self) -> None:
         if self.tangential_stiffness is None:
@@ -42,6 +50,10 @@ class PenaltyFriction:
             if not isinstance(value, numbers.Real) or not math.isfinite(value) or value < 0.0 or (positive and value == 0.0):
                 raise ValueError(f"{name} must be a finite number {'> 0' if positive else '>= 0'}, got {value!r}")
             object.__setattr__(self, name, float(value))
+        r = self.stick_recovery
+        if not isinstance(r, numbers.Real) or isinstance(r, bool) or not 0.0 <= r <= 1.0:
+            raise ValueError(f"stick_recovery must be a number in [0, 1], got {r!r}")
+        object.__setattr__(self, "stick_recovery", float(r))
         if self.mu_k > self.mu_s:
             raise ValueError(f"mu_k = {self.mu_k} exceeds mu_s = {self.mu_s}: kinetic friction cannot exceed static friction")
 
@@ -68,6 +80,7 @@ class PenaltyContact(Effect):
     mu_k = property(lambda self: self.penalty.mu_k)
     normal_damping = property(lambda self: self.penalty.normal_damping)
     tangential_damping = property(lambda self: self.penalty.tangential_damping)
+    stick_recovery = property(lambda self: self.penalty.stick_recovery)
 
     def with_friction(self, mu_s: float, mu_k: float | None = None) -> None:
         """Change the friction coefficients in place (per episode); the penalty layout is unchanged."""

@@ -167,3 +167,82 @@ def test_measurements_totals_match_points():
     assert np.allclose(m["ground/total_friction"], 0.0)
     assert isinstance(extras[contact.history_key], ContactHistory)
     assert np.all(extras[contact.history_key].state != FREE)
+
+
+# ---- stick recovery: a body that stops stays at its stop ------------------------------------------
+def test_a_stopped_body_rests_at_its_coulomb_stop():
+    """The incline slider (1 kg, 15 deg, mu 0.6, launched up at 2.5 m/s; default k_T, h = 1 ms,
+    critical dampers) against the exact Coulomb stop 0.3800 m up the slope (s = v^2 / (2 g
+    (sin + mu cos))): at rest 1 s after the stop within 1 um with the default stick recovery;
+    without it the stick spring's reloading leaves it (mu f_N + m g sin) / k_T = 82 um lower."""
+    from physics.validation.cases.contact import stop_accuracy
+
+    on = stop_accuracy()
+    assert abs(on["final_error"]) <= 1e-6
+    assert abs(on["final_error"] - on["interpolated_stop_error"]) <= 1e-8  # it rests where its velocity reversed
+    off = stop_accuracy(stick_recovery=0.0)
+    assert off["final_error"] == pytest.approx(-82.25e-6, abs=0.05e-6)
+
+
+def test_stick_recovery_gain_scales_with_the_mass():
+    """beta = kappa c_T h / m keeps the recovery stable for a heavier point (a fixed beta of 0.05
+    diverges for 100 kg at h = 1 ms): 2 s after the stop the 100 kg slider rests within 1 um of
+    the exact stop (without recovery: 8.2 mm lower)."""
+    from physics.validation.cases.contact import stop_accuracy
+
+    r = stop_accuracy(mass=100.0, t_end=2.3)
+    assert abs(r["final_error"]) <= 1e-6
+
+
+def _undamped_slider(recovery):
+    from physics.validation.cases.contact import AREA, MASS, PENALTY, SLOPE, SPEED
+
+    plane = Plane.incline(SLOPE)
+    a = np.radians(SLOPE)
+    tangent = np.array([np.cos(a), 0.0, np.sin(a)])
+    start = -MASS * 9.81 * np.cos(a) / (PENALTY * AREA) * np.asarray(plane.normal)
+    body = PointMass(MASS, position=tuple(start))
+    contact = GroundContact(plane, body_points(body, None, AREA), PENALTY, mu_s=0.6, normal_damping=2.0 * np.sqrt(PENALTY * AREA * MASS) / AREA, stick_recovery=recovery)
+    scene = Scene([body], [Gravity([body]), contact])
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=1e-3, h_min=1e-7))
+    return ga.advance(ga.initial_state(v=SPEED * tangent, h=1e-3), 0.5), contact
+
+
+def test_without_a_tangential_damper_there_is_no_recovery():
+    """The recovery's gain is kappa c_T h / m: with c_T = 0 it is off, and the contact is the plain
+    stick spring bitwise (the fin's contact has no dampers)."""
+    a, contact = _undamped_slider(0.25)
+    b, _ = _undamped_slider(0.0)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.v, b.v)
+    ha, hb = a.extras[contact.history_key], b.extras[contact.history_key]
+    assert np.array_equal(ha.anchor, hb.anchor) and ha.stick_point is None
+
+
+def test_stick_recovery_history_restores_from_a_snapshot():
+    """The stops live in the contact history: two runs from one snapshot taken after the stop
+    are bitwise equal, and the snapshot's stop is the one the point keeps."""
+    from physics.validation.cases.contact import AREA, MASS, PENALTY, SLOPE, SPEED, _critical
+
+    plane = Plane.incline(SLOPE)
+    a = np.radians(SLOPE)
+    tangent = np.array([np.cos(a), 0.0, np.sin(a)])
+    body = PointMass(MASS, position=tuple(-MASS * 9.81 * np.cos(a) / (PENALTY * AREA) * np.asarray(plane.normal)))
+    c = _critical(MASS, AREA)
+    contact = GroundContact(plane, body_points(body, None, AREA), PENALTY, mu_s=0.6, normal_damping=c, tangential_damping=c)
+    scene = Scene([body], [Gravity([body]), contact])
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=1e-3, h_min=1e-7))
+    snap = ga.advance(ga.initial_state(v=SPEED * tangent, h=1e-3), 0.31)  # 6 ms after the stop
+    h = snap.extras[contact.history_key]
+    assert h.state[0] == STICK and h.stick_fixed[0]
+    runs = [GeneralizedAlpha(scene, ga.settings).advance(snap, 0.6) for _ in range(2)]
+    assert np.array_equal(runs[0].q, runs[1].q) and np.array_equal(runs[0].v, runs[1].v)
+    for key in ("anchor", "stick_point", "stick_fixed", "position", "velocity"):
+        assert np.array_equal(getattr(runs[0].extras[contact.history_key], key), getattr(runs[1].extras[contact.history_key], key)), key
+    assert np.array_equal(runs[0].extras[contact.history_key].stick_point, h.stick_point)
+
+
+def test_stick_recovery_must_be_a_gain_in_0_1():
+    body = PointMass(1.0)
+    for bad in (-0.1, 1.5, True, float("nan"), "0.2"):
+        with pytest.raises(ValueError, match="stick_recovery"):
+            GroundContact(Plane(), body_points(body, None, 0.01), stick_recovery=bad)

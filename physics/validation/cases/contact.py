@@ -89,19 +89,24 @@ def run_slider(slope_deg: float, speed: float, t_end: float, step: float = STEP,
     return r[:, 0], r[:, 1], r[:, 2], r[:, 3].astype(int)
 
 
-def stop_accuracy(tangential_scale: float = 1.0, step: float = STEP, t_end: float = 1.3) -> dict:
-    """The incline slider launched up (SLOPE, MU, SPEED) with k_T = tangential_scale k_N (its
-    critical damping scaled with it) and time step `step`: {interpolated_stop_error,
-    final_error [m] against the exact Coulomb stop, steps, cpu_s}."""
+def stop_accuracy(tangential_scale: float = 1.0, step: float = STEP, t_end: float = 1.3, stick_recovery: float | None = None, mass: float = MASS, damping_ratio: float = 1.0) -> dict:
+    """The incline slider of `mass` [kg] launched up (SLOPE, MU, SPEED) with k_T =
+    tangential_scale k_N, dampers at damping_ratio of critical for the mass (scaled with k_T),
+    time step `step` [s] and the ground contact's stick recovery (None: its default):
+    {interpolated_stop_error, final_error, max_error_after_stop [m] against the exact Coulomb
+    stop, steps, cpu_s}."""
     import time
+
+    from physics.effects.contact import STICK_RECOVERY
 
     plane = Plane.incline(SLOPE)
     a = math.radians(SLOPE)
     tangent = np.array([math.cos(a), 0.0, math.sin(a)])
-    start = -MASS * G * math.cos(a) / (PENALTY * AREA) * np.asarray(plane.normal)
-    body = PointMass(MASS, position=tuple(start), name="slider")
-    c = _critical(MASS, AREA)
-    contact = GroundContact(plane, body_points(body, None, AREA), PENALTY, PENALTY * tangential_scale, mu_s=MU, normal_damping=c, tangential_damping=c * math.sqrt(tangential_scale), name="ground")
+    start = -mass * G * math.cos(a) / (PENALTY * AREA) * np.asarray(plane.normal)
+    body = PointMass(mass, position=tuple(start), name="slider")
+    c = damping_ratio * _critical(mass, AREA)
+    recovery = STICK_RECOVERY if stick_recovery is None else stick_recovery
+    contact = GroundContact(plane, body_points(body, None, AREA), PENALTY, PENALTY * tangential_scale, mu_s=MU, normal_damping=c, tangential_damping=c * math.sqrt(tangential_scale), name="ground", stick_recovery=recovery)
     scene = Scene([body], [Gravity([body], (0.0, 0.0, -G)), contact])
     ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=step, h_min=step * 1e-4))
     rows = []
@@ -109,9 +114,10 @@ def stop_accuracy(tangential_scale: float = 1.0, step: float = STEP, t_end: floa
     ga.advance(ga.initial_state(v=SPEED * tangent, h=step), t_end, on_step=lambda st: rows.append((st.t, float((st.q - start) @ tangent), float(st.v @ tangent))))
     cpu = time.process_time() - began
     t, s, sd = np.array(rows).T
-    _, s_stop = stop_event(t, s, sd)
+    t_stop, s_stop = stop_event(t, s, sd)
     exact = analytic_stop(SLOPE, SPEED)[1]
-    return {"interpolated_stop_error": s_stop - exact, "final_error": s[-1] - exact, "steps": len(rows), "cpu_s": cpu}
+    after = t >= t_stop
+    return {"interpolated_stop_error": s_stop - exact, "final_error": s[-1] - exact, "max_error_after_stop": float(np.max(np.abs(s[after] - exact))), "steps": len(rows), "cpu_s": cpu}
 
 
 def stop_event(t, s, sd):
@@ -131,7 +137,7 @@ def analytic_stop(slope_deg: float, speed: float, mu: float = MU):
 @register(
     "incline-slider",
     f"particle on a {SLOPE:g} deg slope, mu = {MU:g}, launched up and down at {SPEED:g} m/s; penalty {PENALTY:g} N/m^3, h = {STEP:g} s",
-    "analytic Coulomb sliding of a particle (up: stops at 0.3040 s after 0.3800 m, down: at 0.7946 s after 0.9932 m); tolerances 1 %, drift 0.1 mm",
+    "analytic Coulomb sliding of a particle (up: stops at 0.3040 s after 0.3800 m, down: at 0.7946 s after 0.9932 m); tolerances 1 %, drift 0.1 mm, rest at the stop 1 um",
 )
 def incline_slider() -> list[Metric]:
     out = []
@@ -145,6 +151,7 @@ def incline_slider() -> list[Metric]:
             after = t >= t_stop
             drift = float(np.max(np.abs(s[after] - s_stop)))
             out.append(Metric.bound("up: max drift over the second after the stop [m]", drift, 1e-4))
+            out.append(Metric.bound("up: rest 1 s after the stop - exact stop [m]", abs(s[-1] - ref_s), 1e-6))
             out.append(Metric.at_least("up: fraction of steps sticking after the stop", float(np.mean(state[t >= t_stop + 0.05] == STICK)), 1.0))
     return out
 
