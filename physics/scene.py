@@ -185,6 +185,10 @@ class Scene:
         # A plate's mass blocks are full 27 x 27 but couple only equal components (M = M_s x I_3):
         # two thirds of their entries are exact zeros, which every M v would multiply through.
         self.mass_matrix.eliminate_zeros()
+        # Effects that add inertia (a fluid's added mass): the bodies' constant mass is kept apart
+        # and the effects' blocks are added to it at the start of each step (refresh_mass).
+        self.mass_effects = [eff for eff in self.effects if eff.adds_mass]
+        self._body_mass = (self.mass_data.copy(), self.mass_matrix.copy()) if self.mass_effects else None
         self._build_force_terms()
 
     def _build_force_terms(self) -> None:
@@ -435,6 +439,28 @@ class Scene:
         return cons
 
     # ---- evaluation -----------------------------------------------------------------------
+    def refresh_mass(self, ctx: EvaluationContext) -> bool:
+        """The mass at ctx: the bodies' constant mass plus every mass effect's blocks
+        (Effect.mass_blocks) into mass_data (in place: compiled calls hold it) and mass_matrix.
+        Returns whether the scene has mass effects (False: nothing to do, the mass is constant)."""
+        if not self.mass_effects:
+            return False
+        data, matrix = self._body_mass
+        self.mass_data[:] = data
+        rows, cols, vals = [], [], []
+        for eff in self.mass_effects:
+            blocks = eff.mass_blocks(ctx)
+            if blocks is None:
+                continue
+            for dofs, block, positions in zip(eff.coupling(self), blocks, self.effect_positions(eff)):
+                scatter_blocks(block, positions, self.mass_data)
+                rows.append(np.broadcast_to(dofs[:, :, None], block.shape).ravel())
+                cols.append(np.broadcast_to(dofs[:, None, :], block.shape).ravel())
+                vals.append(block.ravel())
+        added = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=matrix.shape) if vals else None
+        self.mass_matrix = matrix if added is None else (matrix + added).tocsr()
+        return True
+
     def effect_positions(self, effect) -> list:
         """The pattern positions of each of the effect's tangent block arrays (its couplings)."""
         return [pos for eff, _, pos in self._effect_positions if eff is effect]

@@ -332,7 +332,8 @@ Vector3 = Annotated[tuple[Number, Number, Number], Allowed("a list of 3 finite n
 class WaterConfig:
     """The water of FinSwim-v0 and FinAmphibious-v0 (physics.effects.fluid.ResistiveDrag): resistive
     drag per surface element, df = -1/2 rho (C_n |v_n| v_n + C_t |v_t| v_t) dA with v the velocity
-    relative to the current, and buoyancy of the wetted part. Added mass is not modelled."""
+    relative to the current, buoyancy of the wetted part, and optionally the added mass of the
+    water moving with the fin's normal motion."""
 
     density: Number = Field(1000.0, gt=0, description="Density rho of the water [kg/m^3].")
     level: Optional[Number] = Field(None, description=(
@@ -343,6 +344,9 @@ class WaterConfig:
     tangential_coefficient: Number = Field(0.05, ge=0, description="Drag coefficient C_t of motion along the fin's surface [-] (skin friction).")
     current: Vector3 = Field((0.0, 0.0, 0.0), description="Velocity of the water in the rig's frame [m/s].")
     buoyancy: bool = Field(True, description="Add the buoyancy of the wetted part of the fin (the displaced water's weight, along the world's up).")
+    added_mass: bool = Field(False, description=(
+        "Add the water's inertia to the fin's normal motion: strip theory's pi rho b^2 / 4 per unit length over the fin's width b, "
+        "pi rho b / 4 per wetted area (about 94 kg/m^2 for the paper-rig fin against the rubber's 4.8), held over each step."))
 
 
 @section("swim")

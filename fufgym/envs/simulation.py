@@ -170,7 +170,8 @@ class FinModel:
 
             def water(fin):
                 # The plate's own force rule (fidelity.quadrature) integrates the drag too.
-                self.water = ResistiveDrag(fin.plate, water_of(config, spec), w.normal_coefficient, w.tangential_coefficient, buoyancy=w.buoyancy, quadrature=spec.quadrature, name=WATER_NAME)
+                added = math.pi * w.density * spec.width / 4.0 if w.added_mass else 0.0  # strip theory, per wetted area [kg/m^2]
+                self.water = ResistiveDrag(fin.plate, water_of(config, spec), w.normal_coefficient, w.tangential_coefficient, buoyancy=w.buoyancy, quadrature=spec.quadrature, name=WATER_NAME, added_mass=added)
                 return self.water
 
             wet.append(water)

@@ -56,6 +56,16 @@ class Effect:
         returns one (K, D) pair per array), or None (no tangent)."""
         return None
 
+    # Whether mass_blocks adds inertia (then the scene refreshes its mass every step).
+    adds_mass = False
+
+    def mass_blocks(self, ctx: EvaluationContext) -> list[np.ndarray] | None:
+        """Inertia this effect adds to the scene's mass matrix at ctx (added mass of a fluid): one
+        (m, k, k) block array per array of `coupling` [kg, kg m, ...], or None (none), for effects
+        with adds_mass. A scene with such effects refreshes its mass at the start of every step
+        (Scene.refresh_mass); the blocks are held over the step."""
+        return None
+
     def compiled_term(self, scene):
         """This effect's force term for compiled scene evaluations (a NamedTuple registered with
         physics.force_terms.term_kernel) or a list of them, or None: the scene then calls

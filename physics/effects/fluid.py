@@ -15,7 +15,17 @@ integrated over quadrature points, each counted where it lies below the surface,
 points that are wetted. e_up is the world's up in the frame the plate is simulated in: (0, 0, 1)
 makes the surface the plane z = level; on a slope whose frame is tilted (the ground stays z = 0,
 gravity tilts: physics.fin.FinSpec.gravity_vector) the horizontal free surface is a tilted plane
-of that frame, e_up = -g / |g|. Added mass is not modelled.
+of that frame, e_up = -g / |g|.
+
+Added mass (optional, `added_mass` m_a per unit area [kg/m^2]): the water accelerated with the
+plate's normal motion, the inertia m_a (a . n) n dA per wetted area element, i.e. the mass blocks
+
+    M_a,e = Int_wet m_a S^T n n^T S dA
+
+added to the scene's mass matrix (Effect.mass_blocks). They are evaluated at the configuration at
+the start of each step and held over it (the normal and the wetted share lag by one step; the
+fluid momentum's change d(M_a)/dt v is not modelled). For a strip of width b moving normal to
+itself, strip theory gives pi/4 rho b^2 per unit length, m_a = pi rho b / 4 per unit area.
 
 The generalised force of the element is Q_e = Int S^T df over the element (S the element's ANCF
 shape functions); its tangent (-dQ/dq, -dQ/dv, per element) is computed by complex-step
@@ -95,9 +105,11 @@ class ResistiveDrag(Effect):
     Args:
         plate: the Plate.
         water: the Water.
-        normal_coefficient: C_n [-] > 0, the drag coefficient of motion normal to the surface.
+        normal_coefficient: C_n [-] > 0, the drag coefficient of motion normal to the surface (0
+            allowed with added mass: water that only adds inertia).
         tangential_coefficient: C_t [-] >= 0, of motion along it.
         buoyancy: add the displaced water's weight rho g h dA (along water.up) of the wetted points.
+        added_mass: m_a [kg/m^2] >= 0, the added mass per wetted area of normal motion (0: none).
         quadrature: the rule integrating the drag over each element (physics.elements.quadrature);
             gauss6 integrates the drag of a rigid rotation about an edge (degree 3) exactly.
         name: the effect's name, the prefix of its measurements in Scene.measurements.
@@ -105,10 +117,10 @@ class ResistiveDrag(Effect):
 
     name = "resistive-drag"
 
-    def __init__(self, plate, water: Water, normal_coefficient: float = 2.0, tangential_coefficient: float = 0.0, buoyancy: bool = False, quadrature: str = "gauss6", name: str = "resistive-drag"):
+    def __init__(self, plate, water: Water, normal_coefficient: float = 2.0, tangential_coefficient: float = 0.0, buoyancy: bool = False, quadrature: str = "gauss6", name: str = "resistive-drag", added_mass: float = 0.0):
         if not isinstance(water, Water):
             raise TypeError(f"water must be a Water, got {type(water).__name__}")
-        for label, value, positive in (("normal_coefficient", normal_coefficient, True), ("tangential_coefficient", tangential_coefficient, False)):
+        for label, value, positive in (("normal_coefficient", normal_coefficient, added_mass == 0.0), ("tangential_coefficient", tangential_coefficient, False), ("added_mass", added_mass, False)):
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0 or (positive and value == 0.0):
                 raise ValueError(f"{label} must be a finite number {'> 0' if positive else '>= 0'}, got {value!r}")
         self.name = name
@@ -118,6 +130,8 @@ class ResistiveDrag(Effect):
         self.normal_coefficient = float(normal_coefficient)
         self.tangential_coefficient = float(tangential_coefficient)
         self.buoyancy = bool(buoyancy)
+        self.added_mass = float(added_mass)
+        self.adds_mass = self.added_mass > 0.0
         qd = quadrature_data(plate.mesh.nodes[plate.mesh.triangles], quadrature)
         self._N, self._Nx, self._Ny = qd.shape.N, qd.shape.Nx, qd.shape.Ny  # (E, P, 9)
         self._NT = np.ascontiguousarray(self._N.transpose(0, 2, 1))  # (E, 9, P)
@@ -185,6 +199,8 @@ class ResistiveDrag(Effect):
     def evaluate(self, ctx: EvaluationContext, f: np.ndarray, want_tangent: bool):
         """Add the drag (and buoyancy) to f; with want_tangent return [(K, D)], (E, 27, 27)
         blocks of -dQ/dq and -dQ/dv (complex steps)."""
+        if self.normal_coefficient == 0.0 and self.tangential_coefficient == 0.0 and not self.buoyancy:
+            return [(None, None)] if want_tangent else None  # inertia only (mass_blocks)
         dofs, e, ed = self._element_state(ctx)
         np.add.at(f, dofs, self.element_forces(e, ed))
         if not want_tangent:
@@ -200,6 +216,24 @@ class ResistiveDrag(Effect):
         K = -self._project(by_position).imag.transpose(1, 2, 0) / _COMPLEX_STEP
         D = -self._project(by_velocity).imag.transpose(1, 2, 0) / _COMPLEX_STEP
         return [(K, D)]
+
+    def mass_blocks(self, ctx: EvaluationContext) -> list[np.ndarray] | None:
+        """[(E, 27, 27)] the added-mass blocks M_a,e = sum_p m_a dA_p S_p^T n_p n_p^T S_p over the
+        wetted quadrature points at ctx (dA_p the current area), or None without added mass."""
+        if not self.adds_mass:
+            return None
+        _, e, ed = self._element_state(ctx)
+        r, rx, ry, _ = self._kinematics(e, ed)
+        c = _cross(rx, ry)
+        area = np.sqrt(_dot(c, c))
+        n = c / area[..., None]
+        height = r[..., 2] if self.water.vertical else r @ self._up
+        weight = np.where(height < self.water.level, self.added_mass * area * self._weights, 0.0)  # (E, P) [kg]
+        E = weight.shape[0]
+        # (E, 9, 3, 9, 3): sum_p w_p N_pa n_pd N_pb n_pc, the layout of coordinate 3 a + d.
+        Nn = self._N[:, :, :, None] * n[:, :, None, :]  # (E, P, 9, 3)
+        blocks = np.einsum("ep,epad,epbc->eadbc", weight, Nn, Nn)
+        return [blocks.reshape(E, 27, 27)]
 
     def measurements(self, ctx: EvaluationContext) -> dict:
         """force (3,) [N]: the total fluid force on the plate; wetted_fraction: the share of the

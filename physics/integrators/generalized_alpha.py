@@ -192,8 +192,7 @@ class GeneralizedAlpha:
         # (n_global,) elastic + effect forces (Q_int - f_applied, no inertia) at the state step()
         # returned last: its converged evaluation, for reactions without another evaluation.
         self.last_residual: np.ndarray | None = None
-        mass_rows = scene.mass_matrix[scene.unknowns].tocsr()
-        self.mass = MassRows(mass_rows.indptr, mass_rows.indices, mass_rows.data, scene.mass_data)
+        self.mass = self._mass_rows()
         self.control = NewtonControl(float(s.rtol), float(s.atol), float(s.constraint_tol), int(s.max_iterations), int(s.stall_after), REFACTOR_CONTRACTION)
         n, n_u, m = scene.n_coordinates, scene.unknowns.size, scene.n_multipliers
         self._work = NewtonWork(
@@ -204,6 +203,16 @@ class GeneralizedAlpha:
         self.compiled_forces = bool(s.compiled_iterations and scene.compiled and not scene.constraints)
         self._matrix = None  # the iteration matrix's values of the last requested tangent evaluation
         self._core = CompiledCall(newton_iterations)
+
+    def _mass_rows(self) -> MassRows:
+        """The scene's mass matrix rows of the unknowns (CSR) and its values on the pattern."""
+        rows = self.scene.mass_matrix[self.scene.unknowns].tocsr()
+        return MassRows(rows.indptr, rows.indices, rows.data, self.scene.mass_data)
+
+    def _refresh_mass(self, ctx: EvaluationContext) -> None:
+        """With mass effects (added mass), the mass at ctx, held over the step that starts there."""
+        if self.scene.refresh_mass(ctx):
+            self.mass = self._mass_rows()
 
     # ---- initial state ----------------------------------------------------------------------
     def initial_state(self, q=None, v=None, t: float = 0.0, extras: dict | None = None, h: float | None = None) -> State:
@@ -225,6 +234,7 @@ class GeneralizedAlpha:
         qdd = np.zeros(sc.n_coordinates)
         qdd[sc.prescribed] = ap
         extras = sc.with_history(EvaluationContext(sc, q, v, t, 1.0, extras))
+        self._refresh_mass(EvaluationContext(sc, q, v, t, 1.0, extras))
         ev = sc.evaluate(EvaluationContext(sc, q, v, t, 1.0, extras), want_tangent=False)
         data = sc.mass_data.copy()
         lam0 = np.zeros(sc.n_multipliers)
@@ -257,6 +267,8 @@ class GeneralizedAlpha:
         t1 = state.t + h
         u = sc.unknowns
         extras = state.extras
+        if sc.mass_effects:  # added mass at the step's start, held over the step
+            self._refresh_mass(EvaluationContext(sc, state.q, state.v, state.t, 1.0, extras))
         # Predict: the previous acceleration is the guess for qdd_{n+1}; q and v follow from the
         # Newmark formulas with a_{n+1} = a_tilde + c_qdd qdd_{n+1}; the prescribed coordinates
         # from the drivers; the scaled multipliers beta h^2 lambda carried over.

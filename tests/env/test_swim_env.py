@@ -144,3 +144,21 @@ def test_the_record_episodes_wrapper_uses_the_water_recorder(swim, tmp_path):
     wrapped.recorder.close()
     (path,) = tmp_path.glob("*.rrd")
     assert "/world/water_force" in {chunk.entity_path for chunk in rc.RrdReader(path).stream()}
+
+
+@pytest.mark.slow  # its own water: a formation of its own (about 4 s)
+def test_added_mass_is_the_strip_theory_value_of_the_fin_width():
+    """water.added_mass: m_a = pi rho b / 4 per wetted area (b the fin's width, strip theory's
+    pi/4 rho b^2 per length; reference value to 1e-12), the scene refreshes its mass every step,
+    and the tethered fin swims with it (finite observations and rewards)."""
+    env = gym.make("fufgym/FinSwim-v0", water={"added_mass": True}, swim={"tethered": True})
+    try:
+        env.reset(seed=0)
+        model = env.unwrapped.sim.model
+        assert model.water.added_mass == pytest.approx(np.pi * RHO * model.spec.width / 4.0, rel=1e-12)
+        assert model.fin.scene.mass_effects == [model.water]
+        a = env.unwrapped.action_mapping.nominal_action()
+        results = [env.step(a) for _ in range(3)]
+        assert all(np.all(np.isfinite(obs)) and np.isfinite(r) for obs, r, *_ in results)
+    finally:
+        env.close()

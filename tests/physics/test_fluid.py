@@ -42,6 +42,8 @@ def _flat(plate):
         (lambda p: Water(density=-1.0), "density"),
         (lambda p: Water(level=float("nan")), "level"),
         (lambda p: Water(current=(1.0, 0.0)), "current"),
+        (lambda p: ResistiveDrag(p, Water(), added_mass=-1.0), "added_mass"),
+        (lambda p: ResistiveDrag(p, Water(), added_mass=float("inf")), "added_mass"),
     ],
 )
 def test_bad_input_raises_clear_errors(make, message):
@@ -199,3 +201,60 @@ def test_the_tangent_with_a_tilted_surface_matches_finite_differences():
             Qm = drag.element_forces(minus, ed) if vary_q else drag.element_forces(e, minus)
             fd[:, :, k] = -(Qp - Qm) / 2e-6
         assert np.abs(fd - block).max() < 1e-6 * np.abs(block).max()
+
+
+# ---- added mass ---------------------------------------------------------------------------------
+M_A = 40.0  # [kg/m^2]
+
+
+def _kinetic(blocks, dofs, v):
+    """v^T M v of (E, 27, 27) blocks on (E, 27) coordinates."""
+    ve = v[dofs]
+    return float(np.einsum("ei,eij,ej->", ve, blocks, ve))
+
+
+def test_added_mass_is_the_water_moving_with_the_normal_motion():
+    """On the flat plate (normal e_z): a translation normal to it carries m_a A, one along it
+    nothing, an oblique one the normal share; with the level across the plate only the wetted
+    quadrature points count. Reference: m_a |U . n|^2 A (the blocks integrate exactly: the
+    plate's shape functions sum to one); tolerance 1e-12 relative."""
+    plate = _plate()
+    scene = Scene([plate])
+    q = _flat(plate)
+    dofs = plate.element_coordinates
+    for level, share in ((math.inf, 1.0), (-0.01, 0.0)):
+        drag = ResistiveDrag(plate, Water(level=level), added_mass=M_A)
+        [M] = drag.mass_blocks(EvaluationContext(scene, q))
+        for U, normal in (((0.0, 0.0, 1.0), 1.0), ((1.0, 0.0, 0.0), 0.0), ((0.6, 0.0, 0.8), 0.8)):
+            v = np.zeros((plate.mesh.n_nodes, 9))
+            v[:, 0:3] = U
+            assert _kinetic(M, dofs, v.ravel()) == pytest.approx(share * M_A * L * B * normal**2, rel=1e-12, abs=1e-12)
+    # Tilted about Y by 30 deg: the normal turns with it, so a vertical translation carries cos^2.
+    c, s_ = math.cos(math.radians(30.0)), math.sin(math.radians(30.0))
+    tilted = np.zeros((plate.mesh.n_nodes, 9))
+    tilted[:, 0], tilted[:, 1], tilted[:, 2] = c * plate.mesh.nodes[:, 0], plate.mesh.nodes[:, 1], s_ * plate.mesh.nodes[:, 0]
+    tilted[:, 3:6], tilted[:, 7] = (c, 0.0, s_), 1.0
+    [M] = ResistiveDrag(plate, Water(), added_mass=M_A).mass_blocks(EvaluationContext(scene, tilted.ravel()))
+    v = np.zeros((plate.mesh.n_nodes, 9))
+    v[:, 2] = 1.0
+    assert _kinetic(M, dofs, v.ravel()) == pytest.approx(M_A * L * B * c**2, rel=1e-12)
+
+
+def test_a_scene_without_added_mass_keeps_its_constant_mass():
+    """Drag without added mass adds no inertia: the scene has no mass effects, so its mass is
+    never refreshed, and an integrator's steps are those of before (the dry and plain-drag paths
+    are unchanged)."""
+    plate = _plate()
+    plain = Scene([plate], [ResistiveDrag(plate, Water())])
+    assert plain.mass_effects == [] and not plain.refresh_mass(EvaluationContext(plain, _flat(plate)))
+    heavy = Scene([plate], [ResistiveDrag(plate, Water(), added_mass=M_A)])
+    assert len(heavy.mass_effects) == 1
+    before = heavy.mass_data.copy()
+    assert heavy.refresh_mass(EvaluationContext(heavy, _flat(plate)))
+    assert heavy.mass_data.sum() > before.sum()
+    # Out of the water again, the mass is the plate's own.
+    dry = _flat(plate).reshape(-1, 9)
+    dry[:, 2] = 1.0
+    heavy_dry = Scene([plate], [ResistiveDrag(plate, Water(level=0.5), added_mass=M_A)])
+    heavy_dry.refresh_mass(EvaluationContext(heavy_dry, dry.ravel()))
+    assert np.array_equal(heavy_dry.mass_data, before) and (heavy_dry.mass_matrix != plain.mass_matrix).nnz == 0

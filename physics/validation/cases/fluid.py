@@ -138,6 +138,66 @@ def drag_tangent() -> list[Metric]:
     return out
 
 
+AM_LENGTH, AM_WIDTH, AM_THICKNESS, AM_DENSITY = 0.1, 0.05, 0.002, 1200.0  # the added-mass plate [m, kg/m^3]
+AM_PER_AREA = math.pi * RHO * AM_WIDTH / 4.0  # strip theory: pi/4 rho b^2 per length, over the width [kg/m^2]
+
+
+def _added_mass_plate(nx: int, shear_modulus: float = 5e7):
+    return Plate(rectangle_mesh(AM_LENGTH, AM_WIDTH, nx, 1, pattern="crossed"), NeoHookean(shear_modulus), AM_THICKNESS, AM_DENSITY)
+
+
+def cantilever_frequency(added_mass: float, t_end: float, step: float = 5e-4) -> float:
+    """The first bending frequency [Hz] of a clamped 0.1 x 0.05 m plate (4 x 1 cells, G 5e7 Pa) in
+    free vibration from a small first-mode-like velocity, in water that adds `added_mass`
+    [kg/m^2] (no drag) or none: the mean period of the tip's downward zero crossings over t_end."""
+    from physics.boundary import Fix
+    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+
+    plate = _added_mass_plate(4)
+    held = Fix(plate, plate.mesh.node_set("left"), ["x", "y", "z", "x_x", "y_x", "z_x", "x_y", "y_y", "z_y"])
+    effects = [ResistiveDrag(plate, Water(RHO), 0.0, 0.0, added_mass=added_mass)] if added_mass > 0.0 else []
+    scene = Scene([plate], effects, [held])
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=1.0, h_max=step, h_min=step * 1e-4))
+    x = plate.mesh.nodes[:, 0] / AM_LENGTH
+    v = np.zeros((plate.mesh.n_nodes, 9))
+    v[:, 2], v[:, 5] = 1e-3 * x**2, 2e-3 * x / AM_LENGTH  # w_dot and its slope z_x
+    tip = int(scene.body_slice(plate).start + 9 * int(np.atleast_1d(plate.mesh.nodes_near((AM_LENGTH, 0.0)))[0]) + 2)
+    rows = []
+    ga.advance(ga.initial_state(v=v.ravel(), h=step), t_end, on_step=lambda st: rows.append((st.t, st.q[tip])))
+    t, w = np.array(rows).T
+    down = [t[i] - w[i] * (t[i + 1] - t[i]) / (w[i + 1] - w[i]) for i in range(len(w) - 1) if w[i] > 0.0 >= w[i + 1]]
+    if len(down) < 2:
+        raise RuntimeError(f"the cantilever crossed its rest position {len(down)} time(s) downward in {t_end} s: too short to measure a period")
+    return 1.0 / float(np.mean(np.diff(down)))
+
+
+@register(
+    "added-mass",
+    f"added mass m_a = pi rho b / 4 = {AM_PER_AREA:.2f} kg/m^2 on a {AM_LENGTH:g} x {AM_WIDTH:g} m rubber plate ({AM_DENSITY * AM_THICKNESS:g} kg/m^2): falling flat in water, and a clamped one vibrating in water and in air",
+    "rigid translation: a = F / (m + m_a A), exact (tolerance 1e-9 relative); small transverse vibration of a flat plate: "
+    "f_wet / f_dry = sqrt(rho_s t / (rho_s t + m_a)) (the added mass is the plate's own transverse mass times m_a / (rho_s t)); tolerance 1 %",
+)
+def added_mass_case() -> list[Metric]:
+    from physics.effects.loads import Gravity
+    from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
+
+    plate = _added_mass_plate(4, 5e5)
+    scene = Scene([plate], [Gravity([plate]), ResistiveDrag(plate, Water(RHO), 0.0, 0.0, added_mass=AM_PER_AREA)])
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=1e-3, h_min=1e-7))
+    start = ga.initial_state(h=1e-3)
+    mass = AM_DENSITY * AM_THICKNESS
+    a_ref = -9.81 * mass / (mass + AM_PER_AREA)
+    z = scene.body_slice(plate)
+    fall = ga.advance(start, 0.2)
+    ratio_ref = math.sqrt(mass / (mass + AM_PER_AREA))
+    ratio = cantilever_frequency(AM_PER_AREA, 1.0) / cantilever_frequency(0.0, 0.25)
+    return [
+        Metric.relative("falling flat: initial acceleration [m/s^2]", float(start.qdd[z][2::9].mean()), a_ref, 1e-9),
+        Metric.relative("falling flat: drop after 0.2 s [m]", float(fall.q[z][2::9].mean()), 0.5 * a_ref * 0.2**2, 1e-9),
+        Metric.relative("clamped plate: first bending frequency in water / in air", ratio, ratio_ref, 0.01),
+    ]
+
+
 def swimming_thrust(frequency: float, periods: float = 2.0, n_radial: int = 4, n_per_bay: int = 2) -> float:
     """Mean X force [N] of the water on the tethered fin (no ground, fully submerged) over the last
     period of `periods` periods of the nominal travelling wave (30 deg, 90 deg lag) at `frequency`."""
