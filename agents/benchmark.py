@@ -261,7 +261,7 @@ def evaluate_all(config: BenchmarkConfig, cma_results: list[dict], runs: list[di
 def make_tables(config: BenchmarkConfig, episodes: dict, runs: list[dict], cma_results: list[dict]) -> dict:
     """Per policy and mu: the IQM of the episode reward with its bootstrap interval, the mean
     thrust and positive work; grid-search's best wave per mu; the targets; PPO's diagnostics."""
-    from agents.statistics import summarize
+    from agents.statistics import paired_difference, summarize
 
     ev, st = config.evaluation, config.statistics
     rows = []
@@ -293,7 +293,14 @@ def make_tables(config: BenchmarkConfig, episodes: dict, runs: list[dict], cma_r
                 "gait": next(iter(by_run)) if name == "grid-search" else "",
                 "run_means": {label: float(np.mean(s)) for label, s in zip(by_run, scores)},
             })
-    return {"rows": rows, "targets": targets(rows, ev.friction), "learning": learning_rows(runs), "cma_es": [_cma_row(r) for r in cma_results]}
+    goals = targets(rows, ev.friction)
+    for t in goals:  # the learned policy against the robust gait on the same episodes
+        mine = [[e["reward"] for e in eps] for (n, _, m), eps in episodes.items() if n == t["policy"] and m == t["friction"]]
+        robust = [[e["reward"] for e in eps] for (n, _, m), eps in episodes.items() if n == "cma-es-robust" and m == t["friction"]]
+        if robust and mine:
+            paired = paired_difference(mine, np.mean(robust, axis=0), confidence=st.confidence, resamples=st.resamples, seed=st.seed)
+            t.update(paired_mean=paired["mean"], paired_low=paired["ci_low"], paired_high=paired["ci_high"], paired_better=paired["better"], above_robust_paired=paired["ci_low"] > 0.0)
+    return {"rows": rows, "targets": goals, "learning": learning_rows(runs), "cma_es": [_cma_row(r) for r in cma_results]}
 
 
 LEARNED_POLICIES = ("ppo", "ppo-cma-es")
@@ -412,11 +419,12 @@ def format_report(config: BenchmarkConfig, tables: dict) -> str:
     for r in tables["rows"]:
         lines.append(f"| {r['policy']} | {r['friction']:g} | {r['runs']} | {r['episodes']} | {_f(r['reward_iqm'])} | [{_f(r['reward_ci_low'])}, {_f(r['reward_ci_high'])}] | {_f(r['reward_mean'])} | {_f(r['thrust_mean'], '.4f')} | {_f(r['positive_work_mean'], '.3f')} | {r['physics_errors']} | {r['gait']} |")
     if tables["targets"]:
-        lines += ["", "## Targets", "", f"PPO above the robust CMA-ES gait, and at least {100 * ORACLE_SHARE:g} % of the per-mu oracle (IQM against IQM).", "",
-                  "| policy | mu | reward | CMA-ES robust | above robust | intervals apart | CMA-ES oracle | share of oracle | oracle target | met |", "|---|---:|---:|---:|---|---|---:|---:|---|---|"]
+        lines += ["", "## Targets", "", f"PPO above the robust CMA-ES gait, and at least {100 * ORACLE_SHARE:g} % of the per-mu oracle (IQM against IQM); "
+                  "the paired difference is the mean of the per-episode reward differences to the robust gait on the same episodes, with its bootstrap interval.", "",
+                  "| policy | mu | reward | CMA-ES robust | above robust | intervals apart | paired difference [95 %] | pairs better | CMA-ES oracle | share of oracle | oracle target | met |", "|---|---:|---:|---:|---|---|---|---:|---:|---:|---|---|"]
         for t in tables["targets"]:
             yes = lambda b: "n/a" if b is None else ("yes" if b else "no")  # noqa: E731
-            lines.append(f"| {t.get('policy', 'ppo')} | {t['friction']:g} | {_f(t['ppo'])} | {_f(t.get('robust'))} | {yes(t.get('above_robust'))} | {yes(t.get('above_robust_ci'))} | {_f(t.get('oracle'))} | {_f(t.get('share_of_oracle'), '.1%')} | {yes(t.get('oracle_target'))} | {yes(t['met'])} |")
+            lines.append(f"| {t.get('policy', 'ppo')} | {t['friction']:g} | {_f(t['ppo'])} | {_f(t.get('robust'))} | {yes(t.get('above_robust'))} | {yes(t.get('above_robust_ci'))} | {_paired(t)} | {_f(t.get('paired_better'), '.0%')} | {_f(t.get('oracle'))} | {_f(t.get('share_of_oracle'), '.1%')} | {yes(t.get('oracle_target'))} | {yes(t['met'])} |")
     if tables["cma_es"]:
         lines += ["", "## CMA-ES optimisations (objective on the optimisation episodes, training env)", "", "| optimisation | seed | best objective | generations | evaluations | episodes | gait |", "|---|---:|---:|---:|---:|---:|---|"]
         for c in tables["cma_es"]:
@@ -426,6 +434,12 @@ def format_report(config: BenchmarkConfig, tables: dict) -> str:
         for r in tables["learning"]:
             lines.append(f"| {r.get('policy', 'ppo')} | {r['seed']} | {r['timesteps']} | {_f(r['best_mean_reward'])} | {r['best_timesteps']} | {_f(r['steps_per_second'], '.1f')} | {_f(r['entropy'], '.3f')} | {_f(r['std'], '.3f')} | {_f(r['value_loss'], '.3g')} | {_f(r['approx_kl'], '.3g')} | {_f(r['explained_variance'], '.3f')} |")
     return "\n".join(lines) + "\n"
+
+
+def _paired(t: dict) -> str:
+    if t.get("paired_mean") is None:
+        return "n/a"
+    return f"{_f(t['paired_mean'], '+.2f')} [{_f(t['paired_low'], '+.2f')}, {_f(t['paired_high'], '+.2f')}]"
 
 
 def write_report(config: BenchmarkConfig, tables: dict, out: Path) -> dict:

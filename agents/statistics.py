@@ -9,6 +9,8 @@ interval), a score table per friction coefficient is a (runs, episodes) array an
     bootstrap_ci(scores, ...)   95 % percentile interval of the IQM under a two-level bootstrap:
                                 runs drawn with replacement, then each drawn run's episodes with
                                 replacement (a deterministic baseline has one run: its episodes only)
+    paired_difference(s, base)  a policy against a baseline on the same episodes: the mean of the
+                                per-episode differences with the same bootstrap's interval
 
 The bootstrap is seeded, so a table is reproducible to the last digit.
 """
@@ -85,3 +87,20 @@ def summarize(scores, confidence: float = 0.95, resamples: int = DEFAULT_RESAMPL
     flat = np.concatenate(rows) if rows else np.array([])
     low, high = bootstrap_ci(rows, confidence=confidence, resamples=resamples, seed=seed)
     return {"iqm": iqm(flat), "ci_low": low, "ci_high": high, "mean": float(np.mean(flat)) if flat.size else float("nan"), "runs": len(rows), "episodes": int(flat.size)}
+
+
+def paired_difference(scores, baseline, confidence: float = 0.95, resamples: int = DEFAULT_RESAMPLES, seed: int = 0) -> dict:
+    """A policy's (runs, episodes) scores against a baseline's (episodes,) scores on the same
+    episodes (episode k of every run met the baseline's episode k: the same start, the same
+    course): {mean, ci_low, ci_high, better} of the differences score - baseline, the interval the
+    two-level bootstrap of bootstrap_ci applied to their mean, `better` the share of (run,
+    episode) pairs above the baseline. Pairing removes what the episodes share (a hard course is
+    hard for both), so it resolves differences the two unpaired intervals cannot."""
+    rows = score_rows(scores)
+    base = np.asarray(baseline, dtype=float).ravel()
+    if not rows or any(r.size != base.size for r in rows):
+        raise ValueError(f"paired_difference: every run needs the baseline's {base.size} episodes, got {[r.size for r in rows]}")
+    diffs = [r - base for r in rows]
+    low, high = bootstrap_ci(diffs, statistic=np.mean, confidence=confidence, resamples=resamples, seed=seed)
+    flat = np.concatenate(diffs)
+    return {"mean": float(flat.mean()), "ci_low": low, "ci_high": high, "better": float(np.mean(flat > 0.0))}

@@ -64,3 +64,21 @@ def test_the_interval_is_reproducible_and_rejects_nan():
     assert bootstrap_ci(table, seed=5) == bootstrap_ci(table, seed=5)
     with pytest.raises(ValueError, match="finite"):
         bootstrap_ci([[1.0, float("nan")]])
+
+
+def test_paired_difference_resolves_what_the_episodes_share():
+    """Two policies whose episodes vary a lot together (hard and easy courses) but differ by a
+    constant 5: the unpaired intervals overlap, the paired difference is exactly 5 (every
+    bootstrap resample too: its interval is [5, 5] to round-off) and every pair is better."""
+    from agents.statistics import paired_difference
+
+    courses = np.array([10.0, 200.0, 50.0, 400.0, 120.0, 30.0])
+    policy = np.stack([courses + 5.0, courses + 5.0])
+    low_p, _ = bootstrap_ci(policy)
+    _, high_b = bootstrap_ci(courses[None, :])
+    assert low_p < high_b and policy.mean() > courses.mean()  # unpaired: the intervals overlap
+    d = paired_difference(policy, courses)
+    assert d["mean"] == pytest.approx(5.0, rel=1e-12) and d["ci_low"] == pytest.approx(5.0, rel=1e-12) and d["ci_high"] == pytest.approx(5.0, rel=1e-12)
+    assert d["better"] == 1.0
+    with pytest.raises(ValueError, match="baseline's 6 episodes"):
+        paired_difference(policy[:, :4], courses)
