@@ -86,7 +86,9 @@ def _treadmill_scene(slaves="nodes", extra=()):
     matrix takes the banded paths, which the core solves with itself."""
     plate = Plate(rectangle_mesh(0.2, 0.1, 6, 3, "crossed"), NeoHookean(5e5), 0.002, 1200.0, "gauss3")
     points = plate_nodes(plate) if slaves == "nodes" else [plate_nodes(plate), plate_edge_midpoints(plate)]
-    contact = GroundContact(Plane((0.0, 0.0, -0.0009), velocity=(0.2, 0.0, 0.0)), points, 1e6, mu_s=0.6, mu_k=0.4, normal_damping=50.0, tangential_damping=20.0)
+    # Stick recovery off: it holds every point of this scene stuck by 0.09 s, and the tests here need
+    # free, sticking and slipping points at once (the recovery has its own tests in test_contact.py).
+    contact = GroundContact(Plane((0.0, 0.0, -0.0009), velocity=(0.2, 0.0, 0.0)), points, 1e6, mu_s=0.6, mu_k=0.4, normal_damping=50.0, tangential_damping=20.0, stick_recovery=0.0)
     return Scene([plate], [Gravity([plate]), contact, KelvinVoigtDamping(plate, 0.005), *(make(plate) for make in extra)])
 
 
