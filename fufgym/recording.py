@@ -148,7 +148,7 @@ class RerunRecorder:
             ground = np.array([[x0, y0, 0.0], [x1, y0, 0.0], [x1, y1, 0.0], [x0, y1, 0.0]])
             self.rec.log("world/ground", rr.Mesh3D(vertex_positions=ground, triangle_indices=[[0, 1, 2], [0, 2, 3]], albedo_factor=(205, 200, 190, 255)), static=True)
         else:
-            vertices, triangles, colors = ground_grid(contact, (x0, x1), (y0, y1))
+            vertices, triangles, colors = ground_grid(contact, (x0, x1), (y0, y1), soil=env.sim.model.soil)
             self.rec.log("world/ground", rr.Mesh3D(vertex_positions=vertices, triangle_indices=triangles, vertex_colors=colors), static=True)
         self.rec.log("plots/mu", rr.SeriesLines(names="mu"), static=True)
 
@@ -162,6 +162,8 @@ class RerunRecorder:
         rec.set_time(TIMELINE, duration=float(sim.t))
         pos = model.plate_positions(sim.state)
         state = np.asarray(meas["ground/state"])
+        if "soil/state" in meas:  # a point the soil carries shows the soil's stick or slip
+            state = np.where(state != 0, state, np.asarray(meas["soil/state"]))
         colors = np.empty((pos.shape[0], 3), dtype=np.uint8)
         colors[:] = FREE_COLOR
         colors[state == 1] = STICK_COLOR
@@ -172,8 +174,11 @@ class RerunRecorder:
         base = np.stack([fin.ray_x + x_c, np.zeros_like(theta), np.full_like(theta, fin.spec.base_height)], axis=1)
         tip = base + fin.spec.chuck_length * np.stack([np.zeros_like(theta), np.cos(theta), np.sin(theta)], axis=1)
         rec.log("world/rays", rr.LineStrips3D(np.stack([base, tip], axis=1), radii=0.003, colors=(60, 60, 60)))
+        forces = np.asarray(meas["ground/normal_force"]) + np.asarray(meas["ground/friction_force"])
+        if "soil/state" in meas:  # soft soil carries points too (FinTerrain-v0's soft sections)
+            forces = forces + np.asarray(meas["soil/normal_force"]) + np.asarray(meas["soil/friction_force"])
         touching = state != 0
-        forces = (np.asarray(meas["ground/normal_force"]) + np.asarray(meas["ground/friction_force"]))[touching]
+        forces = forces[touching]
         rec.log("world/contact_forces", rr.Arrows3D(origins=pos[touching], vectors=forces * self.config.force_scale, colors=(200, 40, 40)))
         m = np.asarray(meas["marker/M"], float)
         self._trail.append(m)
@@ -185,24 +190,34 @@ class RerunRecorder:
 GROUND_SPACING = 0.005  # [m] grid of a recorded terrain
 
 
-def ground_grid(contact, x_range, y_range, spacing: float = GROUND_SPACING):
+SOIL_COLOR = np.array([150, 112, 72])  # soft soil, before the friction shading
+
+
+def ground_grid(contact, x_range, y_range, spacing: float = GROUND_SPACING, soil=None):
     """(vertices (V, 3) [m], triangles (T, 3), colours (V, 3) uint8) of the ground under a contact
     with a friction field and/or a height field, on a grid of `spacing` over x_range x y_range:
     the surface z = h(x, y) (0 without a height field), shaded from light (mu_s 0) to dark (mu_s 1.2
-    and above)."""
+    and above). With `soil` (a SoftGroundContact with patches) the soft patches are drawn at their
+    soil's surface (not the rigid bed under it) in brown."""
     xs = np.arange(x_range[0], x_range[1] + 0.5 * spacing, spacing)
     ys = np.arange(y_range[0], y_range[1] + 0.5 * spacing, spacing)
     X, Y = np.meshgrid(xs, ys, indexing="ij")
     field = getattr(contact, "field", None)
-    Z = field.height(X, Y) if field is not None else np.zeros_like(X)
+    Z = (field.height(X, Y) if field is not None else np.zeros_like(X)).ravel().copy()
+    points = np.stack([X.ravel(), Y.ravel()], axis=1)
     friction = getattr(contact, "friction_field", None)
-    mu = friction.coefficients(np.stack([X.ravel(), Y.ravel()], axis=1))[0] if friction is not None else np.full(X.size, contact.mu_s)
+    mu = friction.coefficients(points)[0] if friction is not None else np.full(X.size, contact.mu_s)
     shade = 1.0 - 0.55 * np.clip(mu / 1.2, 0.0, 1.0)
-    colors = (np.array([215, 208, 195])[None, :] * shade[:, None]).astype(np.uint8)
+    base = np.tile(np.array([215, 208, 195]), (X.size, 1))
+    for patch in (soil.patches or ()) if soil is not None else ():
+        inside = patch.contains(points)
+        Z[inside] = patch.level
+        base[inside] = SOIL_COLOR
+    colors = (base * shade[:, None]).astype(np.uint8)
     nx, ny = X.shape
     k = np.arange(nx * ny).reshape(nx, ny)[:-1, :-1].ravel()
     triangles = np.concatenate([np.stack([k, k + ny, k + ny + 1], axis=1), np.stack([k, k + ny + 1, k + 1], axis=1)])
-    return np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1), triangles, colors
+    return np.stack([X.ravel(), Y.ravel(), Z], axis=1), triangles, colors
 
 
 class RecordEpisodes(gym.Wrapper):

@@ -15,8 +15,14 @@ Knows nothing about reinforcement learning. The public API:
     the fin       physics.fin.Fin, FinSpec; physics.rays.RayKinematics, RayCommands
     errors        PhysicsError, ConvergenceError, SingularSystemError, NonFiniteStateError, FormationError
 
-Nothing is compiled at import: numba kernels compile (or load from the cache) on first use.
+Nothing is compiled at import: numba kernels compile (or load from the cache) on first use. The
+cache lives in a directory per version of the source (physics.kernel_cache), set up first.
 """
+
+from physics import kernel_cache
+
+kernel_cache.configure()
+
 
 from physics.bodies.plate import ElementFailureError, Plate
 from physics.bodies.reference_node import PointMass, ReferenceNode

@@ -293,8 +293,28 @@ class RailConfig:
     rail_damping: Number = Field(0.0, ge=0, description="Viscous drag on the carriage [N s/m].")
 
 
-TerrainKind = Literal["friction", "rough", "ramp"]
+TerrainKind = Literal["friction", "rough", "ramp", "soft"]
 SlopeRange = Range(ge=-30, le=30)
+
+
+@section("terrain.soil")
+class SoilConfig:
+    """The soft sections of a FinTerrain-v0 course (physics.effects.soil): Bekker's loading law
+    p = k z^n with k drawn per section, an elastic unloading line of slope k_u, damping on the
+    sinkage rate, the rigid bed under the soil and the cells that keep its ruts. The defaults: a
+    soft, damp soil under the fin's light pressure (docs/terrain.md: a few millimetres of sinkage)."""
+
+    modulus: Range(gt=0) = Field((3.0e4, 3.0e5), description="Range of each soft section's modulus k [Pa/m^n] (n = exponent).")
+    exponent: Number = Field(1.0, ge=1, le=3, description="Exponent n of the loading law p = k z^n [-].")
+    unloading_stiffness: Number = Field(1.0e6, gt=0, description=(
+        "Slope k_u of the elastic unloading and reloading line [Pa/m]; with n = 1 it must exceed the largest modulus (unloading is stiffer than loading)."))
+    damping: Number = Field(1.0e3, ge=0, description="Damping c_s on the sinkage rate [Pa s/m] (about critical for the rubber fin's 4.8 kg/m^2 on k = 1e5 Pa/m).")
+    depth: Number = Field(0.01, gt=0, le=0.1, description="Depth of the soil over the rigid bed [m]: a point that sinks that far rests on the bed.")
+    rut_cell: Number = Field(0.002, gt=0, le=0.05, description="Side of the ground's cells that keep the soil's ruts [m].")
+
+    def __post_init__(self) -> None:
+        if self.exponent == 1.0 and self.unloading_stiffness <= self.modulus[1]:
+            raise FieldError("unloading_stiffness", self.unloading_stiffness, f"a number > the largest modulus {self.modulus[1]!r} (with exponent 1, unloading must be stiffer than loading)")
 
 
 @section("terrain")
@@ -308,9 +328,10 @@ class TerrainConfig:
     course_length: Number = Field(1.5, gt=0, description="Length of the course along X [m].")
     section_length: PositiveRange = Field((0.05, 0.2), description="Range of each section's length along X [m].")
     friction: NonNegativeRange = Field((0.2, 1.0), description="Range of each section's friction coefficient mu_s (mu_k = scene.kinetic_friction_ratio mu_s).")
-    kinds: ListOf(TerrainKind) = Field(("friction", "rough", "ramp"), description=(
+    kinds: ListOf(TerrainKind) = Field(("friction", "rough", "ramp", "soft"), description=(
         "The kinds a section is drawn from, each equally likely: 'friction' (flat), 'rough' (round bumps), 'ramp' (a slope "
-        "up or down). [friction] alone is flat ground with friction strips and keeps the plane's compiled contact."))
+        "up or down), 'soft' (soft soil: terrain.soil). [friction] alone is flat ground with friction strips and keeps the "
+        "plane's contact; without 'soft' the fin carries no soil effect."))
     relief_start: Number = Field(-0.1, description=(
         "X before which every section is flat [m]. The fin is formed on each episode's ground, so relief may lie under it "
         "from the start (the default: the whole course); a larger value keeps the ground under the fin's start flat."))
@@ -320,9 +341,21 @@ class TerrainConfig:
     lateral_extent: Range() = Field((-0.02, 0.14), description="Range of Y over which bumps are scattered [m] (the fin spans 0..scene.width).")
     ramp_slope_deg: SlopeRange = Field((-10.0, 10.0), description="Range of a ramp's steepest slope [deg] (> 0: uphill along +X).")
     observe_ground: bool = Field(True, description=(
-        "Add the ground under the fin to the observation: ground_friction (mean mu_s under the fin's contact points) and, "
-        "with rough or ramp sections, ground_slope (mean slope along X under them). False makes the task partially "
-        "observed: the policy must infer the ground from its own motion."))
+        "Add the ground under the fin to the observation: ground_friction (mean mu_s under the fin's contact points), "
+        "with rough, ramp or soft sections ground_slope (mean slope along X under them), and with soft sections "
+        "ground_sinkage (mean sinkage of the points the soil carries). False makes the task partially observed: the "
+        "policy must infer the ground from its own motion."))
+    soil: Optional[SoilConfig] = Field(None, description=(
+        "The soft sections' soil (terrain.soil); filled with its defaults when kinds has 'soft', and null (whatever is given) "
+        "when it has not."))
+
+    __omit_when_null__ = ("soil",)
+
+    def __post_init__(self) -> None:
+        if "soft" in self.kinds and self.soil is None:
+            object.__setattr__(self, "soil", SoilConfig())
+        elif "soft" not in self.kinds:  # a course without soft sections has no soil (and its plain form no entry)
+            object.__setattr__(self, "soil", None)
 
 
 Vector3 = Annotated[tuple[Number, Number, Number], Allowed("a list of 3 finite numbers [x, y, z]")]

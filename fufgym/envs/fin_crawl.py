@@ -28,7 +28,7 @@ from physics.errors import FormationError, PhysicsError
 from fufgym.configuration import ConfigError, merge, read_config
 from fufgym.envs import courses
 from fufgym.envs.config import EnvConfig, load_config
-from fufgym.envs.simulation import FinModel, Simulation, check_chuck_resolved, fin_spec
+from fufgym.envs.simulation import SOIL_NAME, FinModel, Simulation, check_chuck_resolved, fin_spec
 from fufgym.envs.task import ActionMapping, ObservationLayout, is_real_number, reward_terms, total_reward
 from fufgym.envs.threads import limit_physics_threads
 
@@ -87,7 +87,10 @@ class FinCrawlEnv(gym.Env):
         n = cfg.scene.n_rays
         self.action_mapping = ActionMapping(n, cfg.action, cfg.gait)
         observe = self.terrain and cfg.terrain.observe_ground
-        self.observation_layout = ObservationLayout(n, cfg.observation.edge_heights, rail=self.rail, ground=observe, contact=self.ground, water=self.water, relief=observe and courses.has_relief(cfg.terrain))
+        self.observation_layout = ObservationLayout(
+            n, cfg.observation.edge_heights, rail=self.rail, ground=observe, contact=self.ground, water=self.water,
+            relief=observe and courses.has_relief(cfg.terrain), soil=observe and courses.has_soil(cfg.terrain),
+        )
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(self.action_mapping.dim,), dtype=np.float32)
         self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(self.observation_layout.size,), dtype=np.float32)
         self._models: dict = {}
@@ -319,6 +322,8 @@ class FinCrawlEnv(gym.Env):
             values["ground_friction"] = float(np.mean(meas["ground/mu_s"]))
         if "ground_slope" in self.observation_layout:
             values["ground_slope"] = ground_slope(meas)
+        if "ground_sinkage" in self.observation_layout:
+            values["ground_sinkage"] = meas[f"{SOIL_NAME}/mean_sinkage"]
         return self.observation_layout.pack(values)
 
     def _base_info(self, meas: dict) -> dict:
@@ -395,14 +400,16 @@ class FinTerrainEnv(FinCrawlRailEnv):
         tenths of a second per reset on the fast preset). A course whose relief flips a bay of the
         formed fin off its buckle branch is drawn again (up to COURSE_DRAWS times: the course
         distribution excludes those); then the FormationError is raised."""
-        ratio = self.config.scene.kinetic_friction_ratio
+        ratio, terrain = self.config.scene.kinetic_friction_ratio, self.config.terrain
         contact, mu = model.contact, float(params["friction"])
         for attempt in range(COURSE_DRAWS):
             self._course = self.course(mu)
             contact.friction_field = courses.friction_field(self._course, (mu, ratio * mu), ratio)
-            if not courses.has_relief(self.config.terrain):
+            if not courses.has_relief(terrain):
                 return None
-            contact.set_field(courses.height_field(self._course))
+            if model.soil is not None:
+                model.soil.set_patches(courses.soil_patches(self._course, terrain, ratio), courses.rut_grid(self._course, terrain))
+            contact.set_field(courses.height_field(self._course, terrain.soil.depth if terrain.soil is not None else 0.0))
             try:
                 return model.form_on_ground()
             except FormationError:
@@ -419,4 +426,6 @@ class FinTerrainEnv(FinCrawlRailEnv):
         info = super()._base_info(meas)
         info["ground_friction"] = float(np.mean(meas["ground/mu_s"]))
         info["ground_slope"] = ground_slope(meas)
+        if self.sim.model.soil is not None:
+            info.update(ground_sinkage=float(meas[f"{SOIL_NAME}/mean_sinkage"]), soil_contact=int(meas[f"{SOIL_NAME}/n_contact"]), deepest_rut=float(meas.get(f"{SOIL_NAME}/deepest_rut", 0.0)))
         return info

@@ -37,16 +37,18 @@ from physics.effects.contact import GroundContact, Plane, plate_nodes
 from physics.effects.fluid import ResistiveDrag, Water
 from physics.effects.heightfield import HeightField, HeightFieldContact
 from physics.effects.material_damping import KelvinVoigtDamping
+from physics.effects.soil import SoftGroundContact
 from physics.fin import Fin, FinSpec, carriage_motion
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 from physics.rays import RayKinematics
 
 from fufgym.envs.config import UNUSED_LAW_CONSTANTS, ConfigError, EnvConfig, Fidelity, SceneConfig
-from fufgym.envs.courses import feature_capacity, has_relief
+from fufgym.envs.courses import feature_capacity, has_relief, has_soil, soil_of
 
 CONTACT_NAME = "ground"
 HISTORY_KEY = f"contact/{CONTACT_NAME}"
 WATER_NAME = "water"
+SOIL_NAME = "soil"
 
 # Formed shapes are static solves (0.1-1 s); they depend only on the spec, shared per process.
 _FORM_CACHE: dict = {}
@@ -164,7 +166,7 @@ class FinModel:
         fid, scene = config.fidelity, config.scene
         check_chuck_resolved(spec)
         self.water: ResistiveDrag | None = None
-        wet = []
+        extra = []
         if config.water is not None:
             w = config.water
 
@@ -174,11 +176,21 @@ class FinModel:
                 self.water = ResistiveDrag(fin.plate, water_of(config, spec), w.normal_coefficient, w.tangential_coefficient, buoyancy=w.buoyancy, quadrature=spec.quadrature, name=WATER_NAME, added_mass=added)
                 return self.water
 
-            wet.append(water)
+            extra.append(water)
         relief = feature_capacity(config.terrain) if config.terrain is not None and has_relief(config.terrain) else None
+        self.soil: SoftGroundContact | None = None
+        if config.terrain is not None and has_soil(config.terrain):
+
+            def soil(fin):
+                # No soil anywhere until an episode lays its course's soft sections (set_patches);
+                # the stick spring of the soil is its unloading stiffness (physics.effects.soil).
+                self.soil = SoftGroundContact(plate_nodes(fin.plate), soil_of(config.terrain, config.terrain.soil.modulus[0]), name=SOIL_NAME, patches=())
+                return self.soil
+
+            extra.append(soil)
         self.fin, self.contact = build_fin(
             spec, fid.contact_stiffness, mu_s=scene.friction, mu_k=scene.friction * scene.kinetic_friction_ratio, damping_time=scene.damping_time,
-            ground=config.swim is None, extra_effects=wet, relief_capacity=relief,
+            ground=config.swim is None, extra_effects=extra, relief_capacity=relief,
         )
         fin = self.fin
         a = config.action
@@ -199,7 +211,7 @@ class FinModel:
         water = None if config.water is None else (config.water, water_surface(config))
         # The fin forms on flat ground either way, but a height field's flat ground agrees with the
         # plane only to round-off: the kind of ground is part of the key.
-        key = (dataclasses.replace(spec, amplitude=0.0, frequency=1.0, phase_lag=0.0, ramp_periods=0.0), fid.contact_stiffness if self.contact else None, scene.damping_time, water, relief is not None)
+        key = (dataclasses.replace(spec, amplitude=0.0, frequency=1.0, phase_lag=0.0, ramp_periods=0.0), fid.contact_stiffness if self.contact else None, scene.damping_time, water, relief is not None, self.soil is not None)
         if key not in _FORM_CACHE:
             if len(_FORM_CACHE) >= _FORM_CACHE_SIZE:
                 _FORM_CACHE.pop(next(iter(_FORM_CACHE)))
@@ -251,8 +263,12 @@ class FinModel:
 
     # ---- cheap reads of a state -------------------------------------------------------------
     def friction_x(self, state) -> float:
-        """X component of the total friction force on the fin at a converged state [N]."""
-        return float(state.extras[HISTORY_KEY].friction_force[:, 0].sum())
+        """X component of the total friction force on the fin at a converged state [N]: the
+        ground's, and the soil's where the scene has soft soil."""
+        fx = float(state.extras[HISTORY_KEY].friction_force[:, 0].sum())
+        if self.soil is not None:
+            fx += float(state.extras[self.soil.history_key].friction_force[:, 0].sum())
+        return fx
 
     def water_force(self, state) -> np.ndarray:
         """(3,) total force of the water on the fin at a state [N] (drag and buoyancy)."""

@@ -153,12 +153,13 @@ class ObservationLayout:
     control step, along the task's forward direction; 0 after reset), then optionally edge_height
     (2N - 1) m (outer edge at every ray and mid-bay), in the rail envs carriage_velocity (1) m/s,
     in the terrain env with terrain.observe_ground, ground_friction (1) - (mean mu_s under the
-    fin's contact points) and, on a course with relief, ground_slope (1) - (mean dh/dx under the
-    touching ones), and in the water envs wetted_fraction (1) - (share of the fin's area
+    fin's contact points), on a course with relief ground_slope (1) - (mean dh/dx under the
+    touching ones) and with soft sections ground_sinkage (1) m (mean sinkage of the points the
+    soil carries, 0 off the soil), and in the water envs wetted_fraction (1) - (share of the fin's area
     below the free surface).
     """
 
-    def __init__(self, n_rays: int, edge_heights: bool = False, rail: bool = False, ground: bool = False, contact: bool = True, water: bool = False, relief: bool = False):
+    def __init__(self, n_rays: int, edge_heights: bool = False, rail: bool = False, ground: bool = False, contact: bool = True, water: bool = False, relief: bool = False, soil: bool = False):
         n = int(n_rays)
         spec = [
             ("ray_angle", n, "rad", "ray angles theta_i"),
@@ -179,6 +180,8 @@ class ObservationLayout:
             spec.append(("ground_friction", 1, "-", "mean mu_s of the ground under the fin's contact points"))
         if relief:
             spec.append(("ground_slope", 1, "-", "mean slope dh/dx of the ground under the fin's touching contact points"))
+        if soil:
+            spec.append(("ground_sinkage", 1, "m", "mean sinkage of the fin's points into the soft soil that carries them"))
         if water:
             spec.append(("wetted_fraction", 1, "-", "share of the fin's area below the free surface"))
         entries, start = [], 0

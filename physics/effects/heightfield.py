@@ -151,9 +151,10 @@ class HeightField:
 
     @property
     def max_slope(self) -> float:
-        """An upper bound G of |grad h| over the ground [-]."""
+        """An upper bound G of |grad h| over the ground [-]: the modes' and bumps' steepest slopes
+        summed, plus the steps' bound (_step_slope_bound)."""
         return float(sum(abs(m.amplitude) * math.hypot(2 * np.pi / m.wavelength_x, 2 * np.pi / m.wavelength_y) for m in self.modes)
-                     + sum(abs(s.height) / (2.0 * s.width) for s in self.steps)
+                     + _step_slope_bound(self.steps)
                      + sum(abs(b.amplitude) / b.radius * math.exp(-0.5) for b in self.bumps))
 
     def height(self, x, y) -> np.ndarray:
@@ -164,6 +165,33 @@ class HeightField:
         for i, (xi, yi) in enumerate(zip(x.ravel(), y.ravel())):
             out.flat[i] = _surface(xi, yi, self.base, features)[0]
         return out
+
+
+def _step_slope_bound(steps) -> float:
+    """An upper bound of the steps' slope sum_j |H_j| / (2 w_j) sech^2((x - x_j) / w_j) over x [-].
+
+    Steps far apart do not add up: the bound is the largest, over cells of a grid along X (cells a
+    quarter of the narrowest width wide), of each step's steepest slope within the cell (at the
+    cell's point nearest its centre) summed over the steps; beyond the grid, within it. Never more
+    than the sum of the steepest slopes.
+    """
+    if not steps:
+        return 0.0
+    centre = np.array([s.position for s in steps])
+    width = np.array([s.width for s in steps])
+    steepest = np.array([abs(s.height) / (2.0 * s.width) for s in steps])
+    total = float(steepest.sum())
+    cell = 0.25 * float(width.min())
+    low, high = float(centre.min()), float(centre.max())
+    n = int(math.ceil((high - low) / cell)) + 1
+    if n > 200_000:  # too many cells for the bound's cost: the plain sum
+        return total
+    edges = low + cell * np.arange(n + 1)
+    a, b = edges[:-1, None], edges[1:, None]  # each cell [a, b], against each step (columns)
+    distance = np.where((centre >= a) & (centre <= b), 0.0, np.minimum(np.abs(a - centre), np.abs(b - centre)))
+    # Beyond [low, high] each step's slope only falls, so the cells cover every x.
+    bound = float(np.max(np.sum(steepest / np.cosh(np.minimum(distance / width, 300.0)) ** 2, axis=1)))
+    return min(bound, total)
 
 
 # ---- the surface and the projection -------------------------------------------------------------

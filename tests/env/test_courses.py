@@ -25,7 +25,7 @@ def test_a_course_tiles_its_length_and_keeps_relief_off_the_start():
     ends = np.array([s.x_end for s in sections])
     assert starts[0] == terrain.course_start and ends[-1] == pytest.approx(terrain.course_start + terrain.course_length, abs=1e-12)
     np.testing.assert_array_equal(starts[1:], ends[:-1])  # no gaps, no overlaps
-    assert {s.kind for s in sections} == set(courses.KINDS)
+    assert {s.kind for s in sections} == set(terrain.kinds)
     assert all(s.kind == "friction" for s in sections if s.x_start < terrain.relief_start)
     field = courses.height_field(sections)
     x = np.linspace(terrain.course_start, terrain.relief_start - 0.03, 200)
@@ -82,3 +82,39 @@ def test_a_friction_only_course_has_no_relief_and_the_capacity_holds():
     sections = courses.draw_course(np.random.default_rng(2), dense)
     assert sum(len(s.bumps) for s in sections) <= courses.feature_capacity(dense)
     assert math.isfinite(float(courses.height_field(sections).height(0.7, 0.05)))
+
+
+SOIL = SimpleNamespace(modulus=(3e4, 3e5), exponent=1.0, unloading_stiffness=1e6, damping=1e3, depth=0.01, rut_cell=0.002)
+
+
+def test_soft_sections_fill_pits_flush_with_the_ground_before_them():
+    """Courses of ramps and soft sections (10 seeds): each soft section is a strip of soil at the
+    height the ramps before it reached (its level, the sum of their rises), of its own modulus and
+    friction; the rigid bed under it lies soil.depth below that level in its middle and rises to
+    the level at its ends. Tolerance 1e-4 m: a ramp leaks 0.25 % of its <= 12 mm rise beyond its
+    section, a pit wall 0.25 % of the 10 mm depth beyond its quarter."""
+    terrain = _terrain(kinds=("soft", "ramp"), relief_start=-0.1, soil=SOIL)
+    seen = set()
+    for seed in range(10):
+        sections = courses.draw_course(np.random.default_rng(seed), terrain)
+        field = courses.height_field(sections, SOIL.depth)
+        patches = courses.soil_patches(sections, terrain, 0.8)
+        soft = [s for s in sections if s.kind == "soft"]
+        assert len(patches) == len(soft) and len(field.steps) + len(field.bumps) <= courses.feature_capacity(terrain)
+        rise = 0.0
+        for s in sections:
+            assert s.level == rise and (s.soil_modulus > 0.0) == (s.kind == "soft")
+            rise += s.rise
+            seen.add(s.kind)
+        for s, patch in zip(soft, patches):
+            assert (patch.x_min, patch.x_max, patch.level, patch.mu_s, patch.mu_k) == (s.x_start, s.x_end, s.level, s.mu, 0.8 * s.mu)
+            assert patch.soil.modulus == s.soil_modulus and SOIL.modulus[0] <= s.soil_modulus <= SOIL.modulus[1]
+            middle, ends = 0.5 * (s.x_start + s.x_end), np.array([s.x_start, s.x_end - 1e-9])
+            assert abs(float(field.height(middle, 0.05)) - (s.level - SOIL.depth)) < 1e-4
+            assert np.abs(field.height(ends, np.full(2, 0.05)) - s.level).max() < 1e-4
+        grid = courses.rut_grid(sections, terrain)
+        if soft:
+            assert (grid.x_min, grid.x_max, grid.y_min, grid.y_max, grid.cell) == (soft[0].x_start, soft[-1].x_end, -0.02, 0.14, SOIL.rut_cell)
+        else:
+            assert grid is None
+    assert seen == {"soft", "ramp"}

@@ -1,5 +1,5 @@
-"""FinTerrain-v0: the rail over a course of sections (friction strips, rough ground, ramps) drawn per
-episode. The course generator itself: tests/env/test_courses.py."""
+"""FinTerrain-v0: the rail over a course of sections (friction strips, rough ground, ramps, soft soil)
+drawn per episode. The course generator itself: tests/env/test_courses.py."""
 
 from __future__ import annotations
 
@@ -21,12 +21,13 @@ def test_the_course_tiles_its_length_and_follows_the_seed():
     a, b, c = courses
     assert a == b and a != c  # the same seed draws the same course
     for course in courses:
-        starts, ends, kinds, mus, rises, bumps = (np.array(x) for x in zip(*course))
+        starts, ends, kinds, mus, rises, bumps, moduli = (np.array(x) for x in zip(*course))
         assert starts[0] == -0.1 and ends[-1] == pytest.approx(0.9, abs=1e-12)
         np.testing.assert_array_equal(starts[1:], ends[:-1])  # no gaps, no overlaps
         assert np.all(ends[:-1] - starts[:-1] >= 0.05) and np.all(ends - starts <= 0.2 + 1e-12)
         assert np.all((mus >= 0.2) & (mus <= 1.0))
-        assert set(kinds) <= {"friction", "rough", "ramp"}
+        assert set(kinds) <= {"friction", "rough", "ramp", "soft"}
+        assert np.all((moduli > 0) == (kinds == "soft"))
 
 
 def test_the_ground_under_the_fin_is_observed_or_hidden():
@@ -42,7 +43,8 @@ def test_the_ground_under_the_fin_is_observed_or_hidden():
     hidden = gym.make("fufgym/FinTerrain-v0", terrain=dict(one, observe_ground=False))
     obs_hidden, info_hidden = hidden.reset(seed=0, options={"friction": 0.3})
     assert "ground_slope" in layout and obs[layout["ground_slope"]][0] == 0.0  # flat under the fin at reset
-    assert "ground_friction" not in hidden.unwrapped.observation_layout and obs_hidden.size == obs.size - 2
+    assert "ground_sinkage" in layout and obs[layout["ground_sinkage"]][0] >= 0.0
+    assert "ground_friction" not in hidden.unwrapped.observation_layout and obs_hidden.size == obs.size - 3  # mu, slope, sinkage
     assert info_hidden["ground_friction"] == pytest.approx(0.9, rel=1e-12)  # still reported in info
     hidden.close()
 
@@ -62,7 +64,9 @@ def test_the_contact_follows_the_drawn_relief():
     contact = env.unwrapped.sim.model.contact
     assert isinstance(contact, HeightFieldContact)
     drawn = env.unwrapped._course
-    assert contact.field == courses.height_field(drawn) and {s.kind for s in drawn} == {"friction", "rough", "ramp"}
+    terrain = env.unwrapped.config.terrain
+    assert contact.field == courses.height_field(drawn, terrain.soil.depth) and {s.kind for s in drawn} == set(courses.KINDS)
+    assert env.unwrapped.sim.model.soil.patches == courses.soil_patches(drawn, terrain, env.unwrapped.config.scene.kinetic_friction_ratio)
     assert [s.summary() for s in drawn] == info["course"]
     # The fin starts formed on its episode's ground (relief under it from the course's start), not on the flat one.
     assert any(s.kind != "friction" and s.x_start < 0.4 for s in drawn)
@@ -92,12 +96,19 @@ def test_the_recording_draws_the_course():
 
     env = gym.make("fufgym/FinTerrain-v0", fidelity="fast")
     env.reset(seed=4)
-    contact = env.unwrapped.sim.model.contact
-    vertices, triangles, colors = ground_grid(contact, (-0.1, 0.6), (-0.05, 0.15))
+    contact, soil = env.unwrapped.sim.model.contact, env.unwrapped.sim.model.soil
+    vertices, triangles, colors = ground_grid(contact, (-0.1, 0.6), (-0.05, 0.15), soil=soil)
     env.close()
-    # The grid lies on the drawn relief (the height field itself; 1e-12 m) and is shaded by each section's mu.
-    field = courses.height_field(env.unwrapped._course)
-    np.testing.assert_allclose(vertices[:, 2], field.height(vertices[:, 0], vertices[:, 1]), rtol=0, atol=1e-12)
+    # The grid lies on the drawn relief (the height field itself; 1e-12 m), on a soft section at its
+    # soil's surface (not the bed), and is shaded by each section's mu.
+    course = env.unwrapped._course
+    field = courses.height_field(course, env.unwrapped.config.terrain.soil.depth)
+    surface = field.height(vertices[:, 0], vertices[:, 1])
+    for s in course:
+        if s.kind == "soft":
+            surface[(vertices[:, 0] >= s.x_start) & (vertices[:, 0] < s.x_end)] = s.level
+    assert any(s.kind == "soft" and s.x_start < 0.6 for s in course)
+    np.testing.assert_allclose(vertices[:, 2], surface, rtol=0, atol=1e-12)
     assert triangles.max() < len(vertices) and colors.dtype == np.uint8
     assert np.ptp(vertices[:, 2]) > 1e-3 and len(np.unique(colors, axis=0)) > 3  # relief and several frictions in view
 

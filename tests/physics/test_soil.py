@@ -15,7 +15,7 @@ from physics.effects.base import EvaluationContext
 from physics.effects.contact import plate_nodes
 from physics.effects.friction import FREE, SLIP, STICK
 from physics.effects.loads import Gravity, SurfaceLoad
-from physics.effects.soil import BekkerSoil, SoftGroundContact
+from physics.effects.soil import BekkerSoil, RutGrid, SoftGroundContact, SoilPatch
 from physics.integrators.generalized_alpha import GeneralizedAlpha, IntegratorSettings
 from physics.materials import NeoHookean, SaintVenantKirchhoff
 from physics.mesh import rectangle_mesh
@@ -125,7 +125,7 @@ def test_the_friction_tangent_matches_finite_differences(regime):
 def test_commit_keeps_the_deepest_sinkage():
     scene, ground, q, v, extras = _pressed()
     before = extras[ground.history_key].max_sinkage
-    _, z, _ = ground._sinkage(EvaluationContext(scene, q, v, 0.0, 1.0, extras))
+    z = ground.measurements(EvaluationContext(scene, q, v, 0.0, 1.0, extras))["sinkage"]
     after = ground.commit(EvaluationContext(scene, q, v, 0.0, 1.0, extras))[ground.history_key].max_sinkage
     np.testing.assert_array_equal(after, np.maximum(before, z))
     assert np.any(after > before) and np.any(after == before)  # the loading points deepened, the others kept theirs
@@ -284,3 +284,116 @@ def test_bad_friction_raises(kw, message):
     plate = Plate(rectangle_mesh(0.1, 0.1, 1, 1, "crossed"), NeoHookean(5e5), 0.004, 1200.0)
     with pytest.raises(ValueError, match=message):
         SoftGroundContact(plate_nodes(plate), SOIL, **kw)
+
+
+def test_the_compiled_term_is_the_python_evaluation_bitwise():
+    """The sliding block mid-run (every point slipping on the soil, damped): the scene's compiled
+    pass (SoilTerm) against its Python loop (SoftGroundContact.evaluate): residual and weighted
+    iteration matrix bitwise equal (one kernel, the same scatters in the same order)."""
+    _, ground, _, q0 = _block()
+    scene = Scene([ground.slaves.body], [Gravity([ground.slaves.body], (0.0, 0.0, -G)), ground])
+    assert scene.compiled
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=STEP, h_min=STEP * 1e-4, rtol=1e-6, atol=1e-8))
+    start = ga.initial_state(q=q0, v=np.tile([0.3, 0, 0, 0, 0, 0, 0, 0, 0], ground.slaves.n_points), h=STEP)
+    state = ga.advance(start, 0.03)
+    assert np.all(state.extras[ground.history_key].state == SLIP)
+    ctx = EvaluationContext(scene, state.q, state.v, state.t, 1.0, state.extras)
+    weights = ga.iteration_weights(STEP)
+    for want_tangent in (False, True):
+        ours, theirs = scene._evaluate_terms(ctx, want_tangent, weights), scene._evaluate_loop(ctx, want_tangent, weights)
+        assert np.array_equal(ours.residual, theirs.residual)
+        if want_tangent:
+            assert np.array_equal(ours.combined, theirs.combined)
+
+
+# ---- patches and ruts in the ground ----------------------------------------------------------------
+def _flat(patches=None, ruts=None, friction=None):
+    """The 0.1 m square plate of _pressed, flat, on SOIL laid over `patches` with `ruts`. Returns
+    (scene, ground, at) with at(dx, z) the coordinates of the plate shifted by dx [m] along X and
+    sunk z [m] into the surface z = 0 (every point at that sinkage)."""
+    plate = Plate(rectangle_mesh(0.1, 0.1, 2, 2, "crossed"), NeoHookean(5e5), 0.004, 1200.0)
+    ground = SoftGroundContact(plate_nodes(plate), SOIL, patches=patches, ruts=ruts, **(friction or {}))
+    scene = Scene([plate], [ground])
+
+    def at(dx, z):
+        q = np.zeros((plate.mesh.n_nodes, 9))
+        q[:, 0:2] = plate.mesh.nodes + [dx, 0.0]
+        q[:, 3] = q[:, 7] = 1.0
+        q[:, 2] = 0.002 - z  # the face (offset h / 2) z below the surface
+        return q.ravel()
+
+    return scene, ground, at
+
+
+def _vertical(scene, ground, q, extras):
+    """(P,) the soil's vertical force on each point at q [N] (statics)."""
+    f = np.zeros(scene.n_coordinates)
+    ground.evaluate(EvaluationContext(scene, q, None, 0.0, 1.0, extras), f, False)
+    return f[ground.coupling(scene)[0][:, 2]]
+
+
+def test_only_the_patches_carry_and_a_point_takes_a_new_patch_from_the_next_step():
+    """Soil over x < 0.05 m only (level 0) and over x >= 0.05 m at level +1 mm, a stiffer soil:
+    the points at x < 0.05 m feel the first soil at their sinkage, the others the second at 1 mm
+    more (reference: the law, round-off 1e-12); moved across the boundary within a step, a point
+    keeps its patch of the last converged step; committed, it takes the other. With no patch at
+    all the soil adds nothing."""
+    stiff = BekkerSoil(modulus=4e6, exponent=1.5, unloading_stiffness=8e6)
+    scene, ground, at = _flat((SoilPatch(x_max=0.05), SoilPatch(x_min=0.05, level=0.001, soil=stiff)))
+    q = at(0.0, 0.002)
+    extras = scene.with_history(EvaluationContext(scene, q))
+    area = ground.slaves.areas
+    left = ground.slaves.body.mesh.nodes[:, 0] < 0.05
+    expected = np.where(left, SOIL.modulus * 0.002**1.5, stiff.modulus * 0.003**1.5) * area
+    np.testing.assert_allclose(_vertical(scene, ground, q, extras), expected, rtol=1e-12)
+    moved = at(0.03, 0.002)  # the middle column crosses to x = 0.08, the left one to 0.03
+    crossing = (~left) ^ (ground.slaves.body.mesh.nodes[:, 0] + 0.03 >= 0.05)
+    assert crossing.any()
+    np.testing.assert_allclose(_vertical(scene, ground, moved, extras), expected, rtol=1e-12)  # held over the step
+    committed = {**extras, **ground.commit(EvaluationContext(scene, moved, None, 0.0, 1.0, extras))}
+    now = np.where(ground.slaves.body.mesh.nodes[:, 0] + 0.03 < 0.05, SOIL.modulus * 0.002**1.5, stiff.modulus * 0.003**1.5) * area
+    np.testing.assert_allclose(_vertical(scene, ground, moved, committed), now, rtol=1e-12)
+    ground.set_patches(())
+    bare = scene.with_history(EvaluationContext(scene, q))
+    assert not np.any(_vertical(scene, ground, q, bare)) and not ground.has_soil
+
+
+def test_a_rut_stays_in_the_ground_where_it_was_pressed():
+    """The plate pressed 4 mm at x = 0, moved 0.2 m along X and pressed 3 mm there, then brought
+    back and pressed 3.9 mm. With a RutGrid the ground keeps the ruts: at 0.2 m the 3.9 mm press
+    loads fresh soil past its 3 mm rut along k z^n; back at 0 it meets the 4 mm rut's unloading
+    branch k 4^n - k_u (4 - 3.9 mm). With the points keeping their own deepest sinkage (no grid)
+    the plate carries its 4 mm everywhere: unloading at 0.2 m too. Reference: the law (module
+    docstring), round-off 1e-12. The snapshot of the first history keeps its ruts (no in-place change)."""
+    k, n, ku = SOIL.modulus, SOIL.exponent, SOIL.unloading_stiffness
+    loading, unloading = k * 0.0039**n, k * 0.004**n - ku * 0.0001
+    assert 0.0 < unloading < 0.5 * loading  # the two branches differ by more than a factor of 2
+    for grid, at_far in ((RutGrid(-0.05, 0.35, -0.05, 0.15, cell=0.002), loading), (None, unloading)):
+        scene, ground, at = _flat(ruts=grid)
+        area = ground.slaves.areas
+        first = scene.with_history(EvaluationContext(scene, at(0.0, 0.004)))
+        kept = None if grid is None else first[ground.history_key].ruts.copy()
+        far = {**first, **ground.commit(EvaluationContext(scene, at(0.2, 0.003), None, 0.0, 1.0, first))}
+        np.testing.assert_allclose(_vertical(scene, ground, at(0.2, 0.0039), far), at_far * area, rtol=1e-12)
+        back = {**far, **ground.commit(EvaluationContext(scene, at(0.0, 0.0039), None, 0.0, 1.0, far))}
+        np.testing.assert_allclose(_vertical(scene, ground, at(0.0, 0.0039), back), unloading * area, rtol=1e-12)
+        if grid is not None:
+            ruts = back[ground.history_key].ruts
+            assert ruts.max() == 0.004 and np.array_equal(first[ground.history_key].ruts, kept)
+            np.testing.assert_array_equal(grid.depth(ruts, np.array([[0.25, 0.05], [0.05, 0.05], [0.15, 0.05]])), [0.003, 0.004, 0.0])
+
+
+def test_bad_patches_and_grids_raise():
+    with pytest.raises(ValueError, match="x_min < x_max"):
+        SoilPatch(x_min=0.1, x_max=0.0)
+    with pytest.raises(ValueError, match="level"):
+        SoilPatch(level=float("inf"))
+    with pytest.raises(ValueError, match="mu_k"):
+        SoilPatch(mu_s=0.2, mu_k=0.3)
+    with pytest.raises(ValueError, match="cell"):
+        RutGrid(0.0, 1.0, 0.0, 1.0, cell=0.0)
+    with pytest.raises(ValueError, match="too fine"):
+        RutGrid(0.0, 10.0, 0.0, 10.0, cell=1e-4)
+    plate = Plate(rectangle_mesh(0.1, 0.1, 1, 1, "crossed"), NeoHookean(5e5), 0.004, 1200.0)
+    with pytest.raises(TypeError, match="SoilPatch"):
+        SoftGroundContact(plate_nodes(plate), SOIL, patches=[(0.0, 1.0)])
