@@ -242,9 +242,8 @@ class RutGrid:
         its sinkage (P,) [m] (deeper cells keep their depth); points with sinkage <= 0 press none."""
         out = ruts.copy()
         nx, ny = self.shape
-        for (x, y), z, r in zip(xy, sinkage, half_side):
-            if not z > 0.0:
-                continue
+        pressing = np.flatnonzero(sinkage > 0.0)
+        for (x, y), z, r in zip(xy[pressing].tolist(), sinkage[pressing].tolist(), half_side[pressing].tolist()):
             x0, x1 = max(int(math.floor((x - r - self.x_min) / self.cell)), 0), min(int(math.floor((x + r - self.x_min) / self.cell)), nx - 1)
             if x0 > x1:
                 continue

@@ -124,3 +124,25 @@ def test_a_terrain_recording_has_the_ground_grid(tmp_path):
     env.close()
     (path,) = tmp_path.glob("*.rrd")
     assert "/world/ground" in {chunk.entity_path for chunk in rc.RrdReader(path).stream()}
+
+
+def test_a_soft_section_carries_the_fin_and_keeps_its_ruts():
+    """One soft section (k = 1e5 Pa/m) under the whole fin: the soil carries points at a few
+    millimetres of sinkage, observed as ground_sinkage (float32 of info's value), the ground keeps
+    ruts at least as deep, and the thrust counts the soil's friction with the ground's."""
+    soft = {"course_start": -1.0, "course_length": 2.0, "section_length": [2.0, 2.0], "friction": [0.6, 0.6], "kinds": ["soft"], "relief_start": -1.0, "soil": {"modulus": [1e5, 1e5]}}
+    env = gym.make("fufgym/FinTerrain-v0", fidelity="fast", terrain=soft)
+    obs, info = env.reset(seed=0)
+    assert info["course"][0][2] == "soft" and info["course"][0][6] == 1e5
+    for _ in range(3):
+        obs, _, terminated, truncated, info = env.step(env.unwrapped.action_mapping.nominal_action())
+        assert not (terminated or truncated)
+    unwrapped = env.unwrapped
+    model, state = unwrapped.sim.model, unwrapped.sim.state
+    env.close()
+    assert info["soil_contact"] > 0 and 1e-4 < info["ground_sinkage"] < 0.01
+    assert obs[unwrapped.observation_layout["ground_sinkage"]][0] == pytest.approx(info["ground_sinkage"], rel=1e-6)
+    assert info["deepest_rut"] >= info["ground_sinkage"]
+    soil_x = float(state.extras[model.soil.history_key].friction_force[:, 0].sum())
+    ground_x = float(state.extras[model.contact.history_key].friction_force[:, 0].sum())
+    assert soil_x != 0.0 and model.friction_x(state) == ground_x + soil_x

@@ -202,3 +202,38 @@ def test_plate_dropped_on_very_soft_soil():
     deepest_rigid = (weight + math.sqrt(weight**2 + 2 * k * weight * drop)) / k
     deepest = float(np.average(end.extras[ground.history_key].max_sinkage, weights=ground.slaves.areas))
     assert 0.97 * deepest_rigid <= deepest <= 1.01 * deepest_rigid, (deepest, deepest_rigid)
+
+
+@pytest.mark.slow
+def test_fin_driven_across_the_edge_of_a_very_soft_section():
+    """The course's soft section as FinTerrain-v0 builds it (soil flush with the rigid ground over a
+    20 mm pit, ruts kept in the ground) beyond x = 0.2 m, of modulus 1e3 Pa/m and friction mu 0.6:
+    the half of the formed fin over it loses the rigid ground at once and sinks towards the bed,
+    the other half stays on the rigid ground, and the rays drive points across the section's edge
+    and down onto the bed."""
+    from fufgym.envs import courses
+
+    config = _fast_config(terrain={"kinds": ["soft"], "soil": {"modulus": [1e3, 1e3], "unloading_stiffness": 1e4, "damping": 0.0, "depth": 0.02}})
+    terrain = config.terrain
+    model = FinModel(config, config.scene.base_height, config.scene.shear_modulus)
+    contact, soil = model.contact, model.soil
+    contact.with_friction(0.6)
+    section = [courses.Section(0.2, 1.0, "soft", 0.6, soil_modulus=1e3)]
+    soil.set_patches(courses.soil_patches(section, terrain, 1.0), courses.rut_grid(section, terrain))
+    contact.set_field(courses.height_field(section, terrain.soil.depth))
+    sides = set()
+
+    def forces(s):
+        history = s.extras[soil.history_key]
+        rigid = s.extras[contact.history_key].state != FREE
+        sides.update(["rigid ground"] * bool(np.any(rigid & (history.patch < 0))) + ["bed"] * bool(np.any(rigid & (history.patch >= 0))) + ["soil"] * bool(np.any(history.state != FREE)))
+        return np.concatenate([history.normal_force.ravel(), history.friction_force.ravel(), s.extras[contact.history_key].normal_force.ravel()])
+
+    kind, result = _outcome(lambda: _run_fin(model, forces))
+    assert kind == "completed", result
+    end, peak = result
+    assert end.t == pytest.approx(T_END)
+    history = end.extras[soil.history_key]
+    assert sides == {"soil", "bed", "rigid ground"}, sides  # carried by the soil, the bed under it and the ground beside it
+    assert history.ruts.max() > 0.02  # through the soil onto the bed (measured 29 mm: the bed's penalty gives under the driven edge)
+    assert peak <= _energy_bound(model.fin.plate, model.spec.width), peak

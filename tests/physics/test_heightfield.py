@@ -212,3 +212,18 @@ def test_set_field_changes_the_ground_of_a_compiled_scene_in_place():
     np.testing.assert_array_equal(compiled_force(), above)
     with pytest.raises(ValueError, match="capacity 2"):
         ground.set_field(HeightField(0.0, bumps=tuple(HeightBump(0.001, x) for x in (0.0, 0.1, 0.2))))
+
+
+def test_the_slope_bound_holds_and_does_not_add_up_distant_steps():
+    """Twenty random steps along 1.5 m (pit walls and ramps): the bound is at least the steepest
+    slope sampled every 0.05 mm (the bound's claim), at most the sum of the steps' steepest slopes,
+    and for steps far apart it is close to the steepest one alone (1 % here), not their sum."""
+    rng = np.random.default_rng(3)
+    steps = tuple(HeightStep(float(rng.uniform(-0.012, 0.012)), float(rng.uniform(0.0, 1.5)), float(rng.uniform(0.002, 0.03))) for _ in range(20))
+    field = HeightField(0.0, steps=steps)
+    x = np.arange(-0.1, 1.6, 5e-5)
+    slopes = np.abs(np.gradient(field.height(x, np.zeros_like(x)), x))
+    total = sum(abs(s.height) / (2.0 * s.width) for s in steps)
+    assert slopes.max() <= field.max_slope <= total
+    apart = HeightField(0.0, steps=tuple(HeightStep(0.01, 0.2 * k, 0.003) for k in range(8)))
+    assert apart.max_slope == pytest.approx(0.01 / 0.006, rel=0.01) and 8 * 0.01 / 0.006 > 7 * apart.max_slope
