@@ -1,8 +1,8 @@
 """Env benchmark: speed of the fin envs per fidelity preset, the Newton modes and linear-solver
 paths behind it, and the rail's carriage coupling.
 
-    fufgym bench env [--quick] [--json] [--markdown FILE]
-    PYTHONPATH=. python benchmarks/bench_env.py [--quick] [--speed-only | --rail-only] [--json] [--markdown FILE]
+    fufgym bench env [--quick] [--stage all|speed|rail|terrain] [--json] [--markdown FILE]
+    PYTHONPATH=. python benchmarks/bench_env.py [--quick] [--speed-only | --rail-only | --terrain-only] [--json] [--markdown FILE]
 
 Speed: env steps per second at 10 Hz control (one env step = 0.1 s simulated) of
 FinCrawl-v0 for each preset, (a) a single env in this process, (b) 2 SubprocVecEnv workers.
@@ -17,7 +17,12 @@ factorisations per physics step), and the factorisation time of each preset's it
 through the dense, banded and SuperLU paths.
 
 Rail: the staggered carriage coupling at the fast preset against a 4x smaller coupling interval
-(distance after T). Each preset's error against the converged reference is `fufgym bench
+(distance after T).
+
+Terrain: FinTerrain-v0 (fast preset) on courses of each kind set, flat friction strips alone,
+friction strips, rough ground and ramps, soft soil alone, and all four kinds, side by side in one
+process: CPU per env step after the reset (the fin formed on each course), physics steps per env
+step, distance crawled and the soil's mean sinkage, over several seeds (a course each). Each preset's error against the converged reference is `fufgym bench
 fidelity` (benchmarks/bench_fidelity.py).
 
 The measuring process runs with NUMBA_NUM_THREADS=1 and OPENBLAS_NUM_THREADS=1 (it re-executes
@@ -283,7 +288,66 @@ def rail_table(quick: bool) -> list[str]:
                  title=f"rail (FinCrawlRail-v0, carriage 1 kg, fast preset), nominal gait, mu = {MU}, {seconds:g} s: coupling interval against a 4x smaller one")
 
 
-def measure(quick: bool, speed: bool = True, rail: bool = True) -> list[str]:
+TERRAIN_KINDS = (("friction",), ("friction", "rough", "ramp"), ("soft",), ("friction", "rough", "ramp", "soft"))
+TERRAIN_SEEDS, QUICK_TERRAIN_SEEDS = 5, 2
+TERRAIN_STEPS = 20  # env steps per episode (2 s simulated)
+
+
+def _terrain_episode(kinds, seed: int, steps: int) -> dict:
+    """One nominal-gait episode of FinTerrain-v0 (fast preset) on a course of `kinds` drawn from
+    `seed`: CPU seconds of the steps (after the reset), physics steps, distance [m], the soil's
+    mean sinkage over the steps [m] (nan without soil), the reset's CPU seconds."""
+    import gymnasium as gym
+    import numpy as np
+
+    import fufgym  # noqa: F401
+
+    env = gym.make("fufgym/FinTerrain-v0", fidelity="fast", terrain={"kinds": list(kinds)}).unwrapped
+    c0 = time.process_time()
+    _, info = env.reset(seed=seed, options={"friction": MU})
+    reset_cpu = time.process_time() - c0
+    a = env.action_mapping.nominal_action()
+    physics, sinkage, error = 0, [], None
+    c0 = time.process_time()
+    for _ in range(steps):
+        _, _, _, _, info = env.step(a)
+        if "physics_error" in info:
+            error = info["physics_error"]
+            break
+        physics += info["physics_steps"]
+        sinkage.append(info.get("ground_sinkage", np.nan))
+    cpu = time.process_time() - c0
+    env.close()
+    return {"cpu": cpu, "steps": steps, "physics": physics, "distance": float(info.get("carriage_position", np.nan)), "sinkage": float(np.mean(sinkage)) if sinkage else np.nan, "reset_cpu": reset_cpu, "error": error}
+
+
+def terrain_table(quick: bool) -> list[str]:
+    """CPU per env step of FinTerrain-v0 per course kind set, mean and spread over seeds, against
+    the flat friction strips' in the same run."""
+    import numpy as np
+
+    from benchmarks._common import table
+
+    seeds = range(QUICK_TERRAIN_SEEDS if quick else TERRAIN_SEEDS)
+    rows, base = [], None
+    for kinds in TERRAIN_KINDS:
+        runs = [_terrain_episode(kinds, seed, TERRAIN_STEPS) for seed in seeds]
+        failed = [r for r in runs if r["error"]]
+        ok = [r for r in runs if not r["error"]]
+        per_step = np.array([r["cpu"] / r["steps"] for r in ok])
+        base = per_step.mean() if base is None else base
+        sink = np.array([r["sinkage"] for r in ok])
+        rows.append([
+            ", ".join(kinds), f"{len(ok)}/{len(runs)}", f"{1e3 * per_step.mean():.0f} +- {1e3 * per_step.std():.0f}", f"{per_step.mean() / base:.2f}",
+            f"{np.mean([r['physics'] / r['steps'] for r in ok]):.1f}", f"{np.mean([r['reset_cpu'] for r in ok]):.2f}",
+            f"{1e3 * np.mean([r['distance'] for r in ok]):.1f}", "" if np.all(np.isnan(sink)) else f"{1e3 * np.nanmean(sink):.2f}",
+            "; ".join(r["error"][:60] for r in failed),
+        ])
+    return table(["course kinds", "episodes ok", "CPU ms/env step (mean +- sd)", "x friction", "phys st/env st", "reset CPU s", "distance mm", "soil sinkage mm", "errors"], rows, "lrrrrrrrl",
+                 title=f"FinTerrain-v0, fast preset, nominal gait, mu {MU} beyond the course, {TERRAIN_STEPS} env steps of 0.1 s per episode, one course per seed ({len(seeds)} seeds)")
+
+
+def measure(quick: bool, speed: bool = True, rail: bool = True, terrain: bool = True) -> list[str]:
     from fufgym.envs.vector import warm_up
 
     warm_up()
@@ -295,32 +359,44 @@ def measure(quick: bool, speed: bool = True, rail: bool = True) -> list[str]:
         lines += [""] + newton_table(quick) + [stage_line("Newton modes and solver paths")]
     if rail and not quick:
         lines += [""] + rail_table(quick) + [stage_line("rail coupling")]
+    if terrain:
+        lines += [""] + terrain_table(quick) + [stage_line("terrain courses")]
     return lines
 
 
-def run(quick: bool = False, markdown: str | None = None, speed: bool = True, rail: bool = True, json_out: bool = False) -> int:
+ONLY = ("speed", "rail", "terrain")
+
+
+def run(quick: bool = False, markdown: str | None = None, stage: str = "all", json_out: bool = False) -> int:
+    """Measure every stage ("all") or one of ONLY in a process with THREAD_VARS set."""
+    if stage not in ("all",) + ONLY:
+        raise ValueError(f"stage must be 'all' or one of {ONLY}, got {stage!r}")
+    only = None if stage == "all" else stage
     if any(os.environ.get(k) != v for k, v in THREAD_VARS.items()):
         env = dict(os.environ, **THREAD_VARS)
         env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(REPO_ROOT), env.get("PYTHONPATH")]))
         cmd = [sys.executable, str(Path(__file__).resolve())] + (["--quick"] if quick else []) + (["--markdown", markdown] if markdown else [])
-        cmd += ([] if speed else ["--rail-only"]) + ([] if rail else ["--speed-only"]) + (["--json"] if json_out else [])
+        cmd += ([f"--{only}-only"] if only else []) + (["--json"] if json_out else [])
         return subprocess.run(cmd, env=env, cwd=os.getcwd()).returncode
     if str(REPO_ROOT) not in sys.path:
         sys.path.insert(0, str(REPO_ROOT))
     from benchmarks._common import publish
 
-    return publish(measure(quick, speed, rail), markdown, json_out=json_out, benchmark="env")
+    stages = {name: only in (None, name) for name in ONLY}
+    return publish(measure(quick, **stages), markdown, json_out=json_out, benchmark="env")
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--quick", action="store_true", help="shorter speed runs, vec env for fast only, no rail table")
-    p.add_argument("--speed-only", action="store_true", help="only the speed tables")
-    p.add_argument("--rail-only", action="store_true", help="only the rail coupling table")
+    p.add_argument("--quick", action="store_true", help="shorter speed runs, vec env for fast only, no rail table, 2 terrain seeds")
+    group = p.add_mutually_exclusive_group()
+    group.add_argument("--speed-only", action="store_const", const="speed", dest="only", help="only the speed tables")
+    group.add_argument("--rail-only", action="store_const", const="rail", dest="only", help="only the rail coupling table")
+    group.add_argument("--terrain-only", action="store_const", const="terrain", dest="only", help="only the terrain courses table")
     p.add_argument("--markdown", metavar="FILE", help="also write the tables to FILE")
     p.add_argument("--json", action="store_true", help="print every table's rows as a JSON list on stdout (the tables go to stderr)")
     a = p.parse_args(argv)
-    return run(quick=a.quick, markdown=a.markdown, speed=not a.rail_only, rail=not a.speed_only, json_out=a.json)
+    return run(quick=a.quick, markdown=a.markdown, stage=a.only or "all", json_out=a.json)
 
 
 if __name__ == "__main__":

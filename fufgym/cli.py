@@ -236,7 +236,7 @@ def format_table(rows: list[dict]) -> str:
 # --------------------------------------------------------------------------------------------
 
 BENCHMARKS = ("fidelity", "plate", "fin", "env", "solvers", "scene", "ties", "accuracy", "contact", "viscous", "reproducibility")
-STAGES = {"fidelity": ("presets", "reference", "pareto", "ranking"), "contact": ("all", "friction-stop")}  # the benchmarks with stages, default first
+STAGES = {"fidelity": ("presets", "reference", "pareto", "ranking"), "contact": ("all", "friction-stop"), "env": ("all", "speed", "rail", "terrain")}  # the benchmarks with stages, default first
 
 
 def configure_bench(parser: argparse.ArgumentParser) -> None:
@@ -245,7 +245,7 @@ def configure_bench(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--markdown", metavar="FILE", help="also write the tables as markdown to FILE")
     parser.add_argument("--plot", metavar="FILE", help="also draw a figure as a PNG to FILE (contact: what accuracy costs in time; fidelity --stage reference|pareto)")
     parser.add_argument("--json", action="store_true", help="print the rows as a JSON list on stdout, the tables on stderr (fidelity, env, contact, fin, plate, solvers)")
-    parser.add_argument("--stage", choices=STAGES["fidelity"] + STAGES["contact"][1:], help="fidelity: presets (default), reference (the convergence study, rewrites the stored reference), pareto (error against cost), ranking (the grid's gaits ranked per preset against a fine mesh; long); contact: all (default) or friction-stop (only the friction stop's accuracy against k_T and h, and its cost)")
+    parser.add_argument("--stage", choices=STAGES["fidelity"] + STAGES["contact"] + STAGES["env"][1:], help="fidelity: presets (default), reference (the convergence study, rewrites the stored reference), pareto (error against cost), ranking (the grid's gaits ranked per preset against a fine mesh; long); contact: all (default) or friction-stop (only the friction stop's accuracy against k_T and h, and its cost); env: all (default), speed, rail or terrain (FinTerrain-v0's cost per course kind)")
     parser.add_argument("--fresh", action="store_true", help="fidelity --stage reference|pareto: re-run the cached episodes")
 
 

@@ -1,6 +1,7 @@
-# The gait-discovery benchmark of docs/agents.md: PPO over five training seeds against CMA-ES
-# (one robust gait for every mu, and one oracle gait per mu) and the fixed baselines, evaluated on
-# the accurate preset at five friction coefficients, five randomised starts each.
+# The gait-discovery benchmark of docs/agents.md: PPO over five training seeds, from the paper's
+# wave and residual around the robust CMA-ES gait, against CMA-ES (one robust gait for every mu,
+# and one oracle gait per mu) and the fixed baselines, evaluated on the accurate preset at five
+# friction coefficients, five randomised starts each.
 #
 #   fufgym benchmark --config configs/benchmarks/gait-discovery.yaml            # local processes
 #   fufgym benchmark --config configs/benchmarks/gait-discovery.yaml --ray      # a local Ray instance
@@ -27,3 +28,9 @@ evaluation:
   episodes: 5                       # randomised starts per run and mu
   env: {fidelity: accurate}
   grid: default                     # grid-search's 60 waves
+  policies: [traveling-wave, random, grid-search, cma-es-robust, cma-es-oracle, ppo, ppo-cma-es]
+
+ppo_cma_es:                         # PPO residual around the robust CMA-ES gait: a = 0 is that gait
+  residual_amplitude_deg: 10.0
+  residual_phase_deg: 45.0
+  residual_frequency_hz: 0.25

@@ -22,7 +22,8 @@ terrain:
   course_length: 1.5           # [m]
   section_length: [0.05, 0.2]  # [m]
   friction: [0.2, 1.0]         # mu_s of each section
-  kinds: [friction, rough, ramp]
+  kinds: [friction, rough, ramp]   # the terrain benchmark's course (docs/agents.md, "Terrain"); the env's
+                                   # default adds soft (soft soil over a pit: terrain.soil, docs/terrain.md)
   relief_start: -0.1           # relief from the course's start: under the fin from the first step
   bump_height: [0.002, 0.006]  # [m]
   bump_radius: [0.01, 0.03]    # [m]

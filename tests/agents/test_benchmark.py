@@ -138,7 +138,8 @@ def test_the_shipped_benchmark_configs_resolve(name):
     config = load_benchmark_config(CONFIGS / f"{name}.yaml")
     assert config.name == name
     evaluation_env(config)  # the agent file, the training env and the evaluation env are valid
-    assert list(config.evaluation.policies) == ["traveling-wave", "random", "grid-search", "cma-es-robust", "cma-es-oracle", "ppo"]
+    defaults = ["traveling-wave", "random", "grid-search", "cma-es-robust", "cma-es-oracle", "ppo"]
+    assert list(config.evaluation.policies) == defaults + (["ppo-cma-es"] if name == "gait-discovery" else [])
 
 
 def test_the_gait_discovery_benchmark_is_the_documented_one():
