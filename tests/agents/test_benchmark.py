@@ -158,3 +158,15 @@ def test_the_gait_discovery_benchmark_is_the_documented_one():
     assert list(config.cma_es.seeds) == [0, 1, 2] and config.cma_es.generations == 30
     assert evaluation_env(config).fidelity.name == "accurate" and config.evaluation.episodes == 5
     assert list(config.evaluation.friction) == [0.1, 0.3, 0.5, 0.7, 1.0]
+
+
+def test_the_soft_terrain_benchmark_is_the_terrain_one_on_the_default_course():
+    """configs/benchmarks/terrain-soft.yaml: the terrain benchmark's budgets and policies, on the
+    env's default course kinds (soft sections included) where terrain.yaml has no soft ones."""
+    from fufgym.envs.config import TerrainConfig
+
+    soft, plain = (load_benchmark_config(CONFIGS / f"{name}.yaml") for name in ("terrain-soft", "terrain"))
+    assert evaluation_env(soft).terrain.kinds == TerrainConfig().kinds and "soft" in TerrainConfig().kinds
+    assert training_env(soft).terrain.kinds == TerrainConfig().kinds and "soft" not in evaluation_env(plain).terrain.kinds
+    for part in ("seeds", "cma_es", "evaluation", "ppo_cma_es"):
+        assert getattr(soft, part) == getattr(plain, part), part
