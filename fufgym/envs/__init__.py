@@ -2,7 +2,7 @@
 
     fufgym/FinCrawl-v0       FinCrawlEnv: tethered fin, reward from thrust
     fufgym/FinCrawlRail-v0   FinCrawlRailEnv: fin on a free carriage, reward from forward speed
-    fufgym/FinTerrain-v0     FinTerrainEnv: the rail over a course of friction strips, rough ground and ramps
+    fufgym/FinTerrain-v0     FinTerrainEnv: the rail over a course of friction strips, rough ground, ramps and soft soil
     fufgym/FinSwim-v0        FinSwimEnv: the fin in deep water on the carriage (or tethered)
     fufgym/FinAmphibious-v0  FinAmphibiousEnv: from water up a beach onto land
 

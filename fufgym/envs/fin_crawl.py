@@ -4,8 +4,8 @@ FinCrawlEnv (fufgym/FinCrawl-v0): the tethered fin of the paper's rig, its base 
 height above the ground; reward from the thrust the ground's friction gives it.
 FinCrawlRailEnv (fufgym/FinCrawlRail-v0): the same fin on a carriage sliding freely along X;
 reward from forward speed.
-FinTerrainEnv (fufgym/FinTerrain-v0): the rail over a course of friction strips drawn per
-episode; optionally the ground under the fin is observed.
+FinTerrainEnv (fufgym/FinTerrain-v0): the rail over a course of friction strips, rough ground,
+ramps and soft soil drawn per episode; optionally the ground under the fin is observed.
 
 One env step is one control interval (1 / control_frequency, default 0.1 s): the action becomes
 ray commands (fufgym.envs.task.ActionMapping), the kinematics' rate limiter moves the rays
@@ -377,13 +377,14 @@ def ground_slope(meas: dict) -> float:
 
 class FinTerrainEnv(FinCrawlRailEnv):
     """The fin on the rail over a course (config.terrain, fufgym.envs.courses): sections across X of
-    random lengths and friction coefficients, flat, rough (round bumps) or ramps up and down,
-    drawn per episode from np_random, so a gait that suits one section meets another as the fin
-    crawls on. With terrain.observe_ground the observation adds ground_friction (the mean mu_s
-    under the fin's contact points) and, where the course has relief, ground_slope (the mean
-    slope along X under them); without it the ground is hidden. info["ground_friction"] and
-    info["ground_slope"] hold them either way, and info["course"] (at reset) the sections as
-    (x_start, x_end, kind, mu_s, rise [m], bumps)."""
+    random lengths and friction coefficients, flat, rough (round bumps), ramps up and down or
+    soft soil, drawn per episode from np_random, so a gait that suits one section meets another
+    as the fin crawls on. With terrain.observe_ground the observation adds ground_friction (the
+    mean mu_s under the fin's contact points), where the course has relief ground_slope (the mean
+    slope along X under them) and where it can have soft sections ground_sinkage (the mean
+    sinkage of the points the soil carries); without it the ground is hidden. info holds them
+    either way (with soft sections also soil_contact and deepest_rut), and info["course"] (at
+    reset) the sections as (x_start, x_end, kind, mu_s, rise [m], bumps, soil modulus)."""
 
     terrain = True
     # On the rail the crawl is slow (a few mm/s): a speed weight of 1 s/m would leave the energy
