@@ -16,6 +16,7 @@ STICK = (0.16, 0.67, 0.24)
 SLIP = (0.94, 0.55, 0.12)
 GROUND = (0.80, 0.78, 0.74)
 WATER = (0.72, 0.83, 0.93)  # the floor of a scene without ground (deep water)
+SOIL = (0.59, 0.44, 0.28)  # FinTerrain-v0's soft sections
 
 
 class FinRenderer:
@@ -70,6 +71,9 @@ class FinRenderer:
         pos = model.plate_positions(sim.state)
         has_ground = "ground/state" in meas  # FinSwim-v0 has none: the floor is drawn as water
         state = np.asarray(meas["ground/state"]) if has_ground else np.zeros(fin.mesh.n_nodes, dtype=int)
+        soil = model.soil
+        if soil is not None:  # a node the soil carries shows the soil's stick or slip
+            state = np.where(state != 0, state, np.asarray(meas["soil/state"]))
         fig, ax = self._canvas()
         ax.clear()
         ax.set_axis_off()
@@ -78,6 +82,12 @@ class FinRenderer:
         ground = np.array([[x_c - 0.15 * L, -0.4 * W, 0.0], [x_c + 1.15 * L, -0.4 * W, 0.0], [x_c + 1.15 * L, 2.0 * W, 0.0], [x_c - 0.15 * L, 2.0 * W, 0.0]])
         g2, _ = self.project(ground)
         ax.add_collection(PolyCollection([g2], facecolors=[GROUND if has_ground else WATER], edgecolors="none", zorder=0))
+        for patch in (soil.patches or ()) if soil is not None else ():  # soft soil in view, at its surface
+            x0, x1 = max(patch.x_min, ground[0, 0]), min(patch.x_max, ground[1, 0])
+            if x0 < x1:
+                y0, y1 = max(patch.y_min, ground[0, 1]), min(patch.y_max, ground[2, 1])
+                strip, _ = self.project(np.array([[x0, y0, patch.level], [x1, y0, patch.level], [x1, y1, patch.level], [x0, y1, patch.level]]))
+                ax.add_collection(PolyCollection([strip], facecolors=[SOIL], edgecolors="none", zorder=0.5))
         # Shadow of the fin on the ground: where it is, how high it is.
         shadow = pos.copy()
         shadow[:, 2] = 0.0
@@ -118,6 +128,8 @@ class FinRenderer:
         status = f"t = {sim.t:5.2f} s   " + (f"mu = {sim.friction:.2f}   " if has_ground else "") + f"thrust {thrust:+.3f} N"
         if has_ground:
             status += f"   contact {int(meas['ground/n_contact'])} nodes"
+        if soil is not None and int(meas["soil/n_contact"]):
+            status += f"   soil {int(meas['soil/n_contact'])} nodes, sinkage {1e3 * float(meas['soil/mean_sinkage']):.1f} mm"
         if "water/wetted_fraction" in meas:
             status += f"   wetted {100 * float(meas['water/wetted_fraction']):.0f} %"
         ax.text(0.01, 0.98, status, transform=ax.transAxes, va="top", ha="left", fontsize=9, family="monospace", color="0.1")

@@ -84,3 +84,22 @@ def test_the_swim_env_renders_without_a_ground():
     env.close()
     assert first.shape == (360, 640, 3) and first.dtype == np.uint8
     assert np.any(first != second)  # the fin moved
+
+
+def test_a_soft_section_is_drawn_in_the_soils_colour():
+    """FinTerrain-v0 on two soft sections (meeting at x = 0.2 m): the picture shows the soil's colour
+    (rendering.SOIL, to within the antialiasing's rounding of one level), the same course with
+    a flat section instead does not."""
+    from fufgym.rendering import SOIL
+
+    target = np.round(255 * np.array(SOIL))
+    counts = []
+    for kind in ("soft", "friction"):
+        course = {"course_start": -1.0, "course_length": 2.0, "section_length": [1.2, 1.2], "friction": [0.6, 0.6], "kinds": [kind], "relief_start": -1.0}
+        env = gym.make("fufgym/FinTerrain-v0", fidelity="fast", render_mode="rgb_array", terrain=course)
+        env.reset(seed=0)
+        picture = env.render()
+        env.close()
+        counts.append(int(np.count_nonzero(np.all(np.abs(picture.astype(float) - target) <= 1.0, axis=2))))
+    soft, flat = counts
+    assert soft > 0.02 * 360 * 640 and flat == 0, counts
