@@ -397,3 +397,26 @@ def test_bad_patches_and_grids_raise():
     plate = Plate(rectangle_mesh(0.1, 0.1, 1, 1, "crossed"), NeoHookean(5e5), 0.004, 1200.0)
     with pytest.raises(TypeError, match="SoilPatch"):
         SoftGroundContact(plate_nodes(plate), SOIL, patches=[(0.0, 1.0)])
+
+
+def test_a_snapshot_restores_the_ruts_exactly():
+    """The block sliding at 0.3 m/s over a soil patch that keeps its ruts in the ground: two runs
+    from a snapshot are bitwise identical, their ruts too, and the snapshot's ruts are as they were
+    (the grid is a new array every step); the block has ploughed a rut along its path."""
+    plate = Plate(rectangle_mesh(BLOCK_SIDE, BLOCK_SIDE, 2, 2, "crossed"), SaintVenantKirchhoff(1e9, 0.3), BLOCK_THICKNESS, BLOCK_DENSITY, "gauss6")
+    grid = RutGrid(-0.05, 0.3, -0.05, 0.15, cell=0.005)
+    ground = SoftGroundContact(plate_nodes(plate), BLOCK_SOIL, mu_s=BLOCK_MU_S, mu_k=BLOCK_MU_K, patches=(SoilPatch(x_min=-0.05, x_max=0.3),), ruts=grid)
+    scene = Scene([plate], [Gravity([plate], (0.0, 0.0, -G)), ground])
+    q0 = np.zeros((plate.mesh.n_nodes, 9))
+    q0[:, 0:2] = plate.mesh.nodes
+    q0[:, 2] = 0.5 * BLOCK_THICKNESS - (BLOCK_DENSITY * BLOCK_THICKNESS * G / BLOCK_SOIL.modulus) ** (1.0 / BLOCK_SOIL.exponent)
+    q0[:, 3] = q0[:, 7] = 1.0
+    ga = GeneralizedAlpha(scene, IntegratorSettings(rho_inf=0.8, h_max=STEP, h_min=STEP * 1e-4, rtol=1e-6, atol=1e-8))
+    start = ga.initial_state(q=q0.ravel(), v=np.tile([0.3, 0, 0, 0, 0, 0, 0, 0, 0], ground.slaves.n_points), h=STEP)
+    snap = ga.advance(start, 0.03)
+    kept = snap.extras[ground.history_key].ruts.copy()
+    a, b = ga.advance(snap, 0.06), ga.advance(snap, 0.06)
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.extras[ground.history_key].ruts, b.extras[ground.history_key].ruts)
+    assert np.array_equal(snap.extras[ground.history_key].ruts, kept)
+    ruts = a.extras[ground.history_key].ruts
+    assert np.count_nonzero(ruts) > np.count_nonzero(kept) > 0  # the rut grows along the path
