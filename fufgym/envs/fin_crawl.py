@@ -327,7 +327,6 @@ class FinCrawlEnv(gym.Env):
         return self.observation_layout.pack(values)
 
     def _base_info(self, meas: dict) -> dict:
-        sim = self.sim
         info = self._failure_info()
         info["marker_M"] = np.asarray(meas["marker/M"], float).copy()
         if self.ground:
