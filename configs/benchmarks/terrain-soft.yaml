@@ -6,7 +6,8 @@
 #   fufgym benchmark --config configs/benchmarks/terrain-soft.yaml
 #
 # The same budgets as terrain.yaml; its episodes cost about 1.2 times as much (docs/performance.md,
-# "FinTerrain-v0 per course kind"), about 2.3 hours on one 2-core machine.
+# "FinTerrain-v0 per course kind"): about 4 hours on one 2-core machine (CMA-ES 31 min measured,
+# then 6 PPO runs of about 30 min each, then the evaluation).
 #
 # Overrides only (defaults: agents/config.py, BenchmarkConfig).
 
