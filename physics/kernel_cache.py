@@ -26,6 +26,7 @@ from __future__ import annotations
 import hashlib
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 import numba
@@ -67,10 +68,17 @@ def _prune(parent: Path, current: str, prefix: str) -> None:
 
 
 def configure() -> Path:
-    """Point numba's cache at this source version's directory (created if needed); returns it."""
-    parent, name = cache_directory(source_fingerprint())
+    """Point numba's cache at this source version's directory (created if needed); returns it.
+    Where that directory cannot be created (a read-only home), the same layout under the system's
+    temporary directory is used instead."""
+    fingerprint = source_fingerprint()
+    parent, name = cache_directory(fingerprint)
+    try:
+        (parent / name).mkdir(parents=True, exist_ok=True)
+    except OSError:
+        parent, name = Path(tempfile.gettempdir()) / "fufgym-numba", fingerprint
+        (parent / name).mkdir(parents=True, exist_ok=True)
     directory = parent / name
-    directory.mkdir(parents=True, exist_ok=True)
     os.utime(directory)  # the newest: pruning keeps the versions in use
     _prune(parent, name, "fufgym-" if name.startswith("fufgym-") else "")
     numba.config.CACHE_DIR = str(directory)

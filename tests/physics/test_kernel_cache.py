@@ -58,3 +58,15 @@ def test_importing_physics_caches_its_kernels_under_the_current_version():
 
     path = Path(kernels.plate_internal_forces._cache._cache_path)
     assert kernel_cache.source_fingerprint() in str(path)
+
+
+def test_an_unwritable_cache_directory_falls_back_to_the_temporary_one(monkeypatch, tmp_path):
+    """NUMBA_CACHE_DIR under a plain file (mkdir fails): the cache goes to the temporary
+    directory's fufgym-numba/<fingerprint> instead of failing the import."""
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(blocker / "numba"))
+    monkeypatch.setattr(kernel_cache.tempfile, "gettempdir", lambda: str(tmp_path / "tmp"))
+    monkeypatch.setattr(numba.config, "CACHE_DIR", numba.config.CACHE_DIR)
+    current = kernel_cache.configure()
+    assert current == tmp_path / "tmp" / "fufgym-numba" / kernel_cache.source_fingerprint() and current.is_dir()
